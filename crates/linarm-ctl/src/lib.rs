@@ -1,0 +1,1 @@
+//! linarm-ctl: the LINarm controller (work in progress, issue 5).

@@ -1,0 +1,1 @@
+//! robot-kin (work in progress, issue 2).

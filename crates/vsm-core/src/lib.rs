@@ -1,0 +1,1 @@
+//! vsm-core: variable-stiffness elements (work in progress, issue 3).

@@ -1,0 +1,2 @@
+//! The `vsrehab` command-line tool.
+fn main() {}
