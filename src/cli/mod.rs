@@ -1,0 +1,6 @@
+//! Subcommands of the `vsrehab` CLI, one module each.
+
+pub mod demo;
+
+/// The error every subcommand returns: a message for the user (the library errors carry the details).
+pub type CliResult = Result<(), Box<dyn std::error::Error>>;
