@@ -1,1 +1,40 @@
-//! linarm-ctl: the LINarm controller (work in progress, issue 5).
+//! linarm-ctl: the LINarm controller, its serial protocol, and a device simulator (issue 5).
+//!
+//! * [`protocol`]-level types ([`Message`], [`DeviceState`], [`MotorTargets`], …) are the contract with
+//!   the Arduino Due firmware (`docs/protocol.md`); encoder counts exist only there, with SI accessors.
+//! * [`Link`] is the host side of the serial link over `serialport`.
+//! * [`Simulator`] is the device (firmware + physics) behind a real pseudo-terminal.
+#![deny(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
+mod controller;
+mod error;
+mod protocol;
+pub mod safety;
+
+pub use controller::{
+    coil_length, Command, Controller, ControllerConfig, DeviceStatus, Measured, Mode, Setpoint,
+    SpringModel, Telemetry, VelocityFilter, SWITCH_COUNT,
+};
+pub use error::{LinarmError, Result};
+pub use protocol::units::{
+    handle_counts_to_m, m_to_motor_counts, motor_counts_to_m, HANDLE_INDEX_M, HANDLE_M_PER_COUNT,
+    HANDLE_STROKE_M, MOTOR_M_PER_COUNT, RAIL_LENGTH_M, V2_HOME_COUNTS,
+};
+pub use protocol::{
+    decode_body, msg_type, DeviceState, EncodedFrame, FaultReport, Faults, FrameDecoder,
+    FrameFault, Hello, HelloAck, Message, MotorTargets, Nack, NackReason, Packet, PacketDecoder,
+    Status, Switches, DEFAULT_STATE_PERIOD_US, DEFAULT_WATCHDOG_MS, HEADER_LEN, MAX_BODY,
+    MAX_FRAME, PROTOCOL_VERSION, WATCHDOG_RANGE_MS,
+};
+pub use safety::{Fault, Limits, Safety, SafetyOutcome, SafetyState};
+/// Framing primitives (COBS, CRC-16/XMODEM), public for test vectors and fuzzing.
+pub mod framing {
+    pub use crate::protocol::framing::{
+        cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats,
+    };
+}

@@ -1,0 +1,532 @@
+//! The LINarm serial protocol: message types, fixed little-endian payloads, encode/decode.
+//!
+//! Every frame body is `header ‖ payload`, framed by [`framing`] (COBS + CRC-16/XMODEM, 0x00 delimiter).
+//! Header (5 bytes): `type: u8, seq: u16, ack: u16`. Host frames: `seq` is the host's command sequence,
+//! `ack` the newest state sequence the host has received. Device frames: `seq` is the device's frame
+//! sequence (reset to 0 on boot), `ack` the newest command sequence it accepted. See `docs/protocol.md`.
+
+pub(crate) mod flags;
+pub(crate) mod framing;
+pub(crate) mod units;
+
+use crate::error::{LinarmError, Result};
+pub use flags::{Faults, Status, Switches};
+pub use framing::{FrameDecoder, FrameFault, MAX_BODY, MAX_FRAME};
+
+/// Protocol version spoken by this crate (hello / hello-ack).
+pub const PROTOCOL_VERSION: u16 = 1;
+/// Header length. Unit: [byte].
+pub const HEADER_LEN: usize = 5;
+/// Firmware's default command watchdog, used when the hello asks for 0. Unit: [ms].
+pub const DEFAULT_WATCHDOG_MS: u16 = 50;
+/// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). Unit: [ms].
+pub const WATCHDOG_RANGE_MS: (u16, u16) = (5, 1000);
+/// Firmware's default state period, used when the hello asks for 0. Unit: [µs].
+pub const DEFAULT_STATE_PERIOD_US: u16 = 1000;
+
+/// Message type bytes.
+pub mod msg_type {
+    /// Host → device: hello (handshake).
+    pub const HELLO: u8 = 0x01;
+    /// Host → device: start homing.
+    pub const HOME: u8 = 0x02;
+    /// Host → device: clear latched faults whose cause is gone, then enable.
+    pub const ENABLE: u8 = 0x03;
+    /// Host → device: disable (motors hold nothing, brake).
+    pub const DISABLE: u8 = 0x04;
+    /// Host → device: motor targets.
+    pub const TARGETS: u8 = 0x05;
+    /// Host → device: heartbeat (feeds the watchdog without moving).
+    pub const HEARTBEAT: u8 = 0x06;
+    /// Host → device: e-stop (latched).
+    pub const ESTOP: u8 = 0x07;
+    /// Device → host: hello acknowledgement.
+    pub const HELLO_ACK: u8 = 0x81;
+    /// Device → host: state.
+    pub const STATE: u8 = 0x82;
+    /// Device → host: fault report (once per newly latched fault).
+    pub const FAULT: u8 = 0x83;
+    /// Device → host: command refused.
+    pub const NACK: u8 = 0x84;
+}
+
+/// Hello (host → device), 6-byte payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Hello {
+    /// The host's protocol version.
+    pub protocol_version: u16,
+    /// Requested command watchdog; 0 = firmware default, clamped to [`WATCHDOG_RANGE_MS`]. Unit: [ms].
+    pub watchdog_ms: u16,
+    /// Requested state period; 0 = firmware default. Unit: [µs].
+    pub state_period_us: u16,
+}
+
+/// Hello acknowledgement (device → host), 10-byte payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HelloAck {
+    /// The device's protocol version.
+    pub protocol_version: u16,
+    /// Firmware build version.
+    pub firmware_version: u16,
+    /// Random per boot: a change means the firmware rebooted.
+    pub boot_id: u16,
+    /// Watchdog in force. Unit: [ms].
+    pub watchdog_ms: u16,
+    /// State period in force. Unit: [µs].
+    pub state_period_us: u16,
+}
+
+/// Motor targets (host → device), 8-byte payload: absolute carriage positions in motor counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MotorTargets {
+    /// Carriage 1 (V1) target. Unit: [count] (0.02 mm).
+    pub v1: i32,
+    /// Carriage 2 (V2) target. Unit: [count] (0.02 mm).
+    pub v2: i32,
+}
+
+impl MotorTargets {
+    /// Targets from rail positions `x1_m`, `x2_m` [m]; `Err` outside the rail or non-finite.
+    pub fn from_m(x1_m: f64, x2_m: f64) -> Result<Self> {
+        Ok(Self {
+            v1: units::m_to_motor_counts(x1_m)?,
+            v2: units::m_to_motor_counts(x2_m)?,
+        })
+    }
+    /// Carriage 1 target. Unit: [m].
+    pub fn x1_m(&self) -> f64 {
+        units::motor_counts_to_m(self.v1)
+    }
+    /// Carriage 2 target. Unit: [m].
+    pub fn x2_m(&self) -> f64 {
+        units::motor_counts_to_m(self.v2)
+    }
+}
+
+/// One state frame (device → host), 19-byte payload, in wire units; SI accessors below.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DeviceState {
+    /// The frame's sequence number (header `seq`).
+    pub seq: u16,
+    /// Newest command sequence the device accepted (header `ack`).
+    pub ack: u16,
+    /// Device clock since boot, wraps after ~71.6 min. Unit: [µs].
+    pub device_time_us: u32,
+    /// Carriage 1 encoder. Unit: [count] (0.02 mm).
+    pub motor1: i32,
+    /// Carriage 2 encoder. Unit: [count] (0.02 mm).
+    pub motor2: i32,
+    /// Handle encoder, 0 at the index switch. Unit: [count] (0.95 mm).
+    pub handle: i16,
+    /// The six microswitches.
+    pub switches: Switches,
+    /// Status word.
+    pub status: Status,
+    /// Latched faults.
+    pub faults: Faults,
+}
+
+impl DeviceState {
+    /// Carriage 1 (V1) position x1. Unit: [m].
+    pub fn x1_m(&self) -> f64 {
+        units::motor_counts_to_m(self.motor1)
+    }
+    /// Carriage 2 (V2) position x2. Unit: [m].
+    pub fn x2_m(&self) -> f64 {
+        units::motor_counts_to_m(self.motor2)
+    }
+    /// Handle position x_m. Unit: [m].
+    pub fn handle_m(&self) -> f64 {
+        units::handle_counts_to_m(self.handle)
+    }
+    /// Device time. Unit: [s].
+    pub fn device_time_s(&self) -> f64 {
+        f64::from(self.device_time_us) * 1e-6
+    }
+}
+
+/// Fault report (device → host), 10-byte payload: sent once when faults latch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultReport {
+    /// The newly latched faults.
+    pub faults: Faults,
+    /// All latched faults after this one.
+    pub latched: Faults,
+    /// The offending value (fault-specific: counts, ms; see docs/protocol.md).
+    pub detail: i32,
+    /// Wrapping low 16 bits of device time when latched. Unit: [ms].
+    pub device_time_ms: u16,
+}
+
+/// Why a command was refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum NackReason {
+    /// No hello yet on this connection.
+    NotHandshaken = 1,
+    /// Motion needs homing first.
+    NotHomed = 2,
+    /// Targets while disabled.
+    NotEnabled = 3,
+    /// A fault is latched and its cause persists.
+    Faulted = 4,
+    /// Protocol version not supported.
+    BadVersion = 5,
+    /// A target outside the stroke.
+    OutOfRange = 6,
+    /// Unknown message type.
+    UnknownType = 7,
+    /// Payload length wrong for the type.
+    BadLength = 8,
+    /// Busy (homing in progress).
+    Busy = 9,
+}
+
+impl NackReason {
+    fn from_u8(v: u8) -> Option<Self> {
+        Some(match v {
+            1 => Self::NotHandshaken,
+            2 => Self::NotHomed,
+            3 => Self::NotEnabled,
+            4 => Self::Faulted,
+            5 => Self::BadVersion,
+            6 => Self::OutOfRange,
+            7 => Self::UnknownType,
+            8 => Self::BadLength,
+            9 => Self::Busy,
+            _ => return None,
+        })
+    }
+}
+
+/// Command refused (device → host), 2-byte payload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Nack {
+    /// The refused message's type byte.
+    pub rejected_type: u8,
+    /// Why.
+    pub reason: NackReason,
+}
+
+/// Every message, both directions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Message {
+    /// Host → device: handshake.
+    Hello(Hello),
+    /// Host → device: start homing.
+    Home,
+    /// Host → device: clear faults whose cause is gone and enable.
+    Enable,
+    /// Host → device: disable.
+    Disable,
+    /// Host → device: motor targets.
+    Targets(MotorTargets),
+    /// Host → device: heartbeat.
+    Heartbeat,
+    /// Host → device: e-stop.
+    EStop,
+    /// Device → host: handshake answer.
+    HelloAck(HelloAck),
+    /// Device → host: state (its `seq`/`ack` fields are filled from the header on decode).
+    State(DeviceState),
+    /// Device → host: fault latched.
+    Fault(FaultReport),
+    /// Device → host: command refused.
+    Nack(Nack),
+}
+
+/// A decoded frame: header and message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Packet {
+    /// Header sequence number.
+    pub seq: u16,
+    /// Header acknowledged sequence.
+    pub ack: u16,
+    /// The message.
+    pub msg: Message,
+}
+
+/// One encoded frame, ready for a single `write_all`.
+#[derive(Clone, Copy)]
+pub struct EncodedFrame {
+    bytes: [u8; MAX_FRAME],
+    len: usize,
+}
+
+impl EncodedFrame {
+    /// The wire bytes, delimiter included.
+    pub fn as_bytes(&self) -> &[u8] {
+        self.bytes.get(..self.len).unwrap_or(&[])
+    }
+}
+
+impl std::fmt::Debug for EncodedFrame {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "EncodedFrame({:02X?})", self.as_bytes())
+    }
+}
+
+struct W {
+    buf: [u8; MAX_BODY],
+    len: usize,
+}
+
+impl W {
+    fn put(&mut self, b: &[u8]) {
+        if let Some(dst) = self.buf.get_mut(self.len..self.len + b.len()) {
+            dst.copy_from_slice(b);
+            self.len += b.len();
+        }
+    }
+}
+
+struct R<'a> {
+    b: &'a [u8],
+    at: usize,
+}
+
+impl R<'_> {
+    fn take<const N: usize>(&mut self) -> [u8; N] {
+        let mut out = [0u8; N];
+        if let Some(src) = self.b.get(self.at..self.at + N) {
+            out.copy_from_slice(src);
+        }
+        self.at += N;
+        out
+    }
+    fn u8(&mut self) -> u8 {
+        self.take::<1>()[0]
+    }
+    fn u16(&mut self) -> u16 {
+        u16::from_le_bytes(self.take())
+    }
+    fn i16(&mut self) -> i16 {
+        i16::from_le_bytes(self.take())
+    }
+    fn u32(&mut self) -> u32 {
+        u32::from_le_bytes(self.take())
+    }
+    fn i32(&mut self) -> i32 {
+        i32::from_le_bytes(self.take())
+    }
+}
+
+impl Message {
+    /// The type byte.
+    pub fn msg_type(&self) -> u8 {
+        use msg_type::*;
+        match self {
+            Self::Hello(_) => HELLO,
+            Self::Home => HOME,
+            Self::Enable => ENABLE,
+            Self::Disable => DISABLE,
+            Self::Targets(_) => TARGETS,
+            Self::Heartbeat => HEARTBEAT,
+            Self::EStop => ESTOP,
+            Self::HelloAck(_) => HELLO_ACK,
+            Self::State(_) => STATE,
+            Self::Fault(_) => FAULT,
+            Self::Nack(_) => NACK,
+        }
+    }
+
+    /// Payload length of a type, `None` for unknown types. Unit: [byte].
+    pub fn payload_len(msg_type: u8) -> Option<usize> {
+        use msg_type::*;
+        Some(match msg_type {
+            HELLO => 6,
+            HOME | ENABLE | DISABLE | HEARTBEAT | ESTOP => 0,
+            TARGETS => 8,
+            HELLO_ACK => 10,
+            STATE => 19,
+            FAULT => 10,
+            NACK => 2,
+            _ => return None,
+        })
+    }
+
+    /// Whether the host sends this message (else the device does).
+    pub fn is_host_to_device(&self) -> bool {
+        self.msg_type() < 0x80
+    }
+
+    /// Encodes the frame body (header + payload, no CRC) into `buf`; returns its length.
+    fn body(&self, seq: u16, ack: u16) -> W {
+        let mut w = W {
+            buf: [0; MAX_BODY],
+            len: 0,
+        };
+        w.put(&[self.msg_type()]);
+        w.put(&seq.to_le_bytes());
+        w.put(&ack.to_le_bytes());
+        match self {
+            Self::Hello(h) => {
+                w.put(&h.protocol_version.to_le_bytes());
+                w.put(&h.watchdog_ms.to_le_bytes());
+                w.put(&h.state_period_us.to_le_bytes());
+            }
+            Self::Home | Self::Enable | Self::Disable | Self::Heartbeat | Self::EStop => {}
+            Self::Targets(t) => {
+                w.put(&t.v1.to_le_bytes());
+                w.put(&t.v2.to_le_bytes());
+            }
+            Self::HelloAck(a) => {
+                w.put(&a.protocol_version.to_le_bytes());
+                w.put(&a.firmware_version.to_le_bytes());
+                w.put(&a.boot_id.to_le_bytes());
+                w.put(&a.watchdog_ms.to_le_bytes());
+                w.put(&a.state_period_us.to_le_bytes());
+            }
+            Self::State(s) => {
+                w.put(&s.device_time_us.to_le_bytes());
+                w.put(&s.motor1.to_le_bytes());
+                w.put(&s.motor2.to_le_bytes());
+                w.put(&s.handle.to_le_bytes());
+                w.put(&[s.switches.0]);
+                w.put(&s.status.0.to_le_bytes());
+                w.put(&s.faults.0.to_le_bytes());
+            }
+            Self::Fault(f) => {
+                w.put(&f.faults.0.to_le_bytes());
+                w.put(&f.latched.0.to_le_bytes());
+                w.put(&f.detail.to_le_bytes());
+                w.put(&f.device_time_ms.to_le_bytes());
+            }
+            Self::Nack(n) => w.put(&[n.rejected_type, n.reason as u8]),
+        }
+        w
+    }
+
+    /// Encodes a complete frame (header, payload, CRC, COBS, 0x00) with header `seq` and `ack`.
+    pub fn encode(&self, seq: u16, ack: u16) -> EncodedFrame {
+        let w = self.body(seq, ack);
+        let mut out = EncodedFrame {
+            bytes: [0; MAX_FRAME],
+            len: 0,
+        };
+        // Every body is ≤ 5 + 19 bytes < MAX_BODY, so encoding cannot fail; len 0 otherwise.
+        out.len = w
+            .buf
+            .get(..w.len)
+            .and_then(|b| framing::encode_frame(b, &mut out.bytes))
+            .unwrap_or(0);
+        out
+    }
+
+    /// The unframed body bytes (header ‖ payload), for test vectors.
+    pub fn body_bytes(&self, seq: u16, ack: u16) -> Vec<u8> {
+        let w = self.body(seq, ack);
+        w.buf.get(..w.len).map(<[u8]>::to_vec).unwrap_or_default()
+    }
+}
+
+/// Decodes a frame body (as returned by [`FrameDecoder::push`]): header and payload.
+pub fn decode_body(body: &[u8]) -> Result<Packet> {
+    let (&t, rest) = body.split_first().ok_or(LinarmError::BadFrame {
+        reason: "empty body",
+    })?;
+    let expected = Message::payload_len(t).ok_or(LinarmError::UnknownMessage { msg_type: t })?;
+    if rest.len() != HEADER_LEN - 1 + expected {
+        return Err(LinarmError::PayloadLength {
+            msg_type: t,
+            len: rest.len().saturating_sub(HEADER_LEN - 1),
+            expected,
+        });
+    }
+    let mut r = R { b: rest, at: 0 };
+    let seq = r.u16();
+    let ack = r.u16();
+    use msg_type::*;
+    let msg = match t {
+        HELLO => Message::Hello(Hello {
+            protocol_version: r.u16(),
+            watchdog_ms: r.u16(),
+            state_period_us: r.u16(),
+        }),
+        HOME => Message::Home,
+        ENABLE => Message::Enable,
+        DISABLE => Message::Disable,
+        HEARTBEAT => Message::Heartbeat,
+        ESTOP => Message::EStop,
+        TARGETS => Message::Targets(MotorTargets {
+            v1: r.i32(),
+            v2: r.i32(),
+        }),
+        HELLO_ACK => Message::HelloAck(HelloAck {
+            protocol_version: r.u16(),
+            firmware_version: r.u16(),
+            boot_id: r.u16(),
+            watchdog_ms: r.u16(),
+            state_period_us: r.u16(),
+        }),
+        STATE => Message::State(DeviceState {
+            seq,
+            ack,
+            device_time_us: r.u32(),
+            motor1: r.i32(),
+            motor2: r.i32(),
+            handle: r.i16(),
+            switches: Switches(r.u8()),
+            status: Status(r.u16()),
+            faults: Faults(r.u16()),
+        }),
+        FAULT => Message::Fault(FaultReport {
+            faults: Faults(r.u16()),
+            latched: Faults(r.u16()),
+            detail: r.i32(),
+            device_time_ms: r.u16(),
+        }),
+        NACK => {
+            let rejected_type = r.u8();
+            let code = r.u8();
+            let reason = NackReason::from_u8(code).ok_or(LinarmError::BadFrame {
+                reason: "unknown nack reason",
+            })?;
+            Message::Nack(Nack {
+                rejected_type,
+                reason,
+            })
+        }
+        _ => return Err(LinarmError::UnknownMessage { msg_type: t }),
+    };
+    Ok(Packet { seq, ack, msg })
+}
+
+/// Incremental decoder from bytes to packets: framing plus [`decode_body`].
+#[derive(Debug, Clone, Default)]
+pub struct PacketDecoder {
+    frames: FrameDecoder,
+    /// Frames with a good CRC whose body did not decode.
+    pub bad_bodies: u64,
+}
+
+impl PacketDecoder {
+    /// An empty decoder.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Feeds one byte; `Some(packet)` when a valid frame completes. Bad frames are counted and skipped.
+    pub fn push(&mut self, byte: u8) -> Option<Packet> {
+        match self.frames.push(byte)? {
+            Ok(body) => match decode_body(body) {
+                Ok(p) => Some(p),
+                Err(_) => {
+                    self.bad_bodies += 1;
+                    None
+                }
+            },
+            Err(_) => None,
+        }
+    }
+
+    /// Framing counters.
+    pub fn frame_stats(&self) -> framing::DecoderStats {
+        self.frames.stats()
+    }
+
+    /// Drops any partial frame.
+    pub fn reset(&mut self) {
+        self.frames.reset();
+    }
+}
