@@ -1,0 +1,712 @@
+//! The safety stage: pure limit checks and clamps, and a supervisor that latches faults.
+//!
+//! Pattern (`linarm-link.md`, IEC 80601-2-78 / ISO 13482 style risk controls; libfranka's
+//! `control_loop.cpp`): every tick the loop passes the controller's proposed command through
+//! [`Safety::step`]. The measured state is checked (finite, position limits over the 600 mm stroke,
+//! coil spring length ≤ l_s,max, force and speed limits, device fault and e-stop, homing before motion),
+//! the command is checked (finite) and clamped (position limits, pretension range, rate limit). Any trip
+//! yields the safe command (hold the measured carriage positions, motors disabled), a latched
+//! [`Fault`], and the supervisor stays [`SafetyState::Faulted`] until an explicit
+//! [`Safety::clear_and_enable`]: never an automatic resume. A watchdog on the state stream
+//! ([`Safety::watch_state_age`]) trips when the device stops talking.
+//!
+//! Every check is also a free pure function, tested inside, at and beyond its bound; a bound equal to
+//! the limit passes (limits are inclusive).
+
+use crate::controller::{coil_length, Command, DeviceStatus, Measured, Telemetry};
+
+/// Safety limits. Every field is data with a unit; `None` means "no limit".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Lowest handle position (rail frame of `docs/protocol.md`: the 600 mm stroke is [0.1, 0.7] m). Unit: [m].
+    pub handle_min: Option<f64>,
+    /// Highest handle position. Unit: [m].
+    pub handle_max: Option<f64>,
+    /// Lowest carriage position, measured or commanded. Unit: [m].
+    pub carriage_min: Option<f64>,
+    /// Highest carriage position, measured or commanded. Unit: [m].
+    pub carriage_max: Option<f64>,
+    /// Largest commanded pretension l_q = x2 − x1 (the lowest is 0). Unit: [m].
+    pub max_pretension: Option<f64>,
+    /// Hinge half distance b of the coil springs, to compute their length (Malosio Fig. 4). Unit: [m].
+    pub hinge_half_distance: f64,
+    /// Largest coil spring length, l_s,max = 150.4 mm on the prototype. Unit: [m].
+    pub max_coil_length: Option<f64>,
+    /// Largest estimated handle force magnitude. Unit: [N].
+    pub max_force: Option<f64>,
+    /// Largest filtered handle speed. Unit: [m/s].
+    pub max_handle_speed: Option<f64>,
+    /// Largest rate of change of each carriage target. Unit: [m/s].
+    pub max_target_rate: Option<f64>,
+    /// Largest age of the newest state before the watchdog trips. Unit: [s].
+    pub state_timeout: Option<f64>,
+    /// Refuse motion until the device reports it is homed.
+    pub require_homing: bool,
+}
+
+impl Limits {
+    /// The LINarm prototype (Malosio §IV) in the rail frame: 600 mm handle stroke centred on the
+    /// 800 mm rail, l_s,max = 150.4 mm,
+    /// b = 44.4 mm, gearmotor-limited carriages (80 RPM × 180 mm ≈ 0.24 m/s), a 50 N force limit,
+    /// 1 m/s handle speed, and a state watchdog of 3 periods of a 1 kHz stream.
+    pub fn linarm_prototype() -> Self {
+        let b: f64 = 0.0444;
+        let l_s_max: f64 = 0.1504;
+        Self {
+            handle_min: Some(0.1),
+            handle_max: Some(0.7),
+            carriage_min: Some(0.0),
+            carriage_max: Some(0.8),
+            max_pretension: Some(2.0 * (l_s_max * l_s_max - b * b).sqrt()),
+            hinge_half_distance: b,
+            max_coil_length: Some(l_s_max),
+            max_force: Some(50.0),
+            max_handle_speed: Some(1.0),
+            max_target_rate: Some(0.3),
+            state_timeout: Some(3e-3),
+            require_homing: true,
+        }
+    }
+
+    /// The same, with the watchdog set to `periods` state periods of `period` [s].
+    pub fn with_state_period(mut self, period: f64, periods: f64) -> Self {
+        self.state_timeout = Some(period * periods);
+        self
+    }
+}
+
+/// The quantity a limit applies to, for fault reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// Device time stamp [s].
+    Time,
+    /// Carriage 1 position [m].
+    Carriage1,
+    /// Carriage 2 position [m].
+    Carriage2,
+    /// Handle position [m].
+    Handle,
+    /// Carriage 1 target [m].
+    Target1,
+    /// Carriage 2 target [m].
+    Target2,
+}
+
+impl Quantity {
+    /// Name for messages and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Time => "time",
+            Quantity::Carriage1 => "x1",
+            Quantity::Carriage2 => "x2",
+            Quantity::Handle => "x_m",
+            Quantity::Target1 => "target x1",
+            Quantity::Target2 => "target x2",
+        }
+    }
+}
+
+/// Why the safety stage tripped. Each variant carries the offending value and the limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Fault {
+    /// A non-finite value in the state or the command.
+    NonFinite {
+        /// Which value.
+        quantity: Quantity,
+    },
+    /// A measured position outside its limits.
+    PositionLimit {
+        /// Which position.
+        quantity: Quantity,
+        /// Its value. Unit: [m].
+        value: f64,
+        /// Lower limit, if any. Unit: [m].
+        min: Option<f64>,
+        /// Upper limit, if any. Unit: [m].
+        max: Option<f64>,
+    },
+    /// A coil spring longer than l_s,max.
+    SpringElongation {
+        /// The longest coil's length. Unit: [m].
+        length: f64,
+        /// The limit. Unit: [m].
+        max: f64,
+    },
+    /// The estimated handle force beyond its limit.
+    ForceLimit {
+        /// The force. Unit: [N].
+        force: f64,
+        /// The limit on its magnitude. Unit: [N].
+        max: f64,
+    },
+    /// The handle speed beyond its limit.
+    SpeedLimit {
+        /// The filtered speed. Unit: [m/s].
+        speed: f64,
+        /// The limit on its magnitude. Unit: [m/s].
+        max: f64,
+    },
+    /// Motion requested before the device was homed.
+    NotHomed,
+    /// The state stream went silent.
+    StateTimeout {
+        /// Age of the newest state. Unit: [s].
+        age: f64,
+        /// The watchdog timeout. Unit: [s].
+        timeout: f64,
+    },
+    /// The device reported a fault.
+    DeviceFault {
+        /// The firmware's fault code.
+        code: u16,
+    },
+    /// The e-stop is active.
+    EStop,
+    /// The link reported an error (I/O, protocol): treated as a disconnect.
+    Link,
+    /// The operator or the program stopped the session with an error.
+    Aborted,
+}
+
+impl Fault {
+    /// Short stable name for logs.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Fault::NonFinite { .. } => "non_finite",
+            Fault::PositionLimit { .. } => "position_limit",
+            Fault::SpringElongation { .. } => "spring_elongation",
+            Fault::ForceLimit { .. } => "force_limit",
+            Fault::SpeedLimit { .. } => "speed_limit",
+            Fault::NotHomed => "not_homed",
+            Fault::StateTimeout { .. } => "state_timeout",
+            Fault::DeviceFault { .. } => "device_fault",
+            Fault::EStop => "estop",
+            Fault::Link => "link",
+            Fault::Aborted => "aborted",
+        }
+    }
+    /// Small stable code for logs (0 = no fault).
+    pub fn code(&self) -> u8 {
+        match self {
+            Fault::NonFinite { .. } => 1,
+            Fault::PositionLimit { .. } => 2,
+            Fault::SpringElongation { .. } => 3,
+            Fault::ForceLimit { .. } => 4,
+            Fault::SpeedLimit { .. } => 5,
+            Fault::NotHomed => 6,
+            Fault::StateTimeout { .. } => 7,
+            Fault::DeviceFault { .. } => 8,
+            Fault::EStop => 9,
+            Fault::Link => 10,
+            Fault::Aborted => 11,
+        }
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let opt = |v: Option<f64>| v.map_or_else(|| "none".to_owned(), |v| format!("{v}"));
+        match self {
+            Fault::NonFinite { quantity } => write!(f, "{} is not finite", quantity.name()),
+            Fault::PositionLimit {
+                quantity,
+                value,
+                min,
+                max,
+            } => {
+                write!(
+                    f,
+                    "{} = {value} m outside [{}, {}] m",
+                    quantity.name(),
+                    opt(*min),
+                    opt(*max)
+                )
+            }
+            Fault::SpringElongation { length, max } => {
+                write!(f, "coil spring length {length} m > {max} m")
+            }
+            Fault::ForceLimit { force, max } => write!(f, "handle force {force} N beyond ±{max} N"),
+            Fault::SpeedLimit { speed, max } => {
+                write!(f, "handle speed {speed} m/s beyond ±{max} m/s")
+            }
+            Fault::NotHomed => write!(f, "motion requested before homing"),
+            Fault::StateTimeout { age, timeout } => {
+                write!(f, "no state for {age} s (watchdog {timeout} s)")
+            }
+            Fault::DeviceFault { code } => write!(f, "device fault code {code:#06x}"),
+            Fault::EStop => write!(f, "e-stop"),
+            Fault::Link => write!(f, "link error"),
+            Fault::Aborted => write!(f, "aborted"),
+        }
+    }
+}
+
+/// Every measured numeric field is finite.
+pub fn check_finite_state(m: &Measured) -> Result<(), Fault> {
+    let fields = [
+        (Quantity::Time, m.t),
+        (Quantity::Carriage1, m.x1),
+        (Quantity::Carriage2, m.x2),
+        (Quantity::Handle, m.x_m),
+    ];
+    for (quantity, v) in fields {
+        if !v.is_finite() {
+            return Err(Fault::NonFinite { quantity });
+        }
+    }
+    Ok(())
+}
+
+/// Both command targets are finite.
+pub fn check_finite_command(c: &Command) -> Result<(), Fault> {
+    if !c.x1.is_finite() {
+        return Err(Fault::NonFinite {
+            quantity: Quantity::Target1,
+        });
+    }
+    if !c.x2.is_finite() {
+        return Err(Fault::NonFinite {
+            quantity: Quantity::Target2,
+        });
+    }
+    Ok(())
+}
+
+/// `value` [m] inside the inclusive range [min, max] (`None` = unbounded on that side).
+pub fn check_position(
+    quantity: Quantity,
+    value: f64,
+    min: Option<f64>,
+    max: Option<f64>,
+) -> Result<(), Fault> {
+    let below = min.is_some_and(|lo| value < lo);
+    let above = max.is_some_and(|hi| value > hi);
+    if below || above || !value.is_finite() {
+        Err(Fault::PositionLimit {
+            quantity,
+            value,
+            min,
+            max,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// The handle and both carriages inside their limits.
+pub fn check_positions(m: &Measured, limits: &Limits) -> Result<(), Fault> {
+    check_position(
+        Quantity::Handle,
+        m.x_m,
+        limits.handle_min,
+        limits.handle_max,
+    )?;
+    check_position(
+        Quantity::Carriage1,
+        m.x1,
+        limits.carriage_min,
+        limits.carriage_max,
+    )?;
+    check_position(
+        Quantity::Carriage2,
+        m.x2,
+        limits.carriage_min,
+        limits.carriage_max,
+    )
+}
+
+/// The most extended coil spring, √((l_q/2 + |d_q|)² + b²), at most `max` [m].
+pub fn check_spring_elongation(d_q: f64, l_q: f64, b: f64, max: Option<f64>) -> Result<(), Fault> {
+    let Some(max) = max else { return Ok(()) };
+    let length = coil_length(d_q, l_q, b);
+    if length > max || !length.is_finite() {
+        Err(Fault::SpringElongation { length, max })
+    } else {
+        Ok(())
+    }
+}
+
+/// |force| at most `max` [N].
+pub fn check_force(force: f64, max: Option<f64>) -> Result<(), Fault> {
+    match max {
+        Some(max) if force.abs() > max || !force.is_finite() => {
+            Err(Fault::ForceLimit { force, max })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// |speed| at most `max` [m/s].
+pub fn check_speed(speed: f64, max: Option<f64>) -> Result<(), Fault> {
+    match max {
+        Some(max) if speed.abs() > max || !speed.is_finite() => {
+            Err(Fault::SpeedLimit { speed, max })
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Motion (`enable`) only once the device is homed, when homing is required.
+pub fn check_homed(status: &DeviceStatus, enable: bool, required: bool) -> Result<(), Fault> {
+    if required && enable && !status.homed {
+        Err(Fault::NotHomed)
+    } else {
+        Ok(())
+    }
+}
+
+/// The device's own fault and e-stop flags.
+pub fn check_device_status(status: &DeviceStatus) -> Result<(), Fault> {
+    if status.estop {
+        Err(Fault::EStop)
+    } else if status.fault {
+        Err(Fault::DeviceFault {
+            code: status.fault_code,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// The state stream's watchdog: the newest state at most `timeout` [s] old.
+pub fn check_state_age(age: f64, timeout: Option<f64>) -> Result<(), Fault> {
+    match timeout {
+        Some(timeout) if age > timeout || age.is_nan() => Err(Fault::StateTimeout { age, timeout }),
+        _ => Ok(()),
+    }
+}
+
+/// Clamp `value` into [min, max] (either may be absent); returns the value and whether it moved.
+pub fn clamp_opt(value: f64, min: Option<f64>, max: Option<f64>) -> (f64, bool) {
+    let mut v = value;
+    if let Some(lo) = min {
+        v = v.max(lo);
+    }
+    if let Some(hi) = max {
+        v = v.min(hi);
+    }
+    (v, v != value)
+}
+
+/// Clamp both targets into the carriage limits and the pretension into [0, max_pretension],
+/// keeping the equilibrium (x1 + x2)/2 where possible. Returns the command and whether it changed.
+pub fn clamp_targets(c: &Command, limits: &Limits) -> (Command, bool) {
+    let mut x_e = 0.5 * (c.x1 + c.x2);
+    let (l_q, l_clamped) = clamp_opt(c.x2 - c.x1, Some(0.0), limits.max_pretension);
+    let lo = limits.carriage_min.map(|v| v + 0.5 * l_q);
+    let hi = limits.carriage_max.map(|v| v - 0.5 * l_q);
+    let e_clamped = match (lo, hi) {
+        (Some(lo), Some(hi)) if lo > hi => {
+            x_e = 0.5 * (lo + hi);
+            true
+        }
+        _ => {
+            let (v, moved) = clamp_opt(x_e, lo, hi);
+            x_e = v;
+            moved
+        }
+    };
+    let out = Command {
+        x1: x_e - 0.5 * l_q,
+        x2: x_e + 0.5 * l_q,
+        enable: c.enable,
+    };
+    let (x1, c1) = clamp_opt(out.x1, limits.carriage_min, limits.carriage_max);
+    let (x2, c2) = clamp_opt(out.x2, limits.carriage_min, limits.carriage_max);
+    (
+        Command {
+            x1,
+            x2,
+            enable: c.enable,
+        },
+        l_clamped || e_clamped || c1 || c2,
+    )
+}
+
+/// Limit each target's change from `prev` to `max_rate·dt` (`max_rate` [m/s], `dt` [s]).
+/// Returns the command and whether it changed.
+pub fn rate_limit(prev: &Command, c: &Command, max_rate: Option<f64>, dt: f64) -> (Command, bool) {
+    let Some(rate) = max_rate else {
+        return (*c, false);
+    };
+    let step = (rate * dt).max(0.0);
+    let (x1, a) = clamp_opt(c.x1, Some(prev.x1 - step), Some(prev.x1 + step));
+    let (x2, b) = clamp_opt(c.x2, Some(prev.x2 - step), Some(prev.x2 + step));
+    (
+        Command {
+            x1,
+            x2,
+            enable: c.enable,
+        },
+        a || b,
+    )
+}
+
+/// The safe command: hold the measured carriage positions (or, if they are not usable, `fallback`'s
+/// targets), motors disabled.
+pub fn safe_command(m: Option<&Measured>, fallback: &Command) -> Command {
+    match m {
+        Some(m) if m.x1.is_finite() && m.x2.is_finite() => Command::hold(m),
+        _ => Command {
+            enable: false,
+            ..*fallback
+        },
+    }
+}
+
+/// The supervisor's state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SafetyState {
+    /// Motors off; no fault latched.
+    Disabled,
+    /// Motion allowed.
+    Enabled,
+    /// A fault is latched: motors off until [`Safety::clear_and_enable`].
+    Faulted(Fault),
+}
+
+/// What [`Safety::step`] decided.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyOutcome {
+    /// The command to send.
+    pub command: Command,
+    /// The fault that tripped at this step, if any.
+    pub tripped: Option<Fault>,
+    /// The targets were clamped to the position limits.
+    pub position_clamped: bool,
+    /// The targets were rate limited.
+    pub rate_limited: bool,
+}
+
+/// Trip, clamp and enable counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SafetyCounters {
+    /// Faults tripped.
+    pub trips: u64,
+    /// Steps whose targets were position clamped.
+    pub position_clamps: u64,
+    /// Steps whose targets were rate limited.
+    pub rate_limits: u64,
+}
+
+/// The latching safety supervisor.
+#[derive(Clone, Debug)]
+pub struct Safety {
+    limits: Limits,
+    state: SafetyState,
+    prev: Option<Command>,
+    counters: SafetyCounters,
+}
+
+impl Safety {
+    /// A supervisor with `limits`, starting disabled.
+    pub fn new(limits: Limits) -> Self {
+        Self {
+            limits,
+            state: SafetyState::Disabled,
+            prev: None,
+            counters: SafetyCounters::default(),
+        }
+    }
+    /// The limits.
+    pub fn limits(&self) -> &Limits {
+        &self.limits
+    }
+    /// The current state.
+    pub fn state(&self) -> SafetyState {
+        self.state
+    }
+    /// The latched fault, if any.
+    pub fn latched(&self) -> Option<Fault> {
+        match self.state {
+            SafetyState::Faulted(f) => Some(f),
+            _ => None,
+        }
+    }
+    /// Counters so far.
+    pub fn counters(&self) -> SafetyCounters {
+        self.counters
+    }
+    /// Allow motion. Refused while a fault is latched: use [`Safety::clear_and_enable`].
+    pub fn enable(&mut self) -> Result<(), Fault> {
+        match self.state {
+            SafetyState::Faulted(f) => Err(f),
+            _ => {
+                if self.state != SafetyState::Enabled {
+                    self.prev = None;
+                }
+                self.state = SafetyState::Enabled;
+                Ok(())
+            }
+        }
+    }
+    /// The operator's explicit re-enable: clear a latched fault and allow motion again.
+    /// Returns the fault that was cleared.
+    pub fn clear_and_enable(&mut self) -> Option<Fault> {
+        let cleared = self.latched();
+        self.state = SafetyState::Enabled;
+        self.prev = None;
+        cleared
+    }
+    /// Stop motion (no fault).
+    pub fn disable(&mut self) {
+        if self.state == SafetyState::Enabled {
+            self.state = SafetyState::Disabled;
+        }
+    }
+    /// Latch `fault` (from outside: link errors, watchdog). The first latched fault is kept.
+    pub fn trip(&mut self, fault: Fault) {
+        if !matches!(self.state, SafetyState::Faulted(_)) {
+            self.state = SafetyState::Faulted(fault);
+            self.counters.trips += 1;
+        }
+        self.prev = None;
+    }
+    /// The state-stream watchdog: trips (and returns the fault) if the newest state is older than
+    /// the limit. `age` [s] is measured on the loop's clock.
+    pub fn watch_state_age(&mut self, age: f64) -> Option<Fault> {
+        match check_state_age(age, self.limits.state_timeout) {
+            Ok(()) => None,
+            Err(f) => {
+                let new = !matches!(self.state, SafetyState::Faulted(_));
+                self.trip(f);
+                new.then_some(f)
+            }
+        }
+    }
+
+    /// All state checks, in order; the first failure.
+    pub fn check_state(&self, m: &Measured, tel: &Telemetry, enable: bool) -> Result<(), Fault> {
+        let l = &self.limits;
+        check_finite_state(m)?;
+        check_device_status(&m.status)?;
+        check_homed(&m.status, enable, l.require_homing)?;
+        check_positions(m, l)?;
+        check_spring_elongation(m.d_q(), m.l_q(), l.hinge_half_distance, l.max_coil_length)?;
+        check_force(tel.force, l.max_force)?;
+        check_speed(tel.velocity, l.max_handle_speed)
+    }
+
+    /// One tick of the safety stage: check the state `m` and the controller's `tel`emetry, then
+    /// check and clamp the `proposed` command. `dt` [s] is the tick. Not enabled, or tripped: the
+    /// safe command.
+    pub fn step(
+        &mut self,
+        m: &Measured,
+        tel: &Telemetry,
+        proposed: &Command,
+        dt: f64,
+    ) -> SafetyOutcome {
+        let mut out = SafetyOutcome {
+            command: safe_command(Some(m), proposed),
+            tripped: None,
+            position_clamped: false,
+            rate_limited: false,
+        };
+        let enabled = self.state == SafetyState::Enabled;
+        let checked = self
+            .check_state(m, tel, enabled)
+            .and_then(|()| check_finite_command(proposed));
+        if let Err(f) = checked {
+            // Out-of-range states while disabled are still reported, but a disabled device that is
+            // merely not homed is not a fault.
+            if enabled || !matches!(f, Fault::NotHomed) {
+                let new = !matches!(self.state, SafetyState::Faulted(_));
+                self.trip(f);
+                if new {
+                    out.tripped = Some(f);
+                }
+            }
+            return out;
+        }
+        if !enabled {
+            self.prev = None;
+            return out;
+        }
+        let (c, pos) = clamp_targets(proposed, &self.limits);
+        let prev = self.prev.unwrap_or(Command::hold(m));
+        let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
+        let (c, rate) = rate_limit(&prev, &c, self.limits.max_target_rate, dt);
+        // The rate limit may undo a position clamp only toward the inside; clamp again to be sure.
+        let (c, pos2) = clamp_targets(&c, &self.limits);
+        let c = Command { enable: true, ..c };
+        self.counters.position_clamps += u64::from(pos || pos2);
+        self.counters.rate_limits += u64::from(rate);
+        self.prev = Some(c);
+        out.command = c;
+        out.position_clamped = pos || pos2;
+        out.rate_limited = rate;
+        out
+    }
+
+    /// Whether `c` respects the command limits (positions and pretension); for tests and audits.
+    pub fn command_within_limits(&self, c: &Command) -> bool {
+        let l = &self.limits;
+        let tol = 1e-12;
+        let pos_ok = |x: f64| {
+            x.is_finite()
+                && l.carriage_min.is_none_or(|lo| x >= lo - tol)
+                && l.carriage_max.is_none_or(|hi| x <= hi + tol)
+        };
+        let lq = c.x2 - c.x1;
+        pos_ok(c.x1) && pos_ok(c.x2) && lq >= -tol && l.max_pretension.is_none_or(|m| lq <= m + tol)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn homed(x1: f64, x2: f64, x_m: f64) -> Measured {
+        Measured {
+            x1,
+            x2,
+            x_m,
+            status: DeviceStatus {
+                homed: true,
+                enabled: true,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn enable_refused_while_latched_until_explicit_clear() {
+        let mut s = Safety::new(Limits::linarm_prototype());
+        assert!(s.enable().is_ok());
+        s.trip(Fault::Link);
+        assert_eq!(s.enable(), Err(Fault::Link));
+        assert_eq!(s.clear_and_enable(), Some(Fault::Link));
+        assert_eq!(s.state(), SafetyState::Enabled);
+    }
+
+    #[test]
+    fn step_with_nan_state_trips_and_disables() {
+        let mut s = Safety::new(Limits::linarm_prototype());
+        s.enable().unwrap();
+        let m = Measured {
+            x_m: f64::NAN,
+            ..homed(0.2, 0.3, 0.25)
+        };
+        let c = Command {
+            x1: 0.2,
+            x2: 0.3,
+            enable: true,
+        };
+        let out = s.step(&m, &Telemetry::default(), &c, 1e-3);
+        assert_eq!(
+            out.tripped,
+            Some(Fault::NonFinite {
+                quantity: Quantity::Handle
+            })
+        );
+        assert!(!out.command.enable);
+        assert!(matches!(s.state(), SafetyState::Faulted(_)));
+        // Latched: a good state afterwards still gives the safe command.
+        let out = s.step(&homed(0.2, 0.3, 0.25), &Telemetry::default(), &c, 1e-3);
+        assert!(!out.command.enable);
+        assert_eq!(out.tripped, None);
+    }
+}
