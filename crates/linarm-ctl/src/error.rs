@@ -38,6 +38,14 @@ pub enum LinarmError {
         /// What happened.
         reason: String,
     },
+    /// No new state for too long: the link is stale (device silent, stalled or rebooted).
+    #[error("link stale: no new state for {silent_s} s (limit {limit_s} s)")]
+    Stale {
+        /// Silence so far. Unit: [s].
+        silent_s: f64,
+        /// The liveness limit (state periods × period). Unit: [s].
+        limit_s: f64,
+    },
     /// The device did not answer the hello in time.
     #[error("handshake timed out after {waited_s} s")]
     HandshakeTimeout {
