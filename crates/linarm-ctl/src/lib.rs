@@ -13,6 +13,7 @@
 
 mod controller;
 mod error;
+mod link;
 mod protocol;
 pub mod safety;
 
@@ -21,6 +22,7 @@ pub use controller::{
     SpringModel, Telemetry, VelocityFilter, SWITCH_COUNT,
 };
 pub use error::{LinarmError, Result};
+pub use link::{Link, LinkConfig, LinkEvent, LinkPhase, LinkStats, FORBIDDEN_BAUD};
 pub use protocol::units::{
     handle_counts_to_m, m_to_motor_counts, motor_counts_to_m, HANDLE_INDEX_M, HANDLE_M_PER_COUNT,
     HANDLE_STROKE_M, MOTOR_M_PER_COUNT, RAIL_LENGTH_M, V2_HOME_COUNTS,
