@@ -2,11 +2,20 @@
 #![forbid(unsafe_code)]
 
 mod calibration;
+mod elastica;
 mod error;
+mod prbm;
 mod quad_spring;
+mod roots;
 mod triangular;
 
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
+pub use elastica::{
+    elastica_shooting, elastica_tip_for_angle, elastica_tip_for_load, ElasticaSolution, ElasticaTip,
+};
 pub use error::{SolveStatus, VsmError};
+pub use prbm::{
+    gamma, gamma_slope, howell_load_ratio, k_theta, k_theta_slope, n_in_fit_range, theta_max,
+};
 pub use quad_spring::{EncoderResolution, EstimateError, HandleEquilibrium, QuadEval, QuadSpring};
 pub use triangular::TriangularSpring;
