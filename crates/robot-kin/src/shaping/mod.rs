@@ -1,0 +1,43 @@
+//! Stiffness shaping: choosing the four actuator compliances c ∈ [c_min, c_max] that give the
+//! Cartesian compliance C_g(c) = J diag(c) Jᵀ = Σ cᵢ jᵢjᵢᵀ (eq. 23, Nelson et al. 2020) a wanted shape.
+//!
+//! C_g is linear in c, which makes most objectives convex (semidefinite or second-order cone
+//! programs) once the scale of c is homogenised. Every result says whether it is **certified**
+//! global (a convex problem solved to a relative duality gap ≤ [`CERTIFIED_GAP`], the gap computed
+//! from a dual feasible point we build ourselves) or **local**, and carries a [`Status`]. Bad input is
+//! a [`ShapingError`]; an infeasible or non-converged solve is a status.
+//!
+//! * [`shape_isotropy`] — maximise λmin/λmax (Figs. 15 and 18). The SDP
+//!   `min κ s.t. I ≼ Σ xᵢ jᵢjᵢᵀ ≼ κI, c_min t ≤ xᵢ ≤ c_max t`, solved by a fixed-size barrier method
+//!   with a closed-form dual certificate (≈ µs, see `benches/optimiser.rs`) or by Clarabel.
+//! * [`shape_alignment`] — the paper's Fig. 14 objective (angle between the path tangent and the
+//!   nearer of the two most compliant axes), local multistart as the paper's fmincon; and the convex
+//!   problem that makes the tangent the most compliant principal axis, solved globally.
+//! * [`shape_mode`] — assistive/resistive, corrective and passive (§5) as convex problems on the
+//!   ratio of tangent to normal compliance with the tangent kept a principal axis.
+//! * [`shape_waypoint`] and [`shape_path`] — the redundancy the paper leaves open (§8–9): the elbow
+//!   angle ψ optimised together with c, per waypoint (grid then refinement) and over a whole path
+//!   (dynamic programming over a ψ grid with a smoothness cost, then local refinement), never worse
+//!   than the fixed elbow.
+//!
+//! ```
+//! use robot_kin::nalgebra::Matrix3x4;
+//! use robot_kin::shaping::{shape_isotropy, Bounds};
+//!
+//! let j = Matrix3x4::new(1.0, 0.2, 0.0, -0.3, 0.1, 1.0, 0.4, 0.2, 0.0, -0.2, 1.0, 0.5);
+//! let r = shape_isotropy(&j, &Bounds::paper())?;
+//! assert!(r.certified() && r.kappa >= 1.0);
+//! # Ok::<(), robot_kin::shaping::ShapingError>(())
+//! ```
+
+mod bounds;
+mod error;
+mod fast_isotropy;
+mod isotropy;
+mod result;
+mod sdp;
+
+pub use bounds::{Bounds, RANK_TOL};
+pub use error::ShapingError;
+pub use isotropy::{shape_isotropy, shape_isotropy_with, IsotropySolver};
+pub use result::{Certificate, EigenStructure, IsotropyResult, Method, Status, CERTIFIED_GAP};

@@ -1,0 +1,176 @@
+//! What every shaping solve returns: the compliances, the objective, the eigen-structure of C_g,
+//! whether the answer is certified global, and the solver status.
+
+use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+
+/// How a solve ended. "Did not converge" and "infeasible" are outcomes, not errors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Status {
+    /// Converged to the tolerance asked for.
+    Optimal,
+    /// Converged, but only to a reduced accuracy.
+    ReducedAccuracy,
+    /// The constraints have no solution (e.g. the tangent cannot be made a principal axis within
+    /// the bounds).
+    Infeasible,
+    /// The objective is unbounded (does not happen for the bounded problems here).
+    Unbounded,
+    /// The iteration limit was reached first.
+    NotConverged,
+    /// The solver stopped on a numerical difficulty.
+    NumericalError,
+    /// The exact problem was infeasible and a relaxation was solved instead (the modes drop the
+    /// "tangent is a principal axis" constraint).
+    Relaxed,
+}
+
+impl Status {
+    /// True for [`Status::Optimal`] and [`Status::ReducedAccuracy`] and [`Status::Relaxed`]: the
+    /// result holds a usable `c`.
+    pub fn has_solution(self) -> bool {
+        matches!(self, Status::Optimal | Status::ReducedAccuracy | Status::Relaxed)
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            Status::Optimal => "optimal",
+            Status::ReducedAccuracy => "reduced-accuracy",
+            Status::Infeasible => "infeasible",
+            Status::Unbounded => "unbounded",
+            Status::NotConverged => "not-converged",
+            Status::NumericalError => "numerical-error",
+            Status::Relaxed => "relaxed",
+        };
+        f.write_str(s)
+    }
+}
+
+/// Which algorithm produced a result.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Method {
+    /// The fixed-size barrier interior-point solver with its closed-form dual certificate.
+    FastBarrier,
+    /// Clarabel's interior-point method on the SDP/SOCP (PSD cones).
+    Clarabel,
+    /// Local Nelder–Mead (argmin) from several starts: the paper's fmincon counterpart. Never certified.
+    LocalMultistart,
+    /// A closed-form optimum (e.g. the passive mode: every compliance at c_max).
+    ClosedForm,
+}
+
+/// The compliance ellipsoid of C_g = J diag(c) Jᵀ: eigenvalues ascending and their unit axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EigenStructure {
+    /// C_g itself. Unit: [m/N] for c in [rad/(N·m)].
+    pub c_g: Matrix3<f64>,
+    /// λ1 ≤ λ2 ≤ λ3 of C_g.
+    pub eigenvalues: Vector3<f64>,
+    /// Column k is the unit principal axis of eigenvalue k (0 = stiffest, 2 = most compliant).
+    pub axes: Matrix3<f64>,
+}
+
+impl EigenStructure {
+    /// Aspect ratio κ = λmax/λmin (∞ when singular): Figs. 15 and 18, Nelson et al. 2020.
+    pub fn aspect_ratio(&self) -> f64 {
+        let (lo, hi) = (self.eigenvalues.x, self.eigenvalues.z);
+        if lo <= 0.0 || lo <= hi * f64::EPSILON {
+            f64::INFINITY
+        } else {
+            hi / lo
+        }
+    }
+
+    /// The paper's alignment objective (Fig. 14): the angle in [0, π/2] between the unit `tangent`
+    /// and the nearer of the two most compliant axes. Unit: [rad].
+    pub fn misalignment(&self, tangent: &Vector3<f64>) -> f64 {
+        let a1 = self.axes.column(1).dot(tangent).abs().min(1.0);
+        let a2 = self.axes.column(2).dot(tangent).abs().min(1.0);
+        a1.max(a2).acos()
+    }
+}
+
+/// A certificate of global optimality: the objective of the returned c, a proven bound, the gap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Certificate {
+    /// True when the problem is convex, solved to a relative duality gap ≤ [`CERTIFIED_GAP`].
+    pub certified: bool,
+    /// A proven bound on the optimum from a dual feasible point (lower bound for a minimisation);
+    /// NaN for a local solve.
+    pub bound: f64,
+    /// Relative duality gap |objective − bound| / max(|bound|, 1e-12); NaN for a local solve.
+    pub gap: f64,
+}
+
+impl Certificate {
+    /// A local (uncertified) result.
+    pub fn local() -> Self {
+        Self { certified: false, bound: f64::NAN, gap: f64::NAN }
+    }
+
+    /// Builds the certificate of `objective` against a proven `bound`.
+    pub fn from_bound(objective: f64, bound: f64) -> Self {
+        let gap = (objective - bound).abs() / bound.abs().max(1e-12);
+        let certified = gap.is_finite() && gap <= CERTIFIED_GAP;
+        Self { certified, bound, gap }
+    }
+}
+
+/// The relative duality gap below which a convex solve is called certified global.
+pub const CERTIFIED_GAP: f64 = 1e-7;
+
+/// Result of [`shape_isotropy`](super::shape_isotropy): maximise λmin/λmax of C_g (Figs. 15, 18).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IsotropyResult {
+    /// Actuator compliances, each in [c_min, c_max]. Unit: [rad/(N·m)].
+    pub c: Vector4<f64>,
+    /// κ = λmax/λmin of C_g(c) (the paper plots this "aspect ratio"; 1 is a sphere).
+    pub kappa: f64,
+    /// The compliance ellipsoid at `c`.
+    pub eigen: EigenStructure,
+    /// Global-optimality certificate (the bound is a lower bound on the optimal κ).
+    pub certificate: Certificate,
+    /// Solver status.
+    pub status: Status,
+    /// Which solver produced it.
+    pub method: Method,
+    /// Iterations taken (Newton steps or interior-point iterations).
+    pub iterations: u32,
+}
+
+impl IsotropyResult {
+    /// True when certified global (convex solve, gap ≤ 1e-7).
+    pub fn certified(&self) -> bool {
+        self.certificate.certified
+    }
+
+    /// The relative duality gap.
+    pub fn gap(&self) -> f64 {
+        self.certificate.gap
+    }
+}
+
+impl EigenStructure {
+    /// Eigen-decomposition of C_g = J diag(c) Jᵀ (eq. 23, Nelson et al. 2020), eigenvalues ascending.
+    pub fn of(j: &Matrix3x4<f64>, c: &Vector4<f64>) -> Self {
+        Self::new(&super::fast_isotropy::weighted_gram(j, c))
+    }
+
+    /// Eigen-decomposition of the symmetric part of `c_g`, eigenvalues ascending.
+    pub fn new(c_g: &Matrix3<f64>) -> Self {
+        let sym = (c_g + c_g.transpose()) * 0.5;
+        let eig = nalgebra::SymmetricEigen::new(sym);
+        let mut idx = [0usize, 1, 2];
+        idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+        let eigenvalues = Vector3::new(eig.eigenvalues[idx[0]], eig.eigenvalues[idx[1]], eig.eigenvalues[idx[2]]);
+        let axes = Matrix3::from_columns(&[
+            eig.eigenvectors.column(idx[0]).into_owned(),
+            eig.eigenvectors.column(idx[1]).into_owned(),
+            eig.eigenvectors.column(idx[2]).into_owned(),
+        ]);
+        Self { c_g: sym, eigenvalues, axes }
+    }
+}
