@@ -72,6 +72,40 @@ pub trait SpringModel {
     fn max_coil_length(&self) -> f64;
 }
 
+impl SpringModel for vsm_core::QuadSpring {
+    fn force(&self, d_q: f64, l_q: f64) -> f64 {
+        let (d, l) = saturate(self, d_q, l_q);
+        vsm_core::QuadSpring::force(self, d, l).unwrap_or(0.0)
+    }
+    fn stiffness(&self, d_q: f64, l_q: f64) -> f64 {
+        let (d, l) = saturate(self, d_q, l_q);
+        vsm_core::QuadSpring::stiffness(self, d, l).unwrap_or(0.0)
+    }
+    fn estimate_force(&self, d_q: f64, l_q: f64) -> f64 {
+        let (d, l) = saturate(self, d_q, l_q);
+        vsm_core::QuadSpring::estimate_force(self, d, l).unwrap_or(0.0)
+    }
+    fn pretension_for(&self, k_q: f64) -> Option<f64> {
+        self.setpoints(0.0, k_q).ok().map(|(x1, x2)| x2 - x1)
+    }
+    fn hinge_half_distance(&self) -> f64 {
+        self.b()
+    }
+    fn max_coil_length(&self) -> f64 {
+        self.l_s_max()
+    }
+}
+
+/// Clamp (d_q, l_q) into the spring's stroke (the coil springs' mechanical end strokes hold the handle
+/// there), so a state beyond l_s,max, which the safety stage trips on, still has a finite model value.
+fn saturate(s: &vsm_core::QuadSpring, d_q: f64, l_q: f64) -> (f64, f64) {
+    let l_t_max = s.l_t_max();
+    let l = if l_q.is_finite() { l_q.clamp(0.0, 2.0 * l_t_max) } else { 0.0 };
+    let reach = (l_t_max - 0.5 * l).max(0.0);
+    let d = if d_q.is_finite() { d_q.clamp(-reach, reach) } else { 0.0 };
+    (d, l)
+}
+
 /// Length of the most extended coil spring, for handle deflection `d_q` and pretension `l_q` [m].
 ///
 /// The triangular springs' virtual lengths are l_t = l_q/2 ± d_q, each coil l_s = √(l_t² + b²)
@@ -386,7 +420,7 @@ pub struct Telemetry {
 
 /// The per-tick controller. See the module docs for the control law.
 #[derive(Clone, Debug)]
-pub struct Controller<S: SpringModel> {
+pub struct Controller<S: SpringModel = vsm_core::QuadSpring> {
     spring: S,
     cfg: ControllerConfig,
     l_q_min: f64,
@@ -412,6 +446,13 @@ fn check_param(name: &'static str, value: f64, ok: bool) -> Result<()> {
         Ok(())
     } else {
         Err(LinarmError::ControllerParameter { name, value })
+    }
+}
+
+impl Controller<vsm_core::QuadSpring> {
+    /// The LINarm prototype's spring (`QuadSpring::linarm_prototype`) with the default tuning.
+    pub fn linarm_prototype() -> Result<Self> {
+        Self::new(vsm_core::QuadSpring::linarm_prototype(), ControllerConfig::default())
     }
 }
 
@@ -709,6 +750,7 @@ impl<S: SpringModel> Controller<S> {
 }
 
 #[cfg(test)]
+#[allow(clippy::indexing_slicing)]
 mod tests {
     use super::*;
 
@@ -834,6 +876,22 @@ mod tests {
         let first = c.update(&m, 1e-3);
         let bad = Measured { x_m: f64::NAN, ..m };
         assert_eq!(c.update(&bad, 1e-3), first);
+    }
+
+    #[test]
+    fn quad_spring_matches_the_written_out_model() {
+        let q = vsm_core::QuadSpring::linarm_prototype();
+        for (d, l) in [(0.0, 0.1), (0.01, 0.2), (-0.03, 0.05), (0.02, 0.24)] {
+            assert!((SpringModel::force(&q, d, l) - TestSpring.force(d, l)).abs() < 1e-9);
+            assert!((SpringModel::stiffness(&q, d, l) - TestSpring.stiffness(d, l)).abs() < 1e-9);
+        }
+        for k in [200.0, 500.0, 900.0] {
+            let a = SpringModel::pretension_for(&q, k).unwrap();
+            let b = TestSpring.pretension_for(k).unwrap();
+            assert!((a - b).abs() < 1e-9, "{a} {b}");
+        }
+        let c = Controller::linarm_prototype().unwrap();
+        assert!(c.k_q_max() > 900.0);
     }
 
     #[test]
