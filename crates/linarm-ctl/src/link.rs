@@ -101,7 +101,7 @@ pub struct LinkStats {
     pub frames_tx: u64,
     /// State frames received.
     pub states_rx: u64,
-    /// States missing according to sequence numbers.
+    /// Device frames missing according to sequence numbers.
     pub states_lost: u64,
     /// Frames dropped by the decoder (COBS, CRC, overflow) or with an undecodable body.
     pub bad_frames: u64,
@@ -145,6 +145,7 @@ pub struct Link {
     boot_id: Option<u16>,
     handshaken: bool,
     stale: bool,
+    last_rx_seq: Option<u16>,
     events: VecDeque<LinkEvent>,
     stats: LinkStats,
     next_attempt: Duration,
@@ -193,6 +194,7 @@ impl Link {
             boot_id: None,
             handshaken: false,
             stale: false,
+            last_rx_seq: None,
             events: VecDeque::with_capacity(EVENT_CAPACITY),
             stats: LinkStats::default(),
             next_attempt: Duration::ZERO,
@@ -227,6 +229,7 @@ impl Link {
         self.port = Some(port);
         self.resolved = Some(resolved);
         self.decoder.reset();
+        self.last_rx_seq = None;
         self.handshaken = false;
         self.stale = false;
         self.hello_sent_at = None;
@@ -445,24 +448,26 @@ impl Link {
 
     /// Returns true for a new state.
     fn on_packet(&mut self, p: crate::protocol::Packet, now: Duration) -> bool {
+        // All device frames share one sequence counter: gaps are counted over every frame.
+        if let (Some(prev), true) = (self.last_rx_seq, self.handshaken) {
+            let delta = p.seq.wrapping_sub(prev);
+            if delta == 0 || delta > 0x8000 {
+                if !matches!(p.msg, Message::HelloAck(_)) {
+                    return false; // duplicate or older frame
+                }
+            } else if delta > 1 {
+                self.stats.states_lost += u64::from(delta - 1);
+                self.push_event(LinkEvent::SeqGap {
+                    expected: prev.wrapping_add(1),
+                    got: p.seq,
+                });
+            }
+        }
+        self.last_rx_seq = Some(p.seq);
         match p.msg {
             Message::State(s) => {
                 if !self.handshaken {
                     return false;
-                }
-                if let Some(prev) = self.newest_state {
-                    let expected = prev.seq.wrapping_add(1);
-                    let delta = s.seq.wrapping_sub(prev.seq);
-                    if delta == 0 || delta > 0x8000 {
-                        return false; // duplicate or older
-                    }
-                    if s.seq != expected {
-                        self.stats.states_lost += u64::from(delta - 1);
-                        self.push_event(LinkEvent::SeqGap {
-                            expected,
-                            got: s.seq,
-                        });
-                    }
                 }
                 if self.unread_state {
                     self.stats.states_skipped += 1;

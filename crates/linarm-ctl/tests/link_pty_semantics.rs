@@ -2,6 +2,13 @@
 //! one side has returned, a non-blocking read on the other side sees the bytes (n_tty flushes the pending
 //! buffer work before reporting "no data"). This test checks it, many times, in both directions.
 
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
 use std::time::Duration;
@@ -10,7 +17,10 @@ use std::time::Duration;
 fn written_bytes_are_immediately_readable_both_ways() {
     let (mut master, slave) = TTYPort::pair().unwrap();
     let path = slave.name().unwrap();
-    let mut host = serialport::new(&path, 1_000_000).timeout(Duration::ZERO).open_native().unwrap();
+    let mut host = serialport::new(&path, 1_000_000)
+        .timeout(Duration::ZERO)
+        .open_native()
+        .unwrap();
     master.set_timeout(Duration::ZERO).unwrap();
     let mut buf = [0u8; 64];
     let mut misses = 0;

@@ -226,6 +226,7 @@ impl FrameDecoder {
 }
 
 #[cfg(test)]
+#[allow(clippy::indexing_slicing)]
 mod tests {
     use super::*;
 

@@ -43,12 +43,3 @@ pub fn m_to_motor_counts(x_m: f64) -> Result<i32> {
     #[allow(clippy::cast_possible_truncation)]
     Ok((x_m / MOTOR_M_PER_COUNT).round() as i32)
 }
-
-/// Rail position [m] → handle counts (truncated toward the count the encoder would show, i.e. floor of
-/// the distance from the index in counts). Used by the simulator.
-pub fn m_to_handle_counts(x_m: f64) -> i16 {
-    let c = ((x_m - HANDLE_INDEX_M) / HANDLE_M_PER_COUNT).floor();
-    #[allow(clippy::cast_possible_truncation)]
-    let c = c.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16;
-    c
-}

@@ -1,0 +1,96 @@
+//! The simulator's end of the "USB cable": a pty pair and a stable symlink to the slave.
+
+use crate::error::{LinarmError, Result};
+use serialport::{SerialPort, TTYPort};
+use std::io::{ErrorKind, Read, Write};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// An open pty: the master (the simulator reads/writes it) and the simulator's own slave handle (kept
+/// so the master never sees EIO when the host closes; the simulator therefore cannot see the host leave
+/// and relies on its watchdog, like firmware).
+pub(crate) struct Pty {
+    master: TTYPort,
+    _slave: TTYPort,
+    slave_path: PathBuf,
+}
+
+fn pty_err(what: &str, e: impl std::fmt::Display) -> LinarmError {
+    LinarmError::Pty {
+        reason: format!("{what}: {e}"),
+    }
+}
+
+impl Pty {
+    pub fn open() -> Result<Self> {
+        let (mut master, slave) = TTYPort::pair().map_err(|e| pty_err("openpty", e))?;
+        master
+            .set_timeout(Duration::ZERO)
+            .map_err(|e| pty_err("timeout", e))?;
+        let slave_path = slave
+            .name()
+            .map(PathBuf::from)
+            .ok_or_else(|| pty_err("ptsname", "no name"))?;
+        Ok(Self {
+            master,
+            _slave: slave,
+            slave_path,
+        })
+    }
+
+    pub fn slave_path(&self) -> &Path {
+        &self.slave_path
+    }
+
+    /// Reads what the host wrote (non-blocking).
+    pub fn read_into(&mut self, out: &mut Vec<u8>) -> Result<()> {
+        let mut buf = [0u8; 256];
+        loop {
+            match self.master.read(&mut buf) {
+                Ok(0) => return Ok(()),
+                Ok(n) => {
+                    out.extend_from_slice(buf.get(..n).unwrap_or(&[]));
+                    if n < buf.len() {
+                        return Ok(());
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                    ) =>
+                {
+                    return Ok(())
+                }
+                Err(e) => return Err(pty_err("read", e)),
+            }
+        }
+    }
+
+    /// Writes as much of `bytes` as the pty takes now; returns how many.
+    pub fn write_some(&mut self, bytes: &[u8]) -> Result<usize> {
+        if bytes.is_empty() {
+            return Ok(0);
+        }
+        match self.master.write(bytes) {
+            Ok(n) => Ok(n),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    ErrorKind::TimedOut | ErrorKind::WouldBlock | ErrorKind::Interrupted
+                ) =>
+            {
+                Ok(0)
+            }
+            Err(e) => Err(pty_err("write", e)),
+        }
+    }
+}
+
+/// Points `link` at `target` atomically (symlink to a temporary name, then rename over).
+pub(crate) fn point_symlink(link: &Path, target: &Path) -> Result<()> {
+    let tmp = link.with_extension("tmp-relink");
+    let _ = std::fs::remove_file(&tmp);
+    std::os::unix::fs::symlink(target, &tmp).map_err(|e| pty_err("symlink", e))?;
+    std::fs::rename(&tmp, link).map_err(|e| pty_err("rename symlink", e))
+}
