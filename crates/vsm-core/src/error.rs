@@ -86,17 +86,20 @@ pub enum VsmError {
         /// What is missing from the data.
         reason: &'static str,
     },
-    /// The PRB circle of the beam tip does not meet the belt ellipse at this carriage position.
-    #[error("carriage position dl = {dl}: the beam-tip circle (radius {radius}) does not meet the belt ellipse (distance from centre to ellipse in [{min_distance}, {max_distance}])")]
+    /// The beam-tip circle (PRBM) or the elastica tip path does not meet the belt ellipse at this
+    /// carriage position.
+    #[error("carriage position dl = {dl}: the beam tip cannot reach the belt ellipse (semi-axes {a_e} x {b_e}); admissible dl is about [{dl_min}, {dl_max}]")]
     NoIntersection {
-        /// The carriage position. Unit: [m] (or the paper's length unit).
+        /// The carriage position. Unit: [m].
         dl: f64,
-        /// Radius of the tip circle. Unit: [m].
-        radius: f64,
-        /// Smallest distance from the circle centre to the ellipse. Unit: [m].
-        min_distance: f64,
-        /// Largest distance from the circle centre to the ellipse. Unit: [m].
-        max_distance: f64,
+        /// Semi-major axis of the belt ellipse. Unit: [m].
+        a_e: f64,
+        /// Semi-minor axis of the belt ellipse. Unit: [m].
+        b_e: f64,
+        /// A conservative lower limit of dl (tip circle of radius L_b). Unit: [m].
+        dl_min: f64,
+        /// A conservative upper limit of dl. Unit: [m].
+        dl_max: f64,
     },
     /// A target joint stiffness outside what the admissible carriage range can produce.
     #[error("joint stiffness {k} N·m/rad is outside the reachable range [{min}, {max}] N·m/rad")]

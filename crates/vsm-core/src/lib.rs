@@ -1,6 +1,7 @@
 //! vsm-core: variable-stiffness elements and their nonlinear equilibrium (work in progress, issue 3).
 #![forbid(unsafe_code)]
 
+mod belt_idler;
 mod calibration;
 mod elastica;
 mod error;
@@ -9,6 +10,9 @@ mod quad_spring;
 mod roots;
 mod triangular;
 
+pub use belt_idler::{
+    BeltIdlerVsm, DlSolution, ExactState, JointStiffness, JointStiffnessRange, PrbmError, VsmState,
+};
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
 pub use elastica::{
     elastica_shooting, elastica_tip_for_angle, elastica_tip_for_load, ElasticaSolution, ElasticaTip,
