@@ -22,11 +22,15 @@
 //! `max_ratio`·k_q_max are clamped and reported ([`Telemetry::stiffness_clamped`]).
 //!
 //! The virtual spring is rendered by moving the equilibrium: x_e = x_d + x_c, with
-//! b_v ẋ_c = f_m − k_c x_c (a spring–damper; the damper b_v = max(b_min, τ_a (k_q + k_c)) keeps the
-//! discrete loop through the carriages' servo lag well damped). In steady state x_c = f_m/k_c and
-//! d_q = f_m/k_q, so x_m − x_d = f_m (1/k_c + 1/k_q) = f_m/k_d: eq 7. With k_d = 0 (passive) k_c = 0 and
-//! the device follows the patient through the damper alone. x_c is integrated implicitly (unconditionally
-//! stable for any dt).
+//! b_v ẋ_c = k_c (x_c* − x_c) (a spring–damper; the damper b_v = max(b_min, τ_a (k_q + k_c)) keeps
+//! the discrete loop through the carriages' servo lag well damped). For a linear spring x_c* = f_m/k_c,
+//! and in steady state d_q = f_m/k_q, so x_m − x_d = f_m (1/k_c + 1/k_q) = f_m/k_d: eq 7. The
+//! quadrangular spring is nonlinear (Fig. 7–8: at low pretension it stiffens markedly with d_q), so
+//! eq 7 is applied in secant form: 1/k_c = 1/k_d − 1/k̄_q with k̄_q = f_m/d_q the spring's average
+//! stiffness (eq 4), i.e. x_c* = f_m/k_d − d_q; the rendered stiffness is then k_d whatever the
+//! deflection, and the nominal k_c (at d_q = 0) sets the dynamics. With k_d = 0 (passive) the device
+//! follows the patient through the damper alone: b_v ẋ_c = f_m. x_c is integrated implicitly
+//! (unconditionally stable for any dt).
 //!
 //! # Modes on a 1-DOF device (Nelson et al. 2020, §5; Malosio et al., §III)
 //! Nelson §5 defines the modes on a path: *assistive* and *resistive* stiffen along the path tangent,
@@ -674,9 +678,19 @@ impl<S: SpringModel> Controller<S> {
         let (k_d, k_q, k_c, stiffness_clamped) = self.split_stiffness(k_req);
         let l_q = self.pretension(k_q);
 
-        // Admittance b_v ẋ_c = f_m − k_c x_c, implicit Euler.
+        // Admittance, implicit Euler. With k_d > 0: b_v ẋ_c = k_c (x_c* − x_c), where
+        // x_c* = f_m/k_d − d_q is the virtual spring's deflection that makes the total
+        // x_m − x_d = f_m/k_d (eq 7 in secant form, 1/k_c = 1/k_d − 1/k̄_q with k̄_q = f_m/d_q the
+        // spring's average stiffness, eq 4; for a linear spring x_c* = f_m/k_c). With k_d = 0:
+        // b_v ẋ_c = f_m (a pure damper).
         let b_v = (self.cfg.admittance_tau * (k_q + k_c)).max(self.cfg.min_damping);
-        let mut x_c = (self.x_c + dt * force / b_v) / (1.0 + dt * k_c / b_v);
+        let mut x_c = if k_d > 0.0 {
+            let target = force / k_d - d_q;
+            let a = dt * k_c / b_v;
+            (self.x_c + a * target) / (1.0 + a)
+        } else {
+            self.x_c + dt * force / b_v
+        };
         let mut x_e = x_d + x_c;
 
         // Reach: both carriages inside their travel.

@@ -40,8 +40,16 @@ pub enum Segment {
         /// Duration. Unit: [s].
         duration: f64,
     },
-    /// Stay at `at` [m] for `duration` [s] (hold at the goal, or rest).
+    /// Stay at `at` [m] for `duration` [s] after a movement (hold at the goal). The resistive anchor
+    /// stays at the preceding movement's start (the patient holds against the spring).
     Hold {
+        /// Position. Unit: [m].
+        at: f64,
+        /// Duration. Unit: [s].
+        duration: f64,
+    },
+    /// Rest at `at` [m] for `duration` [s]: the anchor is `at` itself (no resistance).
+    Rest {
         /// Position. Unit: [m].
         at: f64,
         /// Duration. Unit: [s].
@@ -52,14 +60,24 @@ pub enum Segment {
 impl Segment {
     fn duration(&self) -> f64 {
         match *self {
-            Segment::Move { duration, .. } | Segment::Hold { duration, .. } => duration,
+            Segment::Move { duration, .. } | Segment::Hold { duration, .. } | Segment::Rest { duration, .. } => {
+                duration
+            }
         }
     }
-    /// (reference, anchor) at time `t` [s] into the segment.
-    fn eval(&self, t: f64) -> (f64, f64) {
+    /// (reference, anchor) at time `t` [s] into the segment; `prev_anchor` is the anchor of the
+    /// segment before.
+    fn eval(&self, t: f64, prev_anchor: f64) -> (f64, f64) {
         match *self {
             Segment::Move { from, to, duration } => (min_jerk(from, to, t / duration), from),
-            Segment::Hold { at, .. } => (at, at),
+            Segment::Hold { at, .. } => (at, prev_anchor),
+            Segment::Rest { at, .. } => (at, at),
+        }
+    }
+    fn ends(&self) -> (f64, f64) {
+        match *self {
+            Segment::Move { from, to, .. } => (from, to),
+            Segment::Hold { at, .. } | Segment::Rest { at, .. } => (at, at),
         }
     }
 }
@@ -151,20 +169,17 @@ impl PointToPoint {
         let Some(first) = segments.first() else {
             return Err(LinarmError::ExerciseParameter { name: "segments", value: 0.0 });
         };
-        let start = first.eval(0.0).0;
+        let start = first.ends().0;
         non_negative("start", start.abs())?;
         let mut segments = segments;
         for s in &segments {
             positive("segment duration", s.duration())?;
-            let (a, b) = match *s {
-                Segment::Move { from, to, .. } => (from, to),
-                Segment::Hold { at, .. } => (at, at),
-            };
+            let (a, b) = s.ends();
             non_negative("segment position", a.abs())?;
             non_negative("segment position", b.abs())?;
         }
         if params.rest > 0.0 {
-            segments.push(Segment::Hold { at: start, duration: params.rest });
+            segments.push(Segment::Rest { at: start, duration: params.rest });
         }
         let rep_duration = segments.iter().map(Segment::duration).sum();
         Ok(Self {
@@ -230,12 +245,14 @@ impl PointToPoint {
             return None;
         }
         let mut local = t - rep * self.rep_duration;
+        let mut anchor = self.start;
         for s in &self.segments {
             let d = s.duration();
+            let (x, a) = s.eval(local.min(d), anchor);
             if local < d {
-                let (x, a) = s.eval(local);
                 return Some((x, a, rep as u32 + 1));
             }
+            anchor = a;
             local -= d;
         }
         Some((self.start, self.start, rep as u32 + 1))

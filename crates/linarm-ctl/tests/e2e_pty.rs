@@ -1,0 +1,231 @@
+//! Lockstep end-to-end over a real pty: the session (controller + safety + log) drives the simulated
+//! device through the serial link. Simulated time only; no wall-clock assertion anywhere.
+
+use linarm_ctl::{
+    read_log, Controller, Exercise, ExerciseParams, Limits, LogOptions, Measured, Mode,
+    PatientModel, PointToPoint, Progress, ReachingProfile, Safety, Session, SessionConfig,
+    SessionEnd, SessionLog, Setpoint, SimClock, SimConfig, SimDevice,
+};
+use vsm_core::{EncoderResolution, QuadSpring};
+
+fn session(patient: PatientModel) -> (Session<SimDevice>, SimClock) {
+    let dev = SimDevice::new(
+        SimConfig {
+            patient,
+            ..SimConfig::default()
+        },
+        linarm_ctl::LinkConfig::new,
+    )
+    .unwrap();
+    let clock = SimClock::new();
+    clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap());
+    let ctl = Controller::linarm_prototype().unwrap();
+    let safety = Safety::new(Limits::linarm_prototype());
+    let s = Session::new(dev, ctl, safety, SessionConfig::default()).unwrap();
+    (s, clock)
+}
+
+fn homed_session(patient: PatientModel) -> (Session<SimDevice>, SimClock) {
+    let (mut s, mut clock) = session(patient);
+    let m = s.home(&mut clock, 60.0).unwrap();
+    assert!(m.status.homed);
+    (s, clock)
+}
+
+const START: f64 = 0.33;
+const GOAL: f64 = 0.48;
+const T_MOVE: f64 = 1.5;
+const T_HOLD: f64 = 0.3;
+const LEAD_IN: f64 = 1.0;
+
+#[test]
+fn ten_reaching_reps_in_each_mode() {
+    for mode in Mode::ALL {
+        let (mut s, mut clock) = homed_session(PatientModel::Free);
+        // The patient tries to follow the same reaching profile, through an arm impedance.
+        let t0 = s.device().now().as_secs_f64() + LEAD_IN;
+        let profile = ReachingProfile {
+            start_m: START,
+            end_m: GOAL,
+            duration_s: T_MOVE,
+            rest_s: T_HOLD,
+            t0_s: t0,
+        };
+        s.device_mut()
+            .sim_mut()
+            .set_patient(PatientModel::Reaching {
+                profile,
+                k: 300.0,
+                c: 10.0,
+            });
+        let params = ExerciseParams {
+            mode,
+            k_d: 200.0,
+            corridor: 0.02,
+            reps: 10,
+            rest: T_HOLD,
+            lead_in: LEAD_IN,
+        };
+        let mut ex = PointToPoint::reaching(START, GOAL, T_MOVE, T_HOLD, params).unwrap();
+        let limits = *s.safety().limits();
+        let mut outside = 0u64;
+        let mut max_track_err: f64 = 0.0;
+        let mut peak = f64::MIN;
+        let summary = s
+            .run(&mut ex, &mut clock, |r, _dev| {
+                let c = r.command;
+                let ok = c.x1 >= limits.carriage_min.unwrap() - 1e-12
+                    && c.x2 <= limits.carriage_max.unwrap() + 1e-12
+                    && c.x2 >= c.x1
+                    && c.x2 - c.x1 <= limits.max_pretension.unwrap() + 1e-12;
+                outside += u64::from(!ok);
+                if let Some(m) = r.measured {
+                    if r.t > LEAD_IN {
+                        max_track_err = max_track_err.max((m.x_m - r.x_ref).abs());
+                        peak = peak.max(m.x_m);
+                    }
+                }
+            })
+            .unwrap();
+        assert_eq!(summary.end, SessionEnd::Completed, "{mode:?}: {summary:?}");
+        assert_eq!(summary.reps, 10, "{mode:?}");
+        assert_eq!(outside, 0, "{mode:?}: commands outside the limits");
+        assert_eq!(summary.safety.trips, 0);
+        assert_eq!(summary.ticks_without_state, 0, "{mode:?}");
+        eprintln!(
+            "{mode:?}: ticks {} max |x_m - x_ref| {:.1} mm, peak x_m {:.3} m, max |f| {:.1} N",
+            summary.ticks,
+            max_track_err * 1e3,
+            peak,
+            summary.max_force
+        );
+        match mode {
+            // Device and patient agree: the handle follows the reference closely.
+            Mode::Assistive | Mode::Corrective => {
+                assert!(max_track_err < 0.02, "{mode:?} {max_track_err}")
+            }
+            // The patient moves against the spring: the goal is not fully reached, but movement happens.
+            Mode::Resistive => assert!(peak > START + 0.05 && peak < GOAL, "{peak}"),
+            // The device yields: the patient reaches the goal.
+            Mode::Passive => assert!(peak > GOAL - 0.02, "{peak}"),
+        }
+    }
+}
+
+/// An exercise that holds the equilibrium at `x` with stiffness `k_d` for `duration` seconds.
+struct HoldFor {
+    x: f64,
+    k_d: f64,
+    duration: f64,
+}
+
+impl Exercise for HoldFor {
+    fn setpoint(&mut self, t: f64, _m: &Measured) -> Option<Setpoint> {
+        (t < self.duration).then(|| Setpoint::hold(self.x, self.k_d))
+    }
+    fn progress(&self) -> Progress {
+        Progress::default()
+    }
+    fn duration(&self) -> f64 {
+        self.duration
+    }
+}
+
+#[test]
+fn rendered_stiffness_within_5_percent_and_force_within_fig15_bound() {
+    let spring = QuadSpring::linarm_prototype();
+    let res = EncoderResolution::linarm_prototype();
+    let x0 = 0.40;
+    for (k_d, offset) in [
+        (60.0, 0.06),
+        (150.0, 0.06),
+        (300.0, 0.05),
+        (500.0, 0.05),
+        (800.0, 0.04),
+    ] {
+        // The hand holds the handle firmly at x0 + offset.
+        let hand = x0 + offset;
+        let (mut s, mut clock) = homed_session(PatientModel::Held {
+            x_m: hand,
+            k: 20_000.0,
+            c: 200.0,
+        });
+        assert!(k_d < s.controller().k_d_max(), "feasible");
+        let mut ex = HoldFor {
+            x: x0,
+            k_d,
+            duration: 3.0,
+        };
+        let mut samples = Vec::new();
+        let summary = s
+            .run(&mut ex, &mut clock, |r, dev| {
+                if r.t > 2.0 {
+                    let truth = dev.sim().truth();
+                    samples.push((r.telemetry, truth, r.measured));
+                }
+            })
+            .unwrap();
+        assert_eq!(summary.end, SessionEnd::Completed);
+        let n = samples.len() as f64;
+        let mut k_sum = 0.0;
+        let mut worst_force_excess: f64 = f64::MIN;
+        for (tel, truth, m) in &samples {
+            // Rendered stiffness: the force the device applies to the hand over the hand's
+            // displacement from the virtual spring's anchor x_d.
+            k_sum += -truth.f_spring / (truth.x_m - tel.x_d);
+            let m = m.unwrap();
+            let bound = spring
+                .estimate_error(m.d_q(), m.l_q(), res)
+                .unwrap()
+                .force_bound;
+            // True external force in equilibrium = −f_spring (static hold).
+            let err = (tel.force - (-truth.f_spring)).abs();
+            worst_force_excess = worst_force_excess.max(err - bound);
+        }
+        let k_rendered = k_sum / n;
+        let rel = (k_rendered - k_d).abs() / k_d;
+        eprintln!("k_d {k_d}: rendered {k_rendered:.1} N/m ({:.2} %), force excess over bound {worst_force_excess:.3} N", rel * 100.0);
+        assert!(rel < 0.05, "k_d {k_d}: rendered {k_rendered}");
+        assert!(
+            worst_force_excess <= 1e-9,
+            "force estimate beyond the Fig. 15 bound by {worst_force_excess} N"
+        );
+    }
+}
+
+#[test]
+fn stiffness_beyond_reach_is_clamped_and_reported() {
+    let (mut s, mut clock) = homed_session(PatientModel::Free);
+    let mut ex = HoldFor {
+        x: 0.4,
+        k_d: 5_000.0,
+        duration: 0.5,
+    };
+    let summary = s.run(&mut ex, &mut clock, |_, _| {}).unwrap();
+    assert_eq!(summary.end, SessionEnd::Completed);
+    assert!(summary.stiffness_clamped_ticks > 0);
+}
+
+#[test]
+fn session_log_has_every_tick_and_reads_back() {
+    let path = std::env::temp_dir().join(format!("linarm-e2e-log-{}.csv", std::process::id()));
+    let (s, mut clock) = homed_session(PatientModel::Free);
+    let log =
+        SessionLog::create(&path, &[("exercise", "hold".into())], LogOptions::default()).unwrap();
+    let mut s = s.with_log(log);
+    let mut ex = HoldFor {
+        x: 0.4,
+        k_d: 200.0,
+        duration: 0.5,
+    };
+    let summary = s.run(&mut ex, &mut clock, |_, _| {}).unwrap();
+    let stats = s.finish_log().unwrap().unwrap();
+    assert_eq!(stats.dropped, 0);
+    let d = read_log(&path).unwrap();
+    assert!(d.complete);
+    assert_eq!(d.meta("exercise"), Some("hold"));
+    // The last state ends the exercise: no command, no record.
+    assert_eq!(d.records.len() as u64 + 1, summary.states);
+    assert!(d.records.iter().all(|r| r.k_d == 200.0));
+    let _ = std::fs::remove_file(&path);
+}
