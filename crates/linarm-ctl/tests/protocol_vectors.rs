@@ -1,0 +1,229 @@
+//! Test vectors: exact frame bytes, as listed in `docs/protocol.md` ("Test vectors"). A C firmware
+//! checks the same bytes.
+
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
+use linarm_ctl::{
+    decode_body, framing, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets,
+    Nack, NackReason, PacketDecoder, Status, Switches,
+};
+
+fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
+    vec![
+        (
+            "hello",
+            Message::Hello(Hello {
+                protocol_version: 1,
+                watchdog_ms: 0,
+                state_period_us: 0,
+            }),
+            1,
+            0,
+        ),
+        ("home", Message::Home, 2, 5),
+        ("enable", Message::Enable, 3, 0x0102),
+        ("disable", Message::Disable, 4, 0x0102),
+        (
+            "targets",
+            Message::Targets(MotorTargets {
+                v1: 17_500,
+                v2: 22_500,
+            }),
+            0x1234,
+            0x00FF,
+        ),
+        ("heartbeat", Message::Heartbeat, 0xFFFF, 0),
+        ("estop", Message::EStop, 7, 7),
+        (
+            "hello_ack",
+            Message::HelloAck(HelloAck {
+                protocol_version: 1,
+                firmware_version: 0x0100,
+                boot_id: 0xBEEF,
+                watchdog_ms: 50,
+                state_period_us: 1000,
+            }),
+            1,
+            1,
+        ),
+        (
+            "state",
+            Message::State(DeviceState {
+                seq: 42,
+                ack: 41,
+                device_time_us: 1_000_000,
+                motor1: 17_500,
+                motor2: 22_500,
+                handle: -3,
+                switches: Switches::HANDLE_INDEX,
+                status: Status(0x004D),
+                faults: Faults::EMPTY,
+            }),
+            42,
+            41,
+        ),
+        (
+            "fault",
+            Message::Fault(FaultReport {
+                faults: Faults::WATCHDOG,
+                latched: Faults::WATCHDOG,
+                detail: 51,
+                device_time_ms: 1234,
+            }),
+            43,
+            41,
+        ),
+        (
+            "nack",
+            Message::Nack(Nack {
+                rejected_type: 0x05,
+                reason: NackReason::NotEnabled,
+            }),
+            44,
+            41,
+        ),
+    ]
+}
+
+fn hex(b: &[u8]) -> String {
+    b.iter()
+        .map(|x| format!("{x:02X}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The frames as documented: (name, body = header ‖ payload, CRC-16/XMODEM of the body, wire bytes).
+const EXPECTED: &[(&str, &str, u16, &str)] = &[
+    (
+        "hello",
+        "01 01 00 00 00 01 00 00 00 00 00",
+        0xF2AC,
+        "03 01 01 01 01 02 01 01 01 01 01 03 AC F2 00",
+    ),
+    (
+        "home",
+        "02 02 00 05 00",
+        0x561E,
+        "03 02 02 02 05 03 1E 56 00",
+    ),
+    (
+        "enable",
+        "03 03 00 02 01",
+        0x034D,
+        "03 03 03 05 02 01 4D 03 00",
+    ),
+    (
+        "disable",
+        "04 04 00 02 01",
+        0x35B4,
+        "03 04 04 05 02 01 B4 35 00",
+    ),
+    (
+        "targets",
+        "05 34 12 FF 00 5C 44 00 00 E4 57 00 00",
+        0xDFDC,
+        "05 05 34 12 FF 03 5C 44 01 03 E4 57 01 03 DC DF 00",
+    ),
+    (
+        "heartbeat",
+        "06 FF FF 00 00",
+        0x4945,
+        "04 06 FF FF 01 03 45 49 00",
+    ),
+    (
+        "estop",
+        "07 07 00 07 00",
+        0xAF6E,
+        "03 07 07 02 07 03 6E AF 00",
+    ),
+    (
+        "hello_ack",
+        "81 01 00 01 00 01 00 00 01 EF BE 32 00 E8 03",
+        0x928A,
+        "03 81 01 02 01 02 01 01 05 01 EF BE 32 05 E8 03 8A 92 00",
+    ),
+    (
+        "state",
+        "82 2A 00 29 00 40 42 0F 00 5C 44 00 00 E4 57 00 00 FD FF 10 4D 00 00 00",
+        0xD607,
+        "03 82 2A 02 29 04 40 42 0F 03 5C 44 01 03 E4 57 01 05 FD FF 10 4D 01 01 03 07 D6 00",
+    ),
+    (
+        "fault",
+        "83 2B 00 29 00 01 00 01 00 33 00 00 00 D2 04",
+        0xC076,
+        "03 83 2B 02 29 02 01 02 01 02 33 01 01 05 D2 04 76 C0 00",
+    ),
+    (
+        "nack",
+        "84 2C 00 29 00 05 03",
+        0x5F7B,
+        "03 84 2C 02 29 05 05 03 7B 5F 00",
+    ),
+];
+
+fn unhex(s: &str) -> Vec<u8> {
+    s.split_whitespace()
+        .map(|h| u8::from_str_radix(h, 16).unwrap())
+        .collect()
+}
+
+#[test]
+fn frames_match_the_documented_bytes() {
+    let v = vectors();
+    assert_eq!(v.len(), EXPECTED.len());
+    for ((name, msg, seq, ack), (ename, body, crc, wire)) in v.into_iter().zip(EXPECTED) {
+        assert_eq!(name, *ename);
+        assert_eq!(hex(&msg.body_bytes(seq, ack)), *body, "{name}: body");
+        assert_eq!(framing::crc16(&unhex(body)), *crc, "{name}: crc");
+        assert_eq!(hex(msg.encode(seq, ack).as_bytes()), *wire, "{name}: wire");
+    }
+}
+
+#[test]
+fn documented_bytes_decode_to_the_messages() {
+    for ((name, msg, seq, ack), (_, _, _, wire)) in vectors().into_iter().zip(EXPECTED) {
+        let mut d = PacketDecoder::new();
+        let got: Vec<_> = unhex(wire).into_iter().filter_map(|b| d.push(b)).collect();
+        assert_eq!(got.len(), 1, "{name}");
+        assert_eq!(got[0].seq, seq);
+        assert_eq!(got[0].ack, ack);
+        assert_eq!(got[0].msg, msg, "{name}");
+    }
+}
+
+#[test]
+fn wrong_lengths_and_unknown_types_are_errors_not_panics() {
+    assert!(decode_body(&[]).is_err());
+    assert!(decode_body(&[0x05, 1, 0, 0, 0, 1, 2, 3]).is_err()); // targets too short
+    assert!(decode_body(&[0x02, 1, 0, 0, 0, 9]).is_err()); // home with a payload
+    assert!(decode_body(&[0x42, 1, 0, 0, 0]).is_err()); // unknown type
+    assert!(decode_body(&[0x84, 1, 0, 0, 0, 5, 99]).is_err()); // unknown nack reason
+}
+
+#[test]
+fn crc_is_crc16_xmodem() {
+    assert_eq!(framing::crc16(b"123456789"), 0x31C3);
+}
+
+#[test]
+fn si_conversions_live_in_the_protocol() {
+    let t = MotorTargets::from_m(0.35, 0.45).unwrap();
+    assert_eq!((t.v1, t.v2), (17_500, 22_500));
+    assert!((t.x1_m() - 0.35).abs() < 1e-12);
+    assert!(MotorTargets::from_m(-0.001, 0.4).is_err());
+    assert!(MotorTargets::from_m(0.3, f64::NAN).is_err());
+    assert!(MotorTargets::from_m(0.3, 0.8001).is_err());
+    let s = DeviceState {
+        handle: -3,
+        motor1: 100,
+        ..DeviceState::default()
+    };
+    assert!((s.handle_m() - (0.4 - 3.0 * 0.95e-3)).abs() < 1e-12);
+    assert!((s.x1_m() - 0.002).abs() < 1e-12);
+}
