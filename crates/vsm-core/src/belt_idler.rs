@@ -218,6 +218,20 @@ impl BeltIdlerVsm {
         })
     }
 
+    /// A VSM from parameters already known to be valid (the named presets).
+    pub(crate) fn new_unvalidated(c: f64, l_b: f64, phi: f64, ei: f64, pulley_radius: f64) -> Self {
+        let b_e = l_b * phi.sin();
+        Self {
+            c,
+            l_b,
+            phi,
+            ei,
+            pulley_radius,
+            b_e,
+            a_e: c.hypot(b_e),
+        }
+    }
+
     /// Half spacing of the pulleys c. Unit: [m].
     #[must_use]
     pub fn c(&self) -> f64 {

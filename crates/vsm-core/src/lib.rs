@@ -3,9 +3,11 @@
 
 mod belt_idler;
 mod calibration;
+mod design;
 mod elastica;
 mod error;
 mod prbm;
+mod presets;
 mod quad_spring;
 mod roots;
 mod triangular;
@@ -14,6 +16,7 @@ pub use belt_idler::{
     BeltIdlerVsm, DlSolution, ExactState, JointStiffness, JointStiffnessRange, PrbmError, VsmState,
 };
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
+pub use design::{DesignPoint, DesignSweep};
 pub use elastica::{
     elastica_shooting, elastica_tip_for_angle, elastica_tip_for_load, ElasticaSolution, ElasticaTip,
 };
@@ -21,5 +24,6 @@ pub use error::{SolveStatus, VsmError};
 pub use prbm::{
     gamma, gamma_slope, howell_load_ratio, k_theta, k_theta_slope, n_in_fit_range, theta_max,
 };
+pub use presets::{PaperClaims, PresetSummary, VsmPreset, VsmRow};
 pub use quad_spring::{EncoderResolution, EstimateError, HandleEquilibrium, QuadEval, QuadSpring};
 pub use triangular::TriangularSpring;
