@@ -26,12 +26,6 @@ use nalgebra::{Cholesky, Matrix3, Matrix3x4, Matrix6, Vector3, Vector4, Vector6}
 
 /// Barrier parameter ν of the problem: two 3×3 LMIs and eight linear inequalities.
 const NU: f64 = 14.0;
-/// Growth of the barrier weight s per outer step.
-const GROWTH: f64 = 60.0;
-/// Newton-decrement² below which a point counts as centred.
-const CENTRED: f64 = 0.05;
-/// Total Newton-step budget.
-const MAX_NEWTON: u32 = 300;
 
 /// What the fast solver hands back (normalised variables).
 #[derive(Debug, Clone, Copy)]
@@ -124,85 +118,6 @@ pub(crate) fn dual_bound(a: &Matrix3x4<f64>, rho: f64, w1: &Matrix3<f64>, z2: &M
     root * (1.0 - 4.0 * f64::EPSILON)
 }
 
-/// Value, gradient and Hessian of the barrier at y for weight s; `None` outside the domain.
-fn barrier(a: &Matrix3x4<f64>, rho: f64, y: &Vector6<f64>, s: f64) -> Option<(f64, Vector6<f64>, Matrix6<f64>, [Matrix3<f64>; 2])> {
-    let x = Vector4::new(y[0], y[1], y[2], y[3]);
-    let t = y[4];
-    let k = y[5];
-    let c = weighted_gram(a, &x);
-    let f1 = c - Matrix3::identity();
-    let f2 = Matrix3::identity() * k - c;
-    let ch1 = Cholesky::new(f1)?;
-    let ch2 = Cholesky::new(f2)?;
-    let mut g = [0.0; 4];
-    let mut h = [0.0; 4];
-    for i in 0..4 {
-        g[i] = x[i] - t;
-        h[i] = rho * t - x[i];
-        if g[i] <= 0.0 || h[i] <= 0.0 {
-            return None;
-        }
-    }
-    let logdet = |l: &Matrix3<f64>| 2.0 * (l[(0, 0)].ln() + l[(1, 1)].ln() + l[(2, 2)].ln());
-    let mut value = s * k - logdet(&ch1.l()) - logdet(&ch2.l());
-    for i in 0..4 {
-        value -= g[i].ln() + h[i].ln();
-    }
-    let f1i = ch1.inverse();
-    let f2i = ch2.inverse();
-    let mut u = [Vector3::zeros(); 4];
-    let mut v = [Vector3::zeros(); 4];
-    for i in 0..4 {
-        u[i] = f1i * a.column(i);
-        v[i] = f2i * a.column(i);
-    }
-    let mut grad = Vector6::zeros();
-    let mut hess = Matrix6::zeros();
-    for i in 0..4 {
-        let ai = a.column(i);
-        grad[i] = -ai.dot(&u[i]) + ai.dot(&v[i]) - 1.0 / g[i] + 1.0 / h[i];
-        for j in 0..=i {
-            let e = ai.dot(&u[j]).powi(2) + ai.dot(&v[j]).powi(2);
-            hess[(i, j)] = e;
-            hess[(j, i)] = e;
-        }
-        let ig2 = 1.0 / (g[i] * g[i]);
-        let ih2 = 1.0 / (h[i] * h[i]);
-        hess[(i, i)] += ig2 + ih2;
-        hess[(i, 4)] = -ig2 - rho * ih2;
-        hess[(4, i)] = hess[(i, 4)];
-        hess[(4, 4)] += ig2 + rho * rho * ih2;
-        grad[4] += 1.0 / g[i] - rho / h[i];
-        hess[(i, 5)] = -v[i].norm_squared();
-        hess[(5, i)] = hess[(i, 5)];
-    }
-    grad[5] = s - f2i.trace();
-    hess[(5, 5)] = f2i.norm_squared();
-    Some((value, grad, hess, [f1i, f2i]))
-}
-
-/// The barrier value alone (the line search's cheap test); `None` outside the domain.
-fn barrier_value(a: &Matrix3x4<f64>, rho: f64, y: &Vector6<f64>, s: f64) -> Option<f64> {
-    let t = y[4];
-    let k = y[5];
-    let mut value = s * k;
-    for i in 0..4 {
-        let g = y[i] - t;
-        let h = rho * t - y[i];
-        if !(g > 0.0 && h > 0.0) {
-            return None;
-        }
-        value -= g.ln() + h.ln();
-    }
-    let c = weighted_gram(a, &Vector4::new(y[0], y[1], y[2], y[3]));
-    let l1 = Cholesky::new(c - Matrix3::identity())?.l();
-    let l2 = Cholesky::new(Matrix3::identity() * k - c)?.l();
-    for i in 0..3 {
-        value -= 2.0 * (l1[(i, i)].ln() + l2[(i, i)].ln());
-    }
-    value.is_finite().then_some(value)
-}
-
 /// A strictly feasible start: every x at the log-centre of the box, scaled so λmin(C) = 2.
 fn start(a: &Matrix3x4<f64>, rho: f64) -> Option<Vector6<f64>> {
     let gram = a * a.transpose();
@@ -219,35 +134,109 @@ fn start(a: &Matrix3x4<f64>, rho: f64) -> Option<Vector6<f64>> {
     Some(Vector6::new(xv, xv, xv, xv, t, k))
 }
 
-/// Certificate of the current barrier point: κ of its x and the closed-form dual bound.
-fn certify(a: &Matrix3x4<f64>, rho: f64, y: &Vector6<f64>, inv: &[Matrix3<f64>; 2]) -> (f64, f64) {
-    let x = Vector4::new(y[0], y[1], y[2], y[3]);
+/// The iterate of the primal-dual method: dual variables y, slacks S, primal (multiplier) X.
+#[derive(Debug, Clone, Copy)]
+struct Iterate {
+    y: Vector6<f64>,
+    s1: Matrix3<f64>,
+    s2: Matrix3<f64>,
+    sl: [f64; 8],
+    x1: Matrix3<f64>,
+    x2: Matrix3<f64>,
+    xl: [f64; 8],
+}
+
+/// The eight linear slacks (gᵢ, hᵢ) of y, in the order g₁, h₁, g₂, h₂, …
+#[inline]
+fn linear_slacks(y: &Vector6<f64>, rho: f64) -> [f64; 8] {
+    let mut out = [0.0; 8];
+    for i in 0..4 {
+        out[2 * i] = y[i] - y[4];
+        out[2 * i + 1] = rho * y[4] - y[i];
+    }
+    out
+}
+
+/// Coefficient of variable m in linear row l (the LP block of 𝒜ₘ, with s = −𝒜ᵀy).
+#[inline]
+fn lin_coef(l: usize, m: usize, rho: f64) -> f64 {
+    let i = l / 2;
+    let upper = l % 2 == 1;
+    match (upper, m) {
+        (false, m) if m == i => -1.0,
+        (false, 4) => 1.0,
+        (true, m) if m == i => 1.0,
+        (true, 4) => -rho,
+        _ => 0.0,
+    }
+}
+
+/// Largest eigenvalue of a symmetric 3×3 matrix, closed form (trigonometric method).
+#[inline]
+fn sym3_max_eig(m: &Matrix3<f64>) -> f64 {
+    let p1 = m[(0, 1)].powi(2) + m[(0, 2)].powi(2) + m[(1, 2)].powi(2);
+    let q = m.trace() / 3.0;
+    let p2 = (m[(0, 0)] - q).powi(2) + (m[(1, 1)] - q).powi(2) + (m[(2, 2)] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    if !(p > 0.0) {
+        return q;
+    }
+    let bm = (m - Matrix3::identity() * q) / p;
+    let r = (bm.determinant() / 2.0).clamp(-1.0, 1.0);
+    q + 2.0 * p * (r.acos() / 3.0).cos()
+}
+
+/// L⁻¹ for the Cholesky factor L of X ≻ 0 (`None` when X is not positive definite).
+#[inline]
+fn chol_inv(x: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    Cholesky::new(*x)?.l().try_inverse()
+}
+
+/// Largest α with X + αD ≻ 0, given L⁻¹ of X = LLᵀ: X + αD = L(I + αM)Lᵀ with M = L⁻¹DL⁻ᵀ, so the
+/// boundary is at α = −1/λmin(M).
+#[inline]
+fn psd_step(li: &Matrix3<f64>, d: &Matrix3<f64>) -> f64 {
+    let m = li * d * li.transpose();
+    let lmax = sym3_max_eig(&((m + m.transpose()) * -0.5));
+    if lmax > 0.0 {
+        1.0 / lmax
+    } else {
+        f64::INFINITY
+    }
+}
+
+#[inline]
+fn lin_step(x: &[f64; 8], d: &[f64; 8]) -> f64 {
+    let mut a = f64::INFINITY;
+    for l in 0..8 {
+        if d[l] < 0.0 {
+            a = a.min(-x[l] / d[l]);
+        }
+    }
+    a
+}
+
+#[inline]
+fn sym(m: &Matrix3<f64>) -> Matrix3<f64> {
+    (m + m.transpose()) * 0.5
+}
+
+/// Certificate of an iterate: κ of its x and the closed-form dual bound from its X.
+fn certify(a: &Matrix3x4<f64>, rho: f64, it: &Iterate) -> (f64, f64) {
+    let x = Vector4::new(it.y[0], it.y[1], it.y[2], it.y[3]);
     let kappa = kappa_of(&weighted_gram(a, &x));
-    let tr1 = inv[0].trace();
-    let tr2 = inv[1].trace();
+    let (tr1, tr2) = (it.x1.trace(), it.x2.trace());
     if !(tr1 > 0.0 && tr2 > 0.0) {
         return (kappa, 0.0);
     }
-    // The central-path duals F⁻¹/s, and sharpened ones F⁻ᵖ that put more weight on the extreme
-    // eigenspaces (where the optimal duals live); any trace-one PSD pair gives a valid bound.
-    let (p1, p2) = (inv[0] * inv[0], inv[1] * inv[1]);
-    let (q1, q2) = (p1 * inv[0], p2 * inv[1]);
-    let w1 = [inv[0] / tr1, p1 / p1.trace(), q1 / q1.trace()];
-    let z2 = [inv[1] / tr2, p2 / p2.trace(), q2 / q2.trace()];
-    let mut bound: f64 = 0.0;
-    for w in &w1 {
-        for z in &z2 {
-            let b = dual_bound(a, rho, w, z);
-            if b.is_finite() {
-                bound = bound.max(b);
-            }
-        }
-    }
-    (kappa, bound)
+    (kappa, dual_bound(a, rho, &(it.x1 / tr1), &(it.x2 / tr2)))
 }
 
-/// Solves the normalised isotropy SDP; `gap` is the relative gap asked for.
+/// Solves the normalised isotropy SDP by a primal-dual interior-point method (HKM direction,
+/// Mehrotra predictor–corrector) on fixed-size types, started dual-feasible on the central path;
+/// `gap` is the relative gap asked for.
 pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome {
+    const MAX_ITER: u32 = 60;
     let failed = |iterations| FastOutcome {
         x: Vector4::repeat(f64::NAN),
         kappa: f64::NAN,
@@ -255,87 +244,192 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         iterations,
         converged: false,
     };
-    let Some(mut y) = start(a, rho) else {
+    let Some(y0) = start(a, rho) else {
         return failed(0);
     };
-    let Some((_, _, _, inv0)) = barrier(a, rho, &y, 1.0) else {
+    let cols: [Vector3<f64>; 4] = [
+        a.column(0).into_owned(),
+        a.column(1).into_owned(),
+        a.column(2).into_owned(),
+        a.column(3).into_owned(),
+    ];
+    let outer: [Matrix3<f64>; 4] = [
+        cols[0] * cols[0].transpose(),
+        cols[1] * cols[1].transpose(),
+        cols[2] * cols[2].transpose(),
+        cols[3] * cols[3].transpose(),
+    ];
+    let slacks = |y: &Vector6<f64>| {
+        let c = weighted_gram(a, &Vector4::new(y[0], y[1], y[2], y[3]));
+        (c - Matrix3::identity(), Matrix3::identity() * y[5] - c, linear_slacks(y, rho))
+    };
+    let (s1, s2, sl) = slacks(&y0);
+    let (Some(s1i), Some(s2i)) = (s1.try_inverse(), s2.try_inverse()) else {
         return failed(0);
     };
-    let mut s = inv0[1].trace().max(1e-6);
-    let mut iterations = 0u32;
-    let mut best = (f64::INFINITY, 0.0, y);
-    loop {
-        // Centre for this s.
-        let mut centred = false;
-        let mut inv = inv0;
-        while iterations < MAX_NEWTON {
-            let Some((f, grad, hess, invs)) = barrier(a, rho, &y, s) else {
-                return failed(iterations);
-            };
-            inv = invs;
-            // Near the end the Hessian is ill-conditioned: regularise rather than give up.
-            let Some(ch) = Cholesky::new(hess).or_else(|| {
-                let d = hess.diagonal().max() * 1e-13;
-                Cholesky::new(hess + Matrix6::identity() * d)
-            }) else {
-                break;
-            };
-            let step = -ch.solve(&grad);
-            let dec2 = -grad.dot(&step);
-            if !dec2.is_finite() {
-                break;
+    let mu0 = 1.0 / s2i.trace();
+    let mut xl = [0.0; 8];
+    for l in 0..8 {
+        xl[l] = mu0 / sl[l];
+    }
+    let mut it = Iterate { y: y0, s1, s2, sl, x1: s1i * mu0, x2: s2i * mu0, xl };
+    let mut best: (f64, f64, Vector6<f64>) = (f64::INFINITY, 0.0, y0);
+    for iter in 1..=MAX_ITER {
+        let (Some(s1i), Some(s2i)) = (it.s1.try_inverse(), it.s2.try_inverse()) else {
+            break;
+        };
+        let s1i = sym(&s1i);
+        let s2i = sym(&s2i);
+        let (Some(lx1), Some(lx2), Some(ls1), Some(ls2)) =
+            (chol_inv(&it.x1), chol_inv(&it.x2), chol_inv(&it.s1), chol_inv(&it.s2))
+        else {
+            break;
+        };
+        // Primal residual rp = b − 𝒜(X): b = (0,0,0,0,0,−1).
+        let mut ax = Vector6::zeros();
+        for m in 0..4 {
+            ax[m] = -cols[m].dot(&(it.x1 * cols[m])) + cols[m].dot(&(it.x2 * cols[m]));
+        }
+        ax[5] = -it.x2.trace();
+        for l in 0..8 {
+            for m in [l / 2, 4] {
+                ax[m] += lin_coef(l, m, rho) * it.xl[l];
             }
-            iterations += 1;
-            // Armijo backtracking from the full step, staying in the domain.
-            let mut alpha = 1.0;
-            let mut moved = false;
-            for _ in 0..40 {
-                let trial = y + step * alpha;
-                if let Some(ft) = barrier_value(a, rho, &trial, s) {
-                    if ft <= f - 0.1 * alpha * dec2 + 1e-13 * f.abs().max(1.0) {
-                        y = trial;
-                        moved = true;
-                        break;
-                    }
+        }
+        let mut rp = -ax;
+        rp[5] -= 1.0;
+        let xs = it.x1.dot(&it.s1) + it.x2.dot(&it.s2) + (0..8).map(|l| it.xl[l] * it.sl[l]).sum::<f64>();
+        let mu = xs / NU;
+        // Schur complement M_mn = ⟨𝒜ₘ, X 𝒜ₙ S⁻¹⟩.
+        let mut mm = Matrix6::zeros();
+        let xa1: [Vector3<f64>; 4] = [it.x1 * cols[0], it.x1 * cols[1], it.x1 * cols[2], it.x1 * cols[3]];
+        let xa2: [Vector3<f64>; 4] = [it.x2 * cols[0], it.x2 * cols[1], it.x2 * cols[2], it.x2 * cols[3]];
+        let sa1: [Vector3<f64>; 4] = [s1i * cols[0], s1i * cols[1], s1i * cols[2], s1i * cols[3]];
+        let sa2: [Vector3<f64>; 4] = [s2i * cols[0], s2i * cols[1], s2i * cols[2], s2i * cols[3]];
+        for m in 0..4 {
+            for n in 0..=m {
+                let v = cols[m].dot(&xa1[n]) * cols[n].dot(&sa1[m]) + cols[m].dot(&xa2[n]) * cols[n].dot(&sa2[m]);
+                mm[(m, n)] = v;
+                mm[(n, m)] = v;
+            }
+            // Block 2 with 𝒜ₖ = −I: ⟨Aₘ, X₂(−I)S₂⁻¹⟩ = −aₘᵀX₂S₂⁻¹aₘ.
+            let v = -xa2[m].dot(&sa2[m]);
+            mm[(m, 5)] = v;
+            mm[(5, m)] = v;
+        }
+        mm[(5, 5)] = (it.x2 * s2i).trace();
+        for l in 0..8 {
+            let w = it.xl[l] / it.sl[l];
+            let i = l / 2;
+            let (ci, ct) = (lin_coef(l, i, rho), lin_coef(l, 4, rho));
+            mm[(i, i)] += w * ci * ci;
+            mm[(i, 4)] += w * ci * ct;
+            mm[(4, i)] += w * ci * ct;
+            mm[(4, 4)] += w * ct * ct;
+        }
+        let Some(chol) = Cholesky::new(mm).or_else(|| {
+            let d = mm.diagonal().max() * 1e-14;
+            Cholesky::new(mm + Matrix6::identity() * d)
+        }) else {
+            break;
+        };
+        // One HKM solve for a given right-hand side R = σμS⁻¹ − X (− corrector) in each block.
+        let solve = |r1: &Matrix3<f64>, r2: &Matrix3<f64>, rl: &[f64; 8]| {
+            // rhs_m = rp_m − ⟨𝒜ₘ, R⟩ (dual-feasible iterates: Rd = 0).
+            let mut rhs = rp;
+            for m in 0..4 {
+                rhs[m] -= -cols[m].dot(&(r1 * cols[m])) + cols[m].dot(&(r2 * cols[m]));
+            }
+            rhs[5] -= -r2.trace();
+            for l in 0..8 {
+                for m in [l / 2, 4] {
+                    rhs[m] -= lin_coef(l, m, rho) * rl[l];
                 }
-                alpha *= 0.5;
             }
-            if !moved || dec2 < CENTRED {
-                centred = moved || dec2 < CENTRED;
-                if moved {
-                    if let Some((_, _, _, invs)) = barrier(a, rho, &y, s) {
-                        inv = invs;
-                    }
-                }
-                break;
+            let dy = chol.solve(&rhs);
+            // ΔS = −𝒜ᵀΔy.
+            let mut ds1 = Matrix3::zeros();
+            let mut ds2 = Matrix3::identity() * dy[5];
+            for m in 0..4 {
+                ds1 += outer[m] * dy[m];
+                ds2 -= outer[m] * dy[m];
             }
+            let dsl = linear_slacks(&dy, rho);
+            (dy, ds1, ds2, dsl)
+        };
+        let dx_of = |r1: &Matrix3<f64>, r2: &Matrix3<f64>, rl: &[f64; 8], ds1: &Matrix3<f64>, ds2: &Matrix3<f64>, dsl: &[f64; 8]| {
+            let dx1 = sym(&(r1 - it.x1 * ds1 * s1i));
+            let dx2 = sym(&(r2 - it.x2 * ds2 * s2i));
+            let mut dxl = [0.0; 8];
+            for l in 0..8 {
+                dxl[l] = rl[l] - it.xl[l] * dsl[l] / it.sl[l];
+            }
+            (dx1, dx2, dxl)
+        };
+        // Predictor (σ = 0).
+        let r1 = -it.x1;
+        let r2 = -it.x2;
+        let mut rl = [0.0; 8];
+        for l in 0..8 {
+            rl[l] = -it.xl[l];
         }
-        let (kappa, bound) = certify(a, rho, &y, &inv);
-        if bound > best.1 || (kappa < best.0 && bound >= best.1) {
-            best = (kappa.min(best.0), bound.max(best.1), y);
+        let (_, ds1a, ds2a, dsla) = solve(&r1, &r2, &rl);
+        let (dx1a, dx2a, dxla) = dx_of(&r1, &r2, &rl, &ds1a, &ds2a, &dsla);
+        let ap = psd_step(&lx1, &dx1a).min(psd_step(&lx2, &dx2a)).min(lin_step(&it.xl, &dxla)).min(1.0);
+        let ad = psd_step(&ls1, &ds1a).min(psd_step(&ls2, &ds2a)).min(lin_step(&it.sl, &dsla)).min(1.0);
+        let mut xs_aff = (it.x1 + dx1a * ap).dot(&(it.s1 + ds1a * ad)) + (it.x2 + dx2a * ap).dot(&(it.s2 + ds2a * ad));
+        for l in 0..8 {
+            xs_aff += (it.xl[l] + ap * dxla[l]) * (it.sl[l] + ad * dsla[l]);
         }
-        let rel = (kappa - bound) / bound.max(1e-300);
-        if rel <= gap {
-            return FastOutcome {
-                x: Vector4::new(y[0], y[1], y[2], y[3]),
-                kappa,
-                bound,
-                iterations,
-                converged: true,
-            };
+        let sigma = (xs_aff / xs).clamp(0.0, 1.0).powi(3);
+        // Corrector: R = σμS⁻¹ − X − ΔXₐΔSₐS⁻¹.
+        let r1 = s1i * (sigma * mu) - it.x1 - dx1a * ds1a * s1i;
+        let r2 = s2i * (sigma * mu) - it.x2 - dx2a * ds2a * s2i;
+        for l in 0..8 {
+            rl[l] = (sigma * mu - dxla[l] * dsla[l]) / it.sl[l] - it.xl[l];
         }
-        if iterations >= MAX_NEWTON || !centred || NU / s < 1e-15 * y[5] {
+        let (dy, ds1, ds2, dsl) = solve(&r1, &r2, &rl);
+        let (dx1, dx2, dxl) = dx_of(&r1, &r2, &rl, &ds1, &ds2, &dsl);
+        let ap = (0.98 * psd_step(&lx1, &dx1).min(psd_step(&lx2, &dx2)).min(lin_step(&it.xl, &dxl))).min(1.0);
+        let ad = (0.98 * psd_step(&ls1, &ds1).min(psd_step(&ls2, &ds2)).min(lin_step(&it.sl, &dsl))).min(1.0);
+        if !(ap > 0.0 && ad > 0.0) {
+            break;
+        }
+        let y = it.y + dy * ad;
+        // Recompute the slacks from y, so the iterate stays exactly dual feasible.
+        let (s1, s2, sl) = slacks(&y);
+        if Cholesky::new(s1).is_none() || Cholesky::new(s2).is_none() || sl.iter().any(|v| !(*v > 0.0)) {
+            break;
+        }
+        let mut xl = it.xl;
+        for l in 0..8 {
+            xl[l] += ap * dxl[l];
+        }
+        it = Iterate { y, s1, s2, sl, x1: it.x1 + dx1 * ap, x2: it.x2 + dx2 * ap, xl };
+        // Certify only once the complementarity says the gap may be small (the check costs an
+        // eigen-decomposition).
+        if NU * mu > 100.0 * gap * it.y[5] && iter < MAX_ITER {
+            continue;
+        }
+        let (kappa, bound) = certify(a, rho, &it);
+        if kappa < best.0 {
+            best.0 = kappa;
+            best.2 = it.y;
+        }
+        best.1 = best.1.max(bound);
+        if (best.0 - best.1) <= gap * best.1 {
             let yb = best.2;
             return FastOutcome {
                 x: Vector4::new(yb[0], yb[1], yb[2], yb[3]),
                 kappa: best.0,
                 bound: best.1,
-                iterations,
-                converged: false,
+                iterations: iter,
+                converged: true,
             };
         }
-        s *= GROWTH;
     }
+    let yb = best.2;
+    FastOutcome { x: Vector4::new(yb[0], yb[1], yb[2], yb[3]), kappa: best.0, bound: best.1, iterations: MAX_ITER, converged: false }
 }
 
 #[cfg(test)]

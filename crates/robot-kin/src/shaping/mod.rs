@@ -30,14 +30,20 @@
 //! # Ok::<(), robot_kin::shaping::ShapingError>(())
 //! ```
 
+mod alignment;
 mod bounds;
 mod error;
 mod fast_isotropy;
 mod isotropy;
+mod local;
+mod modes;
+mod principal_axis;
 mod result;
 mod sdp;
 
 pub use bounds::{Bounds, RANK_TOL};
+pub use alignment::{shape_alignment, AlignmentResult, LocalAlignment, PrincipalAxisAlignment};
 pub use error::ShapingError;
+pub use modes::{shape_mode, Mode, ModeResult};
 pub use isotropy::{shape_isotropy, shape_isotropy_with, IsotropySolver};
 pub use result::{Certificate, EigenStructure, IsotropyResult, Method, Status, CERTIFIED_GAP};

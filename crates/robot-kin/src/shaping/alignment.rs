@@ -1,0 +1,213 @@
+//! Alignment (Fig. 14, Nelson et al. 2020): orient the compliance ellipsoid along the path.
+//!
+//! **The paper's objective, exactly**: φ(c) = the angle between the unit tangent τ and the nearer of
+//! the two most compliant principal axes of C_g(c) (the two largest eigenvalues), c ∈ [c_min, c_max].
+//! It is nonconvex and nonsmooth (eigenvectors swap); the paper minimised it with fmincon. We minimise
+//! it locally with Nelder–Mead (argmin) from several starts in the log-box parametrisation
+//! cᵢ = exp(ln c_min + (ln c_max − ln c_min)(1 + sin uᵢ)/2). **Never certified.**
+//!
+//! **Convex formulation** ([`super::principal_axis`]): make τ an eigenvector *and* the most compliant
+//! axis, maximising the ratio r = λ_τ/λmax(N) of tangent to normal compliance (an SDP). If r* ≥ 1 the
+//! paper's objective is exactly 0 at its solution — a certified global optimum, since φ ≥ 0.
+//!
+//! **Certified lower bound** where the eigenvector condition cannot be met: with δ(c) the angle
+//! between τ and C_gτ, ‖P⊥C_gτ‖ ≤ sin φ (λmax − λmin) and τᵀC_gτ ≥ λmin give
+//! tan δ(c) ≤ sin φ(c)(κ(c) − 1); and κ(c) ≤ ρ·κ(JJᵀ) on the box. So
+//! sin φ ≥ tan δ_min / (ρ κ(JJᵀ) − 1), where tan δ_min = min ‖P⊥C_gτ‖/τᵀC_gτ is a second-order
+//! cone program solved globally (Clarabel). The bound is rigorous and usually weak.
+
+use super::bounds::{normalised_jacobian, unit_tangent, Bounds};
+use super::error::ShapingError;
+use super::isotropy::shape_isotropy;
+use super::local::nelder_mead;
+use super::principal_axis::{normal_basis, solve_axis, Kind};
+use super::result::{Certificate, EigenStructure, Method, Status};
+use super::sdp::ConicProblem;
+use nalgebra::{Matrix3x4, Vector3, Vector4};
+
+/// The local (paper, fmincon-like) answer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalAlignment {
+    /// Compliances. Unit: [rad/(N·m)].
+    pub c: Vector4<f64>,
+    /// The paper's objective at `c`. Unit: [rad].
+    pub misalignment: f64,
+    /// Number of starts run.
+    pub starts: usize,
+    /// [`Status::Optimal`] when the best start's simplex converged, else [`Status::NotConverged`].
+    pub status: Status,
+}
+
+/// The convex answer: the tangent made the most compliant principal axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrincipalAxisAlignment {
+    /// Compliances (NaN when infeasible). Unit: [rad/(N·m)].
+    pub c: Vector4<f64>,
+    /// Optimal λ_τ/λmax(N) (0 when τ cannot be made an eigenvector in the box).
+    pub ratio: f64,
+    /// The paper's objective at `c` (NaN when infeasible). Unit: [rad].
+    pub misalignment: f64,
+    /// Clarabel's certificate of the ratio.
+    pub certificate: Certificate,
+    /// [`Status::Infeasible`] when τ cannot be made an eigenvector.
+    pub status: Status,
+}
+
+/// Result of [`shape_alignment`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlignmentResult {
+    /// The best compliances found (the smaller misalignment of the two answers).
+    pub c: Vector4<f64>,
+    /// The paper's objective at `c`. Unit: [rad].
+    pub misalignment: f64,
+    /// The compliance ellipsoid at `c`.
+    pub eigen: EigenStructure,
+    /// True when `misalignment` is proven globally optimal (the convex answer reached 0).
+    pub certified: bool,
+    /// A proven lower bound on the paper's objective over the box. Unit: [rad].
+    pub lower_bound: f64,
+    /// Status of the answer `c` came from.
+    pub status: Status,
+    /// Which answer `c` came from.
+    pub method: Method,
+    /// The local multistart answer.
+    pub local: LocalAlignment,
+    /// The convex principal-axis answer.
+    pub principal_axis: PrincipalAxisAlignment,
+}
+
+/// Maps an unconstrained u to the box (log scale).
+fn to_box(u: &[f64; 4], bounds: &Bounds) -> Vector4<f64> {
+    let (l0, l1) = (bounds.c_min().ln(), bounds.c_max().ln());
+    Vector4::from_fn(|i, _| (l0 + (l1 - l0) * 0.5 * (1.0 + u[i].sin())).exp().clamp(bounds.c_min(), bounds.c_max()))
+}
+
+/// Inverse of [`to_box`] (for starts).
+fn from_box(c: &Vector4<f64>, bounds: &Bounds) -> [f64; 4] {
+    let (l0, l1) = (bounds.c_min().ln(), bounds.c_max().ln());
+    let mut u = [0.0; 4];
+    for i in 0..4 {
+        let s = if l1 > l0 { 2.0 * (c[i].ln() - l0) / (l1 - l0) - 1.0 } else { 0.0 };
+        u[i] = s.clamp(-1.0, 1.0).asin();
+    }
+    u
+}
+
+/// The paper's alignment objective for compliances `c` (Fig. 14).
+fn objective(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> f64 {
+    EigenStructure::of(j, c).misalignment(t)
+}
+
+/// Minimises the paper's alignment objective (Fig. 14) over c ∈ `bounds`, locally from several
+/// starts, and solves the convex "tangent as most compliant axis" problem globally; returns both.
+///
+/// # Errors
+/// [`ShapingError::NonFiniteJacobian`], [`ShapingError::RankDeficient`], [`ShapingError::InvalidTangent`].
+pub fn shape_alignment(j: &Matrix3x4<f64>, tangent: &Vector3<f64>, bounds: &Bounds) -> Result<AlignmentResult, ShapingError> {
+    let a = normalised_jacobian(j)?;
+    let t = unit_tangent(tangent)?;
+    // Convex: tangent the most compliant axis.
+    let axis = solve_axis(&a, &t, bounds, Kind::TangentMostCompliant, false);
+    let axis_mis = if axis.status.has_solution() { objective(j, &axis.c, &t) } else { f64::NAN };
+    let principal_axis = PrincipalAxisAlignment {
+        c: axis.c,
+        ratio: axis.ratio,
+        misalignment: axis_mis,
+        certificate: axis.certificate,
+        status: axis.status,
+    };
+    // Local multistart, as the paper's fmincon.
+    let iso = shape_isotropy(j, bounds)?;
+    let mut starts: Vec<[f64; 4]> = vec![from_box(&iso.c, bounds), [0.0; 4]];
+    if axis.status.has_solution() {
+        starts.push(from_box(&axis.c, bounds));
+    }
+    // Deterministic spread: the 8 sign patterns of the first three coordinates near the box corners.
+    for k in 0..8u32 {
+        let s = |bit: u32| if k & bit == 0 { -1.2 } else { 1.2 };
+        starts.push([s(1), s(2), s(4), if k % 3 == 0 { 1.2 } else { -1.2 }]);
+    }
+    let f = |u: &[f64; 4]| objective(j, &to_box(u, bounds), &t);
+    let mut best: Option<(f64, [f64; 4], bool)> = None;
+    for s in &starts {
+        let out = nelder_mead(&f, s, 0.4, 400);
+        if best.map_or(true, |(v, _, _)| out.cost < v) {
+            best = Some((out.cost, out.u, out.converged));
+        }
+    }
+    let (local_mis, local_u, local_conv) = best.unwrap_or((f64::NAN, [0.0; 4], false));
+    let local_c = to_box(&local_u, bounds);
+    let local = LocalAlignment {
+        c: local_c,
+        misalignment: objective(j, &local_c, &t).min(local_mis),
+        starts: starts.len(),
+        status: if local_conv { Status::Optimal } else { Status::NotConverged },
+    };
+    // Certified answers: the convex one at 0, or the SOCP lower bound.
+    let zero_tol = 1e-6;
+    let convex_zero = axis.status.has_solution() && axis.certificate.certified && axis_mis <= zero_tol;
+    let lower_bound = if convex_zero { 0.0 } else { deflection_bound(&a, &t, bounds) };
+    let use_axis = axis.status.has_solution() && axis_mis <= local.misalignment;
+    let (c, misalignment, status, method) = if use_axis {
+        (axis.c, axis_mis, axis.status, Method::Clarabel)
+    } else {
+        (local.c, local.misalignment, local.status, Method::LocalMultistart)
+    };
+    Ok(AlignmentResult {
+        c,
+        misalignment,
+        eigen: EigenStructure::of(j, &c),
+        certified: use_axis && convex_zero,
+        lower_bound,
+        status,
+        method,
+        local,
+        principal_axis,
+    })
+}
+
+/// The certified lower bound on the paper's objective from the deflection SOCP (module docs).
+fn deflection_bound(a: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds) -> f64 {
+    let rho = bounds.ratio();
+    let (n1, n2) = normal_basis(t);
+    // Variables (x₁..x₄, t, s): minimise s s.t. ‖(o₁, o₂)‖ ≤ s, λ_τ(x) = 1, box.
+    let mut p = ConicProblem::new(6, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let mut lt = vec![0.0; 6];
+    let mut o1 = vec![0.0; 6];
+    let mut o2 = vec![0.0; 6];
+    for i in 0..4 {
+        let col = a.column(i);
+        let pt = col.dot(t);
+        lt[i] = pt * pt;
+        o1[i] = pt * col.dot(&n1);
+        o2[i] = pt * col.dot(&n2);
+    }
+    p.eq(&[(lt, 1.0)]);
+    let mut sv = vec![0.0; 6];
+    sv[5] = 1.0;
+    p.soc(&[(sv, 0.0), (o1, 0.0), (o2, 0.0)]);
+    let mut rows = Vec::with_capacity(8);
+    for i in 0..4 {
+        let mut lo = vec![0.0; 6];
+        lo[i] = -1.0;
+        lo[4] = 1.0;
+        rows.push((lo, 0.0));
+        let mut hi = vec![0.0; 6];
+        hi[i] = 1.0;
+        hi[4] = -rho;
+        rows.push((hi, 0.0));
+    }
+    p.le(&rows);
+    let sol = p.solve(1e-10);
+    if !sol.status.has_solution() || !sol.dual.is_finite() {
+        return 0.0;
+    }
+    // The dual objective is the proven bound (less the solver tolerance).
+    let tan_delta = (sol.dual - 1e-9).max(0.0);
+    let ev = (a * a.transpose()).symmetric_eigenvalues();
+    let kmax = rho * ev.max() / ev.min();
+    if !(kmax > 1.0) {
+        return 0.0;
+    }
+    (tan_delta / (kmax - 1.0)).min(1.0).asin()
+}

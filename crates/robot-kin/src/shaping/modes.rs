@@ -1,0 +1,126 @@
+//! The rehabilitation modes of §5, Nelson et al. 2020, as convex problems on the ratio of tangent to
+//! normal compliance with the tangent τ kept a principal axis ([`super::principal_axis`]):
+//!
+//! * **assistive / resistive** — stiff along the path: minimise λ_τ/λmin(N) (the tangent stiffer
+//!   than every normal direction). Both shape C_g the same way; they differ in where the controller
+//!   puts the equilibrium (ahead of or behind the hand), not in c.
+//! * **corrective** — stiff across the path: maximise λ_τ/λmax(N).
+//! * **passive** — as soft as possible: every cᵢ = c_max maximises every eigenvalue of C_g at once
+//!   (C_g is monotone in each cᵢ in the Loewner order), a closed-form certified optimum.
+//!
+//! When τ cannot be made an eigenvector within the box, the problem is re-solved without that
+//! constraint (the same ratio of the tangent's Rayleigh quotient to the normal block) and the status
+//! is [`Status::Relaxed`].
+
+use super::bounds::{normalised_jacobian, unit_tangent, Bounds};
+use super::error::ShapingError;
+use super::principal_axis::{normal_basis, solve_axis, Kind};
+use super::result::{Certificate, EigenStructure, Method, Status};
+use nalgebra::{Matrix2, Matrix3x4, Vector3, Vector4};
+
+/// A rehabilitation mode (§5, Nelson et al. 2020).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Mode {
+    /// Stiff along the tangent; the equilibrium leads the hand.
+    Assistive,
+    /// Stiff along the tangent; the equilibrium lags the hand.
+    Resistive,
+    /// Stiff across the tangent, compliant along it.
+    Corrective,
+    /// As compliant as the bounds allow.
+    Passive,
+}
+
+impl std::str::FromStr for Mode {
+    type Err = ShapingError;
+    fn from_str(s: &str) -> Result<Self, ShapingError> {
+        match s {
+            "assistive" => Ok(Mode::Assistive),
+            "resistive" => Ok(Mode::Resistive),
+            "corrective" => Ok(Mode::Corrective),
+            "passive" => Ok(Mode::Passive),
+            _ => Err(ShapingError::InvalidOption {
+                name: "mode",
+                value: f64::NAN,
+                reason: "must be assistive, resistive, corrective or passive",
+            }),
+        }
+    }
+}
+
+/// Result of [`shape_mode`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeResult {
+    /// The mode solved.
+    pub mode: Mode,
+    /// Compliances. Unit: [rad/(N·m)].
+    pub c: Vector4<f64>,
+    /// Tangent to normal compliance: λ_τ/λmin(N) for assistive/resistive, λ_τ/λmax(N) for
+    /// corrective and passive (λ_τ = τᵀC_gτ, N the 2×2 block of C_g across τ).
+    pub ratio: f64,
+    /// Angle between τ and C_gτ: 0 when τ is a principal axis. Unit: [rad].
+    pub deflection: f64,
+    /// The compliance ellipsoid at `c`.
+    pub eigen: EigenStructure,
+    /// Global-optimality certificate (Clarabel's gap, or exact for passive).
+    pub certificate: Certificate,
+    /// Solver status ([`Status::Relaxed`] when τ could not be kept a principal axis).
+    pub status: Status,
+    /// Which solver.
+    pub method: Method,
+}
+
+/// Ratios and deflection of C_g(c) about the tangent.
+fn about_tangent(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> (f64, f64, f64) {
+    let cg = EigenStructure::of(j, c).c_g;
+    let (n1, n2) = normal_basis(t);
+    let lt = t.dot(&(cg * t));
+    let n = Matrix2::new(n1.dot(&(cg * n1)), n1.dot(&(cg * n2)), n2.dot(&(cg * n1)), n2.dot(&(cg * n2)));
+    let ev = n.symmetric_eigenvalues();
+    let ct = cg * t;
+    let deflection = (ct.normalize().dot(t)).abs().min(1.0).acos();
+    (lt / ev.min(), lt / ev.max(), deflection)
+}
+
+/// Shapes C_g for `mode` along `tangent` (§5, Nelson et al. 2020).
+///
+/// # Errors
+/// [`ShapingError::NonFiniteJacobian`], [`ShapingError::RankDeficient`], [`ShapingError::InvalidTangent`].
+pub fn shape_mode(j: &Matrix3x4<f64>, tangent: &Vector3<f64>, mode: Mode, bounds: &Bounds) -> Result<ModeResult, ShapingError> {
+    let a = normalised_jacobian(j)?;
+    let t = unit_tangent(tangent)?;
+    if mode == Mode::Passive {
+        let c = Vector4::repeat(bounds.c_max());
+        let (_, r_max, deflection) = about_tangent(j, &c, &t);
+        return Ok(ModeResult {
+            mode,
+            c,
+            ratio: r_max,
+            deflection,
+            eigen: EigenStructure::of(j, &c),
+            certificate: Certificate::from_bound(0.0, 0.0),
+            status: Status::Optimal,
+            method: Method::ClosedForm,
+        });
+    }
+    let kind = if mode == Mode::Corrective { Kind::TangentMostCompliant } else { Kind::TangentStiffest };
+    let mut sol = solve_axis(&a, &t, bounds, kind, false);
+    let mut status = sol.status;
+    if !sol.status.has_solution() {
+        sol = solve_axis(&a, &t, bounds, kind, true);
+        status = if sol.status.has_solution() { Status::Relaxed } else { sol.status };
+    }
+    let c = if sol.c.iter().all(|v| v.is_finite()) { sol.c } else { Vector4::repeat((bounds.c_min() * bounds.c_max()).sqrt()) };
+    let (r_min, r_max, deflection) = about_tangent(j, &c, &t);
+    Ok(ModeResult {
+        mode,
+        c,
+        ratio: if kind == Kind::TangentMostCompliant { r_max } else { r_min },
+        deflection,
+        eigen: EigenStructure::of(j, &c),
+        certificate: if status.has_solution() { sol.certificate } else { Certificate::local() },
+        status,
+        method: Method::Clarabel,
+    })
+}
