@@ -18,12 +18,19 @@ struct Args {
 enum Command {
     /// Print the papers' tables: line tracking (Nelson Figs 12-13) and everything the other models add.
     Demo,
+    /// The belt-idler-beam VSM per carriage position dl beside the paper's claims (Nelson Figs 8-9).
+    Vsm {
+        /// Preset: fig8 or fig9.
+        #[arg(long, default_value = "fig8")]
+        preset: String,
+    },
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
     let result = match args.command {
         Command::Demo => cli::demo::run(),
+        Command::Vsm { preset } => cli::vsm::run(&preset),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

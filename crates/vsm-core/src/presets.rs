@@ -15,6 +15,9 @@ pub struct PaperClaims {
     pub stiffness_change: f64,
     /// The claim as written.
     pub stiffness_change_text: &'static str,
+    /// `true` for a lower bound (">10x"), `false` for an approximate value ("about 20x", taken as
+    /// agreeing within a factor 1.5 either way).
+    pub stiffness_change_at_least: bool,
     /// The claimed bound on the beam angle ratio (< 1).
     pub beam_angle_ratio_max: f64,
     /// The claimed bound on the lead-screw load ratio (about 35 % / 40 %).
@@ -73,6 +76,18 @@ pub struct PresetSummary {
     pub all_converged: bool,
 }
 
+impl PaperClaims {
+    /// Whether a stiffness change `factor` agrees with the claim.
+    #[must_use]
+    pub fn stiffness_change_agrees(&self, factor: f64) -> bool {
+        if self.stiffness_change_at_least {
+            factor > self.stiffness_change
+        } else {
+            factor >= self.stiffness_change / 1.5 && factor <= self.stiffness_change * 1.5
+        }
+    }
+}
+
 impl VsmPreset {
     /// `fig8`: c = 10, EI = 3, L_b = 2, φ = π/4, dl ∈ [−2, 7]; claims ">10x", beam angle ratio < 1,
     /// screw load ≤ about 35 % (Nelson et al. 2020, §7, Fig. 8).
@@ -86,6 +101,7 @@ impl VsmPreset {
             claims: PaperClaims {
                 stiffness_change: 10.0,
                 stiffness_change_text: ">10x",
+                stiffness_change_at_least: true,
                 beam_angle_ratio_max: 1.0,
                 screw_load_ratio_max: 0.35,
             },
@@ -104,6 +120,7 @@ impl VsmPreset {
             claims: PaperClaims {
                 stiffness_change: 20.0,
                 stiffness_change_text: "about 20x",
+                stiffness_change_at_least: false,
                 beam_angle_ratio_max: 1.0,
                 screw_load_ratio_max: 0.40,
             },
@@ -198,8 +215,13 @@ mod tests {
             // Claims the model reproduces: beam angle ratio < 1, screw load within the stated bound.
             assert!(s.max_beam_angle_ratio < p.claims.beam_angle_ratio_max);
             assert!(s.max_screw_load_ratio <= p.claims.screw_load_ratio_max);
-            // K_app changes by more than the claim between the ends of the range.
+            // K_app changes by more than the claimed factor between the ends of the range (fig8:
+            // agrees with ">10x"; fig9: about twice "about 20x", reported, not tuned).
             assert!(s.k_app_end_ratio > p.claims.stiffness_change);
+            assert_eq!(
+                p.claims.stiffness_change_agrees(s.k_app_end_ratio),
+                p.name == "fig8"
+            );
             // The true joint stiffness changes far less (see the CLI summary for the reason).
             assert!(s.joint_k_max / s.joint_k_min < p.claims.stiffness_change);
             assert!(s.max_prbm_error < 0.06);
