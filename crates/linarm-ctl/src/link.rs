@@ -448,12 +448,14 @@ impl Link {
 
     /// Returns true for a new state.
     fn on_packet(&mut self, p: crate::protocol::Packet, now: Duration) -> bool {
-        // All device frames share one sequence counter: gaps are counted over every frame.
+        // All device frames share one sequence counter: gaps are counted over every frame. A state
+        // that is not newer than the newest one is a duplicate (or stale) and is dropped; other frames
+        // are always delivered (after a reboot the sequence restarts, and the Nack saying so must pass).
         if let (Some(prev), true) = (self.last_rx_seq, self.handshaken) {
             let delta = p.seq.wrapping_sub(prev);
             if delta == 0 || delta > 0x8000 {
-                if !matches!(p.msg, Message::HelloAck(_)) {
-                    return false; // duplicate or older frame
+                if matches!(p.msg, Message::State(_)) {
+                    return false;
                 }
             } else if delta > 1 {
                 self.stats.states_lost += u64::from(delta - 1);
