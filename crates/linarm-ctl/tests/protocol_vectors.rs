@@ -227,3 +227,41 @@ fn si_conversions_live_in_the_protocol() {
     assert!((s.handle_m() - (0.4 - 3.0 * 0.95e-3)).abs() < 1e-12);
     assert!((s.x1_m() - 0.002).abs() < 1e-12);
 }
+
+/// The table in `docs/protocol.md` §8 is the one the firmware developers read: it must be these bytes.
+#[test]
+fn the_documented_table_is_checked_byte_for_byte() {
+    let doc = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/protocol.md"
+    ))
+    .unwrap();
+    let mut rows = 0;
+    for (name, msg, seq, ack) in vectors() {
+        let prefix = format!("| `{name}` |");
+        let line = doc
+            .lines()
+            .find(|l| l.starts_with(&prefix))
+            .unwrap_or_else(|| panic!("{name} not in docs"));
+        let cells: Vec<&str> = line
+            .split('|')
+            .map(|c| c.trim().trim_matches('`'))
+            .collect();
+        // | name | seq | ack | body | crc | wire |
+        assert_eq!(cells[2], format!("0x{seq:04X}"), "{name}: seq");
+        assert_eq!(cells[3], format!("0x{ack:04X}"), "{name}: ack");
+        assert_eq!(cells[4], hex(&msg.body_bytes(seq, ack)), "{name}: body");
+        assert_eq!(
+            cells[5],
+            format!("{:04X}", framing::crc16(&msg.body_bytes(seq, ack))),
+            "{name}: crc"
+        );
+        assert_eq!(
+            cells[6],
+            hex(msg.encode(seq, ack).as_bytes()),
+            "{name}: wire"
+        );
+        rows += 1;
+    }
+    assert_eq!(rows, EXPECTED.len());
+}
