@@ -42,13 +42,17 @@ pub struct Limits {
     pub state_timeout: Option<f64>,
     /// Refuse motion until the device reports it is homed.
     pub require_homing: bool,
+    /// Largest distance between a closed end-stroke switch and the position where it sits (a
+    /// closed switch far from it is stuck or miswired). Unit: [m].
+    pub switch_tolerance: Option<f64>,
 }
 
 impl Limits {
     /// The LINarm prototype (Malosio §IV) in the rail frame: 600 mm handle stroke centred on the
     /// 800 mm rail, l_s,max = 150.4 mm,
     /// b = 44.4 mm, gearmotor-limited carriages (80 RPM × 180 mm ≈ 0.24 m/s), a 50 N force limit,
-    /// 1 m/s handle speed, and a state watchdog of 3 periods of a 1 kHz stream.
+    /// 1 m/s handle speed, and a state watchdog of 2.5 periods of a 1 kHz stream (it trips when the
+    /// newest state is 3 periods old: the third missing state).
     pub fn linarm_prototype() -> Self {
         let b: f64 = 0.0444;
         let l_s_max: f64 = 0.1504;
@@ -63,8 +67,9 @@ impl Limits {
             max_force: Some(50.0),
             max_handle_speed: Some(1.0),
             max_target_rate: Some(0.3),
-            state_timeout: Some(3e-3),
+            state_timeout: Some(2.5e-3),
             require_homing: true,
+            switch_tolerance: Some(0.005),
         }
     }
 
@@ -163,6 +168,17 @@ pub enum Fault {
     },
     /// The e-stop is active.
     EStop,
+    /// A closed switch inconsistent with the encoders (stuck switch, or lost counts).
+    SwitchInconsistent {
+        /// The switch's index in `Measured::switches`.
+        switch: usize,
+        /// The position the encoders report. Unit: [m].
+        position: f64,
+        /// Where the switch sits. Unit: [m].
+        expected: f64,
+        /// The tolerance. Unit: [m].
+        tolerance: f64,
+    },
     /// The link reported an error (I/O, protocol): treated as a disconnect.
     Link,
     /// The operator or the program stopped the session with an error.
@@ -182,6 +198,7 @@ impl Fault {
             Fault::StateTimeout { .. } => "state_timeout",
             Fault::DeviceFault { .. } => "device_fault",
             Fault::EStop => "estop",
+            Fault::SwitchInconsistent { .. } => "switch_inconsistent",
             Fault::Link => "link",
             Fault::Aborted => "aborted",
         }
@@ -200,6 +217,7 @@ impl Fault {
             Fault::EStop => 9,
             Fault::Link => 10,
             Fault::Aborted => 11,
+            Fault::SwitchInconsistent { .. } => 12,
         }
     }
 }
@@ -236,6 +254,10 @@ impl std::fmt::Display for Fault {
             }
             Fault::DeviceFault { code } => write!(f, "device fault code {code:#06x}"),
             Fault::EStop => write!(f, "e-stop"),
+            Fault::SwitchInconsistent { switch, position, expected, tolerance } => write!(
+                f,
+                "switch {switch} closed at {position} m, {expected} m ± {tolerance} m expected"
+            ),
             Fault::Link => write!(f, "link error"),
             Fault::Aborted => write!(f, "aborted"),
         }
@@ -347,6 +369,50 @@ pub fn check_speed(speed: f64, max: Option<f64>) -> Result<(), Fault> {
     }
 }
 
+/// Indices of the switches in [`Measured::switches`] (the protocol's bit order).
+pub mod switch {
+    /// Carriage 1 home (x1 at the rail's left end).
+    pub const V1_HOME: usize = 0;
+    /// Carriage 2 home (x2 at the rail's right end).
+    pub const V2_HOME: usize = 1;
+    /// Handle at the left end of its stroke.
+    pub const HANDLE_MIN: usize = 2;
+    /// Handle at the right end of its stroke.
+    pub const HANDLE_MAX: usize = 3;
+    /// Handle encoder index (rail centre).
+    pub const HANDLE_INDEX: usize = 4;
+    /// A coil spring at its end stroke.
+    pub const SPRING_END: usize = 5;
+}
+
+/// Each closed end-stroke switch agrees with the encoders within `limits.switch_tolerance`:
+/// carriage home switches at `carriage_min`/`carriage_max`, handle switches at
+/// `handle_min`/`handle_max`, the spring end switch at `max_coil_length`. (The index switch is
+/// left to the firmware, which resets the handle count on it.)
+pub fn check_switches(m: &Measured, limits: &Limits) -> Result<(), Fault> {
+    let Some(tol) = limits.switch_tolerance else { return Ok(()) };
+    let closed = |i: usize| m.switches.get(i).copied().unwrap_or(false);
+    let checks = [
+        (switch::V1_HOME, m.x1, limits.carriage_min),
+        (switch::V2_HOME, m.x2, limits.carriage_max),
+        (switch::HANDLE_MIN, m.x_m, limits.handle_min),
+        (switch::HANDLE_MAX, m.x_m, limits.handle_max),
+        (
+            switch::SPRING_END,
+            coil_length(m.d_q(), m.l_q(), limits.hinge_half_distance),
+            limits.max_coil_length,
+        ),
+    ];
+    for (i, position, expected) in checks {
+        if let Some(expected) = expected {
+            if closed(i) && !((position - expected).abs() <= tol) {
+                return Err(Fault::SwitchInconsistent { switch: i, position, expected, tolerance: tol });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Motion (`enable`) only once the device is homed, when homing is required.
 pub fn check_homed(status: &DeviceStatus, enable: bool, required: bool) -> Result<(), Fault> {
     if required && enable && !status.homed {
@@ -407,6 +473,12 @@ pub fn clamp_targets(c: &Command, limits: &Limits) -> (Command, bool) {
             moved
         }
     };
+    if !l_clamped && !e_clamped {
+        // Nothing to do: return the command bit for bit (no rounding through x_e, l_q).
+        let (x1, c1) = clamp_opt(c.x1, limits.carriage_min, limits.carriage_max);
+        let (x2, c2) = clamp_opt(c.x2, limits.carriage_min, limits.carriage_max);
+        return (Command { x1, x2, enable: c.enable }, c1 || c2);
+    }
     let out = Command {
         x1: x_e - 0.5 * l_q,
         x2: x_e + 0.5 * l_q,
@@ -583,6 +655,9 @@ impl Safety {
         check_device_status(&m.status)?;
         check_homed(&m.status, enable, l.require_homing)?;
         check_positions(m, l)?;
+        if m.status.homed {
+            check_switches(m, l)?;
+        }
         check_spring_elongation(m.d_q(), m.l_q(), l.hinge_half_distance, l.max_coil_length)?;
         check_force(tel.force, l.max_force)?;
         check_speed(tel.velocity, l.max_handle_speed)

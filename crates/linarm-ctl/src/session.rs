@@ -316,6 +316,8 @@ pub struct SessionSummary {
     pub max_force: f64,
     /// The log file, if any.
     pub log_path: Option<PathBuf>,
+    /// Loop clock time at which the fault was detected. Unit: [ns].
+    pub fault_at_ns: Option<u64>,
 }
 
 impl SessionSummary {
@@ -505,6 +507,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             reach_clamped_ticks: 0,
             max_force: 0.0,
             log_path: self.log.as_ref().map(|l| l.path().to_path_buf()),
+            fault_at_ns: None,
         };
         let mut last_state_ns = clock.now_ns();
         let mut t = 0.0f64;
@@ -630,6 +633,9 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             SessionEnd::Faulted(f) => Some(f),
             _ => None,
         };
+        if fault.is_some() {
+            summary.fault_at_ns = Some(clock.now_ns());
+        }
         self.safe_stop(t, fault);
         summary.end = end;
         summary.duration = t;
