@@ -62,10 +62,15 @@ impl Robot {
 
     /// The paper's Fig. 12 solution: the elbow in the horizontal plane z = 0 along `points`.
     ///
+    /// Of the two elbows in that plane the paper's figure does not say which it drew; this takes the
+    /// root with the smaller ψ ([`Sign::Negative`]), which for the paper's line puts the upper link
+    /// near the robot's home direction +y (θ1 ≈ 0.57 → −0.05 rad); the other root mirrors it
+    /// across the plane x = y. [`Robot::ik_plane_path`] gives either.
+    ///
     /// # Errors
     /// As [`Robot::ik_plane_path`].
     pub fn ik_z0_path(&self, points: &[Vector3<f64>]) -> Result<Vec<TrackedPoint>, KinError> {
-        self.ik_plane_path(points, 2, 0.0, Sign::Positive, IkBranch::PRIMARY)
+        self.ik_plane_path(points, 2, 0.0, Sign::Negative, IkBranch::PRIMARY)
     }
 
     /// Tracks `points` with the elbow at the given angles `psis` (one per waypoint).

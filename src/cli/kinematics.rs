@@ -1,0 +1,75 @@
+//! The line-tracking tables of Nelson et al. 2020, Figs. 12 and 13: joint angles and the Jacobian's
+//! condition number along the paper's straight line, elbow in z = 0 vs pseudoinverse.
+
+use super::CliResult;
+use robot_kin::{condition_number, paper_line, PinvOptions, Robot, Space};
+use std::fmt::Write as _;
+
+/// Rounds away the sign of a printed zero (−0.0000).
+fn z(x: f64) -> f64 {
+    if x.abs() < 5e-5 {
+        0.0
+    } else {
+        x
+    }
+}
+
+/// The two tables as text.
+pub fn line_tracking_tables() -> Result<String, robot_kin::KinError> {
+    let robot = Robot::paper();
+    let path = paper_line();
+    let z0 = robot.ik_z0_path(&path.points)?;
+    let pinv = robot.ik_pinv_path(&path.points, &z0[0].theta, &PinvOptions::default())?;
+    let mut out = String::new();
+    let header =
+        " k       P (m)              θ1       θ2       θ3       θ4      cond(J)   elbow P1 (m)";
+    let mut table = |title: &str,
+                     rows: Vec<(nalgebra::Vector4<f64>, nalgebra::Vector3<f64>)>|
+     -> Result<(), robot_kin::KinError> {
+        let _ = writeln!(out, "{title}");
+        let _ = writeln!(out, "{header}");
+        for (k, ((theta, elbow), p)) in rows.iter().zip(&path.points).enumerate() {
+            let j = robot.jacobian(theta, Space::Input)?;
+            let _ = writeln!(
+                out,
+                "{k:>2}  ({:.2}, {:.2}, {:.2})  {:>8.4} {:>8.4} {:>8.4} {:>8.4}  {:>9.3}   ({:+.3}, {:+.3}, {:+.3})",
+                p.x, p.y, p.z, z(theta.x), z(theta.y), z(theta.z), z(theta.w), condition_number(&j), z(elbow.x), z(elbow.y), z(elbow.z)
+            );
+        }
+        let _ = writeln!(out);
+        Ok(())
+    };
+    table(
+        "Nelson et al. 2020, Fig. 12 — line (0.2,0.2,0.2)→(0.7,0.7,0.7), L1 = L2 = 1, elbow in the plane z = 0 (closed form, eqs 11–16); θ in rad",
+        z0.iter().map(|t| (t.theta, t.elbow)).collect(),
+    )?;
+    let pinv_rows = pinv
+        .theta
+        .iter()
+        .map(|t| Ok((*t, robot.elbow(t)?)))
+        .collect::<Result<Vec<_>, robot_kin::KinError>>()?;
+    table(
+        &format!(
+            "Nelson et al. 2020, Fig. 13 — same line by the Jacobian pseudoinverse (eq. 4) from the z = 0 pose, Newton-corrected (max |P − FK(θ)| = {:.1e} m, {:?})",
+            pinv.max_error, pinv.status
+        ),
+        pinv_rows,
+    )?;
+    let travel =
+        |ts: &[nalgebra::Vector4<f64>]| ts.windows(2).map(|w| (w[1] - w[0]).norm()).sum::<f64>();
+    let z0_theta: Vec<_> = z0.iter().map(|t| t.theta).collect();
+    let _ = writeln!(
+        out,
+        "Joint-space path length: z = 0 elbow {:.3} rad, pseudoinverse {:.3} rad (paper: the pseudoinverse path shows \"motion efficiency in the joint space\").",
+        travel(&z0_theta),
+        travel(&pinv.theta)
+    );
+    let _ = writeln!(out, "cond(J) is that of the actuator-space Jacobian (eq. 19); eq. 18's is the same, since ∂θ/∂ϕ is √½ times an orthogonal matrix.");
+    Ok(out)
+}
+
+/// Prints the section for `vsrehab demo`.
+pub fn demo_section() -> CliResult {
+    println!("{}", line_tracking_tables()?);
+    Ok(())
+}
