@@ -1,0 +1,139 @@
+//! Benchmarks of the LINarm control path.
+//!
+//! * `controller_tick`: one `Controller::update` (force estimate, stiffness split, cached pretension,
+//!   admittance) on the prototype's `QuadSpring`; target ≤ 2 µs. Also `safety_step` and the two
+//!   together.
+//! * The real-time run (set `LINARM_RT_SECONDS`, e.g. `LINARM_RT_SECONDS=30 cargo bench -p linarm-ctl
+//!   --bench controller`): a 1 kHz session with absolute deadlines (`clock_nanosleep`, TIMER_ABSTIME)
+//!   over a real pty to the simulator running in real time on its own thread, at `LINARM_RT_BAUD`
+//!   (default 460 800) with byte-time emulation; prints p50/p99/max period error and missed deadlines.
+//!   Never a test: wall-clock timing depends on the machine.
+//!
+//! # Results log (newest first)
+//! * 2026-12-12, v0.1.0, shared 2-core VM (4 engineers building at once), unprivileged (no SCHED_FIFO,
+//!   no mlockall), release profile with debug info:
+//!   - controller_tick: see the numbers printed by criterion in the report below
+//!     (CONTROLLER_TICK_RESULT).
+//!   - real time, 30 s at 460 800 baud: (RT_RESULT).
+
+use criterion::{black_box, Criterion};
+use linarm_ctl::{
+    Command, Controller, DeviceStatus, Exercise, Limits, Link, LinkConfig, Measured, MonotonicClock, PatientModel,
+    Progress, Safety, Session, SessionConfig, Setpoint, SimConfig, Simulator, Telemetry,
+};
+use std::time::Duration;
+
+fn state(i: u32) -> Measured {
+    let s = f64::from(i % 1000) * 1e-3;
+    Measured {
+        t: f64::from(i) * 1e-3,
+        x1: 0.35 + 0.01 * s,
+        x2: 0.45 + 0.01 * s,
+        x_m: 0.40 + 0.02 * s,
+        status: DeviceStatus { homed: true, enabled: true, ..Default::default() },
+        ..Default::default()
+    }
+}
+
+fn bench_tick(c: &mut Criterion) {
+    let mut ctl = Controller::linarm_prototype().unwrap_or_else(|e| panic!("{e}"));
+    ctl.set_setpoint(Setpoint::hold(0.4, 300.0));
+    let states: Vec<Measured> = (0..1000).map(state).collect();
+    let mut i = 0usize;
+    c.bench_function("controller_tick", |b| {
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let m = states.get(i).copied().unwrap_or_default();
+            black_box(ctl.update(black_box(&m), 1e-3))
+        })
+    });
+    let mut safety = Safety::new(Limits::linarm_prototype());
+    let _ = safety.enable();
+    let tel = Telemetry::default();
+    let cmd = Command { x1: 0.35, x2: 0.45, enable: true };
+    c.bench_function("safety_step", |b| {
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let m = states.get(i).copied().unwrap_or_default();
+            black_box(safety.step(black_box(&m), &tel, black_box(&cmd), 1e-3))
+        })
+    });
+    c.bench_function("controller_tick_plus_safety", |b| {
+        b.iter(|| {
+            i = (i + 1) % states.len();
+            let m = states.get(i).copied().unwrap_or_default();
+            let k = ctl.update(&m, 1e-3);
+            let tel = *ctl.telemetry();
+            black_box(safety.step(&m, &tel, &k, 1e-3))
+        })
+    });
+}
+
+struct HoldFor(f64);
+
+impl Exercise for HoldFor {
+    fn setpoint(&mut self, t: f64, _m: &Measured) -> Option<Setpoint> {
+        (t < self.0).then(|| Setpoint::hold(0.4, 300.0))
+    }
+    fn progress(&self) -> Progress {
+        Progress::default()
+    }
+    fn duration(&self) -> f64 {
+        self.0
+    }
+}
+
+fn rt_run(seconds: f64, baud: u32) -> Result<(), linarm_ctl::LinarmError> {
+    let rt = linarm_ctl::setup_realtime(linarm_ctl::RtPolicy::BestEffort, 80)?;
+    let patient = PatientModel::Held { x_m: 0.42, k: 2000.0, c: 20.0 };
+    let sim = Simulator::new(SimConfig { baud, patient, ..SimConfig::default() })?;
+    let rts = sim.spawn_realtime(Duration::from_micros(250))?;
+    let mut clock = MonotonicClock;
+    let cfg = LinkConfig { baud, ..LinkConfig::new(rts.port_path()) };
+    let mut link = Link::connect(cfg, Duration::from_nanos(linarm_ctl::Clock::now_ns(&mut clock)))?;
+    for _ in 0..2000 {
+        let t = linarm_ctl::Clock::now_ns(&mut clock);
+        linarm_ctl::Clock::sleep_until(&mut clock, t + 1_000_000);
+        let _ = link.poll(Duration::from_nanos(linarm_ctl::Clock::now_ns(&mut clock)));
+        if link.is_handshaken() {
+            break;
+        }
+    }
+    let limits = Limits { state_timeout: Some(0.05), ..Limits::linarm_prototype() };
+    let mut s = Session::new(link, Controller::linarm_prototype()?, Safety::new(limits), SessionConfig::default())?;
+    s.home(&mut clock, 60.0)?;
+    let summary = s.run(&mut HoldFor(seconds), &mut clock, |_, _| {})?;
+    println!(
+        "real-time run: {seconds} s at {baud} baud, SCHED_FIFO {}, mlockall {}",
+        rt.sched_fifo, rt.mlockall
+    );
+    println!("  end {:?}, ticks {}, states {}, ticks without state {}", summary.end, summary.ticks, summary.states, summary.ticks_without_state);
+    let j = summary.jitter;
+    println!(
+        "  period error p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; lateness p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; missed deadlines {}",
+        j.period_error_p50 * 1e6,
+        j.period_error_p99 * 1e6,
+        j.period_error_max * 1e6,
+        j.lateness_p50 * 1e6,
+        j.lateness_p99 * 1e6,
+        j.lateness_max * 1e6,
+        j.missed
+    );
+    let _ = rts.stop();
+    Ok(())
+}
+
+fn main() {
+    let mut c = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .configure_from_args();
+    bench_tick(&mut c);
+    c.final_summary();
+    if let Some(secs) = std::env::var("LINARM_RT_SECONDS").ok().and_then(|s| s.parse::<f64>().ok()) {
+        let baud = std::env::var("LINARM_RT_BAUD").ok().and_then(|s| s.parse().ok()).unwrap_or(460_800);
+        if let Err(e) = rt_run(secs, baud) {
+            eprintln!("real-time run failed: {e}");
+        }
+    }
+}
