@@ -5,3 +5,5 @@
 pub use linarm_ctl;
 pub use robot_kin;
 pub use vsm_core;
+
+pub mod plan;

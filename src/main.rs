@@ -24,6 +24,24 @@ enum Command {
         #[arg(long, default_value = "fig8")]
         preset: String,
     },
+    /// Task -> IK -> stiffness shaping -> VSM carriage positions per waypoint (Nelson Figs 12-18).
+    Plan {
+        /// Task path: line or helix.
+        #[arg(long, default_value = "line")]
+        path: String,
+        /// isotropy, alignment, assistive, resistive, corrective or passive.
+        #[arg(long, default_value = "isotropy")]
+        objective: String,
+        /// Elbow placement: z0, pinv or free.
+        #[arg(long, default_value = "z0")]
+        elbow: String,
+        /// VSM preset on every actuator input: fig8 or fig9.
+        #[arg(long, default_value = "fig9")]
+        preset: String,
+        /// Also write the table as CSV to this file.
+        #[arg(long)]
+        csv: Option<std::path::PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -31,6 +49,9 @@ fn main() -> ExitCode {
     let result = match args.command {
         Command::Demo => cli::demo::run(),
         Command::Vsm { preset } => cli::vsm::run(&preset),
+        Command::Plan { path, objective, elbow, preset, csv } => {
+            cli::plan::run(&path, &objective, &elbow, &preset, csv.as_deref())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,7 @@
 
 pub mod demo;
 pub mod kinematics;
+pub mod plan;
 pub mod vsm;
 
 /// The error every subcommand returns: a message for the user (the library errors carry the details).

@@ -2,7 +2,9 @@
 //! optimum is never beaten by dense random sampling of c, and the fast solver agrees with Clarabel.
 
 use robot_kin::nalgebra::{Matrix3x4, Vector4};
-use robot_kin::shaping::{shape_isotropy, shape_isotropy_with, Bounds, IsotropySolver, Method, ShapingError, Status};
+use robot_kin::shaping::{
+    shape_isotropy, shape_isotropy_with, Bounds, IsotropySolver, Method, ShapingError, Status,
+};
 
 /// A small deterministic generator (xorshift), so the test needs no extra crate.
 struct Rng(u64);
@@ -19,7 +21,13 @@ impl Rng {
 }
 
 fn kappa(j: &Matrix3x4<f64>, c: &Vector4<f64>) -> f64 {
-    let m = j * Matrix3x4::from_columns(&[j.column(0) * c[0], j.column(1) * c[1], j.column(2) * c[2], j.column(3) * c[3]]).transpose();
+    let m = j * Matrix3x4::from_columns(&[
+        j.column(0) * c[0],
+        j.column(1) * c[1],
+        j.column(2) * c[2],
+        j.column(3) * c[3],
+    ])
+    .transpose();
     let ev = m.symmetric_eigenvalues();
     ev.max() / ev.min()
 }
@@ -47,7 +55,11 @@ fn certified_optimum_is_never_beaten_by_random_sampling() {
                 }
             });
             let k = kappa(&j, &c);
-            assert!(k >= r.certificate.bound * (1.0 - 1e-9), "sample {k} beat bound {}", r.certificate.bound);
+            assert!(
+                k >= r.certificate.bound * (1.0 - 1e-9),
+                "sample {k} beat bound {}",
+                r.certificate.bound
+            );
         }
     }
 }
@@ -65,21 +77,47 @@ fn fast_solver_agrees_with_clarabel() {
         assert!(f.certified(), "fast {f:?}");
         assert!(c.certified(), "clarabel {c:?}");
         let rel = (f.kappa - c.kappa).abs() / c.kappa;
-        assert!(rel < 1e-6, "fast {} vs clarabel {} (rel {rel:e})", f.kappa, c.kappa);
+        assert!(
+            rel < 1e-6,
+            "fast {} vs clarabel {} (rel {rel:e})",
+            f.kappa,
+            c.kappa
+        );
     }
 }
 
 #[test]
 fn bad_input_is_a_typed_error() {
     let mut j = Matrix3x4::identity();
-    assert!(matches!(Bounds::new(0.0, 1.0), Err(ShapingError::InvalidBounds { .. })));
-    assert!(matches!(Bounds::new(-1.0, 1.0), Err(ShapingError::InvalidBounds { .. })));
-    assert!(matches!(Bounds::new(2.0, 1.0), Err(ShapingError::InvalidBounds { .. })));
-    assert!(matches!(Bounds::new(1.0, f64::NAN), Err(ShapingError::InvalidBounds { .. })));
+    assert!(matches!(
+        Bounds::new(0.0, 1.0),
+        Err(ShapingError::InvalidBounds { .. })
+    ));
+    assert!(matches!(
+        Bounds::new(-1.0, 1.0),
+        Err(ShapingError::InvalidBounds { .. })
+    ));
+    assert!(matches!(
+        Bounds::new(2.0, 1.0),
+        Err(ShapingError::InvalidBounds { .. })
+    ));
+    assert!(matches!(
+        Bounds::new(1.0, f64::NAN),
+        Err(ShapingError::InvalidBounds { .. })
+    ));
     // Rank 2: the third row is zero.
-    assert!(matches!(shape_isotropy(&j.map(|v| v), &Bounds::paper()).map(|r| r.status), Ok(Status::Optimal)));
+    assert!(matches!(
+        shape_isotropy(&j.map(|v| v), &Bounds::paper()).map(|r| r.status),
+        Ok(Status::Optimal)
+    ));
     j[(2, 2)] = 0.0;
-    assert!(matches!(shape_isotropy(&j, &Bounds::paper()), Err(ShapingError::RankDeficient { .. })));
+    assert!(matches!(
+        shape_isotropy(&j, &Bounds::paper()),
+        Err(ShapingError::RankDeficient { .. })
+    ));
     j[(0, 1)] = f64::NAN;
-    assert!(matches!(shape_isotropy(&j, &Bounds::paper()), Err(ShapingError::NonFiniteJacobian { row: 0, col: 1, .. })));
+    assert!(matches!(
+        shape_isotropy(&j, &Bounds::paper()),
+        Err(ShapingError::NonFiniteJacobian { row: 0, col: 1, .. })
+    ));
 }

@@ -79,7 +79,11 @@ pub struct AlignmentResult {
 /// Maps an unconstrained u to the box (log scale).
 fn to_box(u: &[f64; 4], bounds: &Bounds) -> Vector4<f64> {
     let (l0, l1) = (bounds.c_min().ln(), bounds.c_max().ln());
-    Vector4::from_fn(|i, _| (l0 + (l1 - l0) * 0.5 * (1.0 + u[i].sin())).exp().clamp(bounds.c_min(), bounds.c_max()))
+    Vector4::from_fn(|i, _| {
+        (l0 + (l1 - l0) * 0.5 * (1.0 + u[i].sin()))
+            .exp()
+            .clamp(bounds.c_min(), bounds.c_max())
+    })
 }
 
 /// Inverse of [`to_box`] (for starts).
@@ -87,7 +91,11 @@ fn from_box(c: &Vector4<f64>, bounds: &Bounds) -> [f64; 4] {
     let (l0, l1) = (bounds.c_min().ln(), bounds.c_max().ln());
     let mut u = [0.0; 4];
     for i in 0..4 {
-        let s = if l1 > l0 { 2.0 * (c[i].ln() - l0) / (l1 - l0) - 1.0 } else { 0.0 };
+        let s = if l1 > l0 {
+            2.0 * (c[i].ln() - l0) / (l1 - l0) - 1.0
+        } else {
+            0.0
+        };
         u[i] = s.clamp(-1.0, 1.0).asin();
     }
     u
@@ -103,12 +111,20 @@ fn objective(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> f64 {
 ///
 /// # Errors
 /// [`ShapingError::NonFiniteJacobian`], [`ShapingError::RankDeficient`], [`ShapingError::InvalidTangent`].
-pub fn shape_alignment(j: &Matrix3x4<f64>, tangent: &Vector3<f64>, bounds: &Bounds) -> Result<AlignmentResult, ShapingError> {
+pub fn shape_alignment(
+    j: &Matrix3x4<f64>,
+    tangent: &Vector3<f64>,
+    bounds: &Bounds,
+) -> Result<AlignmentResult, ShapingError> {
     let a = normalised_jacobian(j)?;
     let t = unit_tangent(tangent)?;
     // Convex: tangent the most compliant axis.
     let axis = solve_axis(&a, &t, bounds, Kind::TangentMostCompliant, false);
-    let axis_mis = if axis.status.has_solution() { objective(j, &axis.c, &t) } else { f64::NAN };
+    let axis_mis = if axis.status.has_solution() {
+        objective(j, &axis.c, &t)
+    } else {
+        f64::NAN
+    };
     let principal_axis = PrincipalAxisAlignment {
         c: axis.c,
         ratio: axis.ratio,
@@ -141,17 +157,31 @@ pub fn shape_alignment(j: &Matrix3x4<f64>, tangent: &Vector3<f64>, bounds: &Boun
         c: local_c,
         misalignment: objective(j, &local_c, &t).min(local_mis),
         starts: starts.len(),
-        status: if local_conv { Status::Optimal } else { Status::NotConverged },
+        status: if local_conv {
+            Status::Optimal
+        } else {
+            Status::NotConverged
+        },
     };
     // Certified answers: the convex one at 0, or the SOCP lower bound.
     let zero_tol = 1e-6;
-    let convex_zero = axis.status.has_solution() && axis.certificate.certified && axis_mis <= zero_tol;
-    let lower_bound = if convex_zero { 0.0 } else { deflection_bound(&a, &t, bounds) };
+    let convex_zero =
+        axis.status.has_solution() && axis.certificate.certified && axis_mis <= zero_tol;
+    let lower_bound = if convex_zero {
+        0.0
+    } else {
+        deflection_bound(&a, &t, bounds)
+    };
     let use_axis = axis.status.has_solution() && axis_mis <= local.misalignment;
     let (c, misalignment, status, method) = if use_axis {
         (axis.c, axis_mis, axis.status, Method::Clarabel)
     } else {
-        (local.c, local.misalignment, local.status, Method::LocalMultistart)
+        (
+            local.c,
+            local.misalignment,
+            local.status,
+            Method::LocalMultistart,
+        )
     };
     Ok(AlignmentResult {
         c,

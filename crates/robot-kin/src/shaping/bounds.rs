@@ -27,7 +27,10 @@ impl Bounds {
 
     /// The paper's box [0.01, 10] (§8, Nelson et al. 2020).
     pub fn paper() -> Self {
-        Self { c_min: 0.01, c_max: 10.0 }
+        Self {
+            c_min: 0.01,
+            c_max: 10.0,
+        }
     }
 
     /// Lower bound. Unit: [rad/(N·m)].
@@ -67,7 +70,10 @@ pub(crate) fn normalised_jacobian(j: &Matrix3x4<f64>) -> Result<Matrix3x4<f64>, 
     }
     let norm = j.norm();
     if !(norm > 0.0 && norm.is_finite()) {
-        return Err(ShapingError::RankDeficient { sigma_min: 0.0, ratio: 0.0 });
+        return Err(ShapingError::RankDeficient {
+            sigma_min: 0.0,
+            ratio: 0.0,
+        });
     }
     let a = j / norm;
     let ev = (a * a.transpose()).symmetric_eigenvalues();
@@ -75,7 +81,10 @@ pub(crate) fn normalised_jacobian(j: &Matrix3x4<f64>) -> Result<Matrix3x4<f64>, 
     let hi = ev.max();
     let ratio = (lo / hi).sqrt();
     if !(ratio >= RANK_TOL) {
-        return Err(ShapingError::RankDeficient { sigma_min: lo.sqrt() * norm, ratio });
+        return Err(ShapingError::RankDeficient {
+            sigma_min: lo.sqrt() * norm,
+            ratio,
+        });
     }
     Ok(a)
 }
@@ -84,7 +93,9 @@ pub(crate) fn normalised_jacobian(j: &Matrix3x4<f64>) -> Result<Matrix3x4<f64>, 
 pub(crate) fn unit_tangent(t: &Vector3<f64>) -> Result<Vector3<f64>, ShapingError> {
     let n = t.norm();
     if !(t.iter().all(|v| v.is_finite()) && n.is_finite() && n > f64::MIN_POSITIVE * 1e6) {
-        return Err(ShapingError::InvalidTangent { tangent: [t.x, t.y, t.z] });
+        return Err(ShapingError::InvalidTangent {
+            tangent: [t.x, t.y, t.z],
+        });
     }
     Ok(t / n)
 }

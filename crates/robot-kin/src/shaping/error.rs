@@ -21,7 +21,9 @@ pub enum ShapingError {
         value: f64,
     },
     /// The Jacobian does not have full row rank 3: no compliance choice makes C_g invertible.
-    #[error("jacobian is rank deficient: σmin/σmax = {ratio:e} (smallest singular value {sigma_min:e})")]
+    #[error(
+        "jacobian is rank deficient: σmin/σmax = {ratio:e} (smallest singular value {sigma_min:e})"
+    )]
     RankDeficient {
         /// Smallest singular value of J.
         sigma_min: f64,

@@ -32,8 +32,6 @@ const NU: f64 = 14.0;
 pub(crate) struct FastOutcome {
     /// Homogenised compliances x (c ∝ x).
     pub x: Vector4<f64>,
-    /// κ = λmax/λmin of Σ xᵢAᵢ.
-    pub kappa: f64,
     /// Proven lower bound on the optimal κ.
     pub bound: f64,
     /// Newton steps taken.
@@ -69,7 +67,12 @@ pub(crate) fn kappa_of(m: &Matrix3<f64>) -> f64 {
 /// The closed-form dual bound: the largest β such that (βW₁, Z₂, μ, ν) is dual feasible, for
 /// trace-one PSD directions `w1` and `z2` (see the module docs). Returns 0 when nothing better is
 /// proven.
-pub(crate) fn dual_bound(a: &Matrix3x4<f64>, rho: f64, w1: &Matrix3<f64>, z2: &Matrix3<f64>) -> f64 {
+pub(crate) fn dual_bound(
+    a: &Matrix3x4<f64>,
+    rho: f64,
+    w1: &Matrix3<f64>,
+    z2: &Matrix3<f64>,
+) -> f64 {
     let mut alpha = [0.0; 4];
     let mut b = [0.0; 4];
     for i in 0..4 {
@@ -109,7 +112,15 @@ pub(crate) fn dual_bound(a: &Matrix3x4<f64>, rho: f64, w1: &Matrix3<f64>, z2: &M
         break;
     }
     // g is linear on (lo, next knot): terms whose breakpoint lies beyond lo still weigh 1.
-    let slope: f64 = (0..4).map(|i| if bps[i] > lo { alpha[i] } else { rho * alpha[i] }).sum();
+    let slope: f64 = (0..4)
+        .map(|i| {
+            if bps[i] > lo {
+                alpha[i]
+            } else {
+                rho * alpha[i]
+            }
+        })
+        .sum();
     if !(slope > 0.0) {
         return lo;
     }
@@ -239,7 +250,6 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
     const MAX_ITER: u32 = 60;
     let failed = |iterations| FastOutcome {
         x: Vector4::repeat(f64::NAN),
-        kappa: f64::NAN,
         bound: f64::NAN,
         iterations,
         converged: false,
@@ -261,7 +271,11 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
     ];
     let slacks = |y: &Vector6<f64>| {
         let c = weighted_gram(a, &Vector4::new(y[0], y[1], y[2], y[3]));
-        (c - Matrix3::identity(), Matrix3::identity() * y[5] - c, linear_slacks(y, rho))
+        (
+            c - Matrix3::identity(),
+            Matrix3::identity() * y[5] - c,
+            linear_slacks(y, rho),
+        )
     };
     let (s1, s2, sl) = slacks(&y0);
     let (Some(s1i), Some(s2i)) = (s1.try_inverse(), s2.try_inverse()) else {
@@ -272,7 +286,15 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
     for l in 0..8 {
         xl[l] = mu0 / sl[l];
     }
-    let mut it = Iterate { y: y0, s1, s2, sl, x1: s1i * mu0, x2: s2i * mu0, xl };
+    let mut it = Iterate {
+        y: y0,
+        s1,
+        s2,
+        sl,
+        x1: s1i * mu0,
+        x2: s2i * mu0,
+        xl,
+    };
     let mut best: (f64, f64, Vector6<f64>) = (f64::INFINITY, 0.0, y0);
     for iter in 1..=MAX_ITER {
         let (Some(s1i), Some(s2i)) = (it.s1.try_inverse(), it.s2.try_inverse()) else {
@@ -280,9 +302,12 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         };
         let s1i = sym(&s1i);
         let s2i = sym(&s2i);
-        let (Some(lx1), Some(lx2), Some(ls1), Some(ls2)) =
-            (chol_inv(&it.x1), chol_inv(&it.x2), chol_inv(&it.s1), chol_inv(&it.s2))
-        else {
+        let (Some(lx1), Some(lx2), Some(ls1), Some(ls2)) = (
+            chol_inv(&it.x1),
+            chol_inv(&it.x2),
+            chol_inv(&it.s1),
+            chol_inv(&it.s2),
+        ) else {
             break;
         };
         // Primal residual rp = b − 𝒜(X): b = (0,0,0,0,0,−1).
@@ -298,17 +323,30 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         }
         let mut rp = -ax;
         rp[5] -= 1.0;
-        let xs = it.x1.dot(&it.s1) + it.x2.dot(&it.s2) + (0..8).map(|l| it.xl[l] * it.sl[l]).sum::<f64>();
+        let xs = it.x1.dot(&it.s1)
+            + it.x2.dot(&it.s2)
+            + (0..8).map(|l| it.xl[l] * it.sl[l]).sum::<f64>();
         let mu = xs / NU;
         // Schur complement M_mn = ⟨𝒜ₘ, X 𝒜ₙ S⁻¹⟩.
         let mut mm = Matrix6::zeros();
-        let xa1: [Vector3<f64>; 4] = [it.x1 * cols[0], it.x1 * cols[1], it.x1 * cols[2], it.x1 * cols[3]];
-        let xa2: [Vector3<f64>; 4] = [it.x2 * cols[0], it.x2 * cols[1], it.x2 * cols[2], it.x2 * cols[3]];
+        let xa1: [Vector3<f64>; 4] = [
+            it.x1 * cols[0],
+            it.x1 * cols[1],
+            it.x1 * cols[2],
+            it.x1 * cols[3],
+        ];
+        let xa2: [Vector3<f64>; 4] = [
+            it.x2 * cols[0],
+            it.x2 * cols[1],
+            it.x2 * cols[2],
+            it.x2 * cols[3],
+        ];
         let sa1: [Vector3<f64>; 4] = [s1i * cols[0], s1i * cols[1], s1i * cols[2], s1i * cols[3]];
         let sa2: [Vector3<f64>; 4] = [s2i * cols[0], s2i * cols[1], s2i * cols[2], s2i * cols[3]];
         for m in 0..4 {
             for n in 0..=m {
-                let v = cols[m].dot(&xa1[n]) * cols[n].dot(&sa1[m]) + cols[m].dot(&xa2[n]) * cols[n].dot(&sa2[m]);
+                let v = cols[m].dot(&xa1[n]) * cols[n].dot(&sa1[m])
+                    + cols[m].dot(&xa2[n]) * cols[n].dot(&sa2[m]);
                 mm[(m, n)] = v;
                 mm[(n, m)] = v;
             }
@@ -357,7 +395,12 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
             let dsl = linear_slacks(&dy, rho);
             (dy, ds1, ds2, dsl)
         };
-        let dx_of = |r1: &Matrix3<f64>, r2: &Matrix3<f64>, rl: &[f64; 8], ds1: &Matrix3<f64>, ds2: &Matrix3<f64>, dsl: &[f64; 8]| {
+        let dx_of = |r1: &Matrix3<f64>,
+                     r2: &Matrix3<f64>,
+                     rl: &[f64; 8],
+                     ds1: &Matrix3<f64>,
+                     ds2: &Matrix3<f64>,
+                     dsl: &[f64; 8]| {
             let dx1 = sym(&(r1 - it.x1 * ds1 * s1i));
             let dx2 = sym(&(r2 - it.x2 * ds2 * s2i));
             let mut dxl = [0.0; 8];
@@ -375,9 +418,16 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         }
         let (_, ds1a, ds2a, dsla) = solve(&r1, &r2, &rl);
         let (dx1a, dx2a, dxla) = dx_of(&r1, &r2, &rl, &ds1a, &ds2a, &dsla);
-        let ap = psd_step(&lx1, &dx1a).min(psd_step(&lx2, &dx2a)).min(lin_step(&it.xl, &dxla)).min(1.0);
-        let ad = psd_step(&ls1, &ds1a).min(psd_step(&ls2, &ds2a)).min(lin_step(&it.sl, &dsla)).min(1.0);
-        let mut xs_aff = (it.x1 + dx1a * ap).dot(&(it.s1 + ds1a * ad)) + (it.x2 + dx2a * ap).dot(&(it.s2 + ds2a * ad));
+        let ap = psd_step(&lx1, &dx1a)
+            .min(psd_step(&lx2, &dx2a))
+            .min(lin_step(&it.xl, &dxla))
+            .min(1.0);
+        let ad = psd_step(&ls1, &ds1a)
+            .min(psd_step(&ls2, &ds2a))
+            .min(lin_step(&it.sl, &dsla))
+            .min(1.0);
+        let mut xs_aff = (it.x1 + dx1a * ap).dot(&(it.s1 + ds1a * ad))
+            + (it.x2 + dx2a * ap).dot(&(it.s2 + ds2a * ad));
         for l in 0..8 {
             xs_aff += (it.xl[l] + ap * dxla[l]) * (it.sl[l] + ad * dsla[l]);
         }
@@ -390,22 +440,41 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         }
         let (dy, ds1, ds2, dsl) = solve(&r1, &r2, &rl);
         let (dx1, dx2, dxl) = dx_of(&r1, &r2, &rl, &ds1, &ds2, &dsl);
-        let ap = (0.98 * psd_step(&lx1, &dx1).min(psd_step(&lx2, &dx2)).min(lin_step(&it.xl, &dxl))).min(1.0);
-        let ad = (0.98 * psd_step(&ls1, &ds1).min(psd_step(&ls2, &ds2)).min(lin_step(&it.sl, &dsl))).min(1.0);
+        let ap = (0.98
+            * psd_step(&lx1, &dx1)
+                .min(psd_step(&lx2, &dx2))
+                .min(lin_step(&it.xl, &dxl)))
+        .min(1.0);
+        let ad = (0.98
+            * psd_step(&ls1, &ds1)
+                .min(psd_step(&ls2, &ds2))
+                .min(lin_step(&it.sl, &dsl)))
+        .min(1.0);
         if !(ap > 0.0 && ad > 0.0) {
             break;
         }
         let y = it.y + dy * ad;
         // Recompute the slacks from y, so the iterate stays exactly dual feasible.
         let (s1, s2, sl) = slacks(&y);
-        if Cholesky::new(s1).is_none() || Cholesky::new(s2).is_none() || sl.iter().any(|v| !(*v > 0.0)) {
+        if Cholesky::new(s1).is_none()
+            || Cholesky::new(s2).is_none()
+            || sl.iter().any(|v| !(*v > 0.0))
+        {
             break;
         }
         let mut xl = it.xl;
         for l in 0..8 {
             xl[l] += ap * dxl[l];
         }
-        it = Iterate { y, s1, s2, sl, x1: it.x1 + dx1 * ap, x2: it.x2 + dx2 * ap, xl };
+        it = Iterate {
+            y,
+            s1,
+            s2,
+            sl,
+            x1: it.x1 + dx1 * ap,
+            x2: it.x2 + dx2 * ap,
+            xl,
+        };
         // Certify only once the complementarity says the gap may be small (the check costs an
         // eigen-decomposition).
         if NU * mu > 100.0 * gap * it.y[5] && iter < MAX_ITER {
@@ -421,7 +490,6 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
             let yb = best.2;
             return FastOutcome {
                 x: Vector4::new(yb[0], yb[1], yb[2], yb[3]),
-                kappa: best.0,
                 bound: best.1,
                 iterations: iter,
                 converged: true,
@@ -429,7 +497,12 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         }
     }
     let yb = best.2;
-    FastOutcome { x: Vector4::new(yb[0], yb[1], yb[2], yb[3]), kappa: best.0, bound: best.1, iterations: MAX_ITER, converged: false }
+    FastOutcome {
+        x: Vector4::new(yb[0], yb[1], yb[2], yb[3]),
+        bound: best.1,
+        iterations: MAX_ITER,
+        converged: false,
+    }
 }
 
 #[cfg(test)]
@@ -442,8 +515,9 @@ mod tests {
         let out = solve_fast(&a, 1000.0, 1e-9);
         assert!(out.converged, "{out:?}");
         // x₄ → its lower bound and x₁..₃ equal gives κ close to 1.
-        assert!(out.kappa < 1.0 + 1e-3, "{out:?}");
-        assert!(out.bound <= out.kappa * (1.0 + 1e-12));
+        let kappa = kappa_of(&weighted_gram(&a, &out.x));
+        assert!(kappa < 1.0 + 1e-3, "{out:?}");
+        assert!(out.bound <= kappa * (1.0 + 1e-12));
     }
 
     #[test]
@@ -452,7 +526,11 @@ mod tests {
         let w = Matrix3::new(0.5, 0.1, 0.0, 0.1, 0.3, 0.0, 0.0, 0.0, 0.2);
         let z = Matrix3::new(0.2, 0.0, 0.1, 0.0, 0.4, 0.0, 0.1, 0.0, 0.4);
         let lb = dual_bound(&a, 10.0, &w, &z);
-        for x in [Vector4::new(1.0, 1.0, 1.0, 1.0), Vector4::new(1.0, 10.0, 1.0, 3.0), Vector4::new(10.0, 1.0, 5.0, 1.0)] {
+        for x in [
+            Vector4::new(1.0, 1.0, 1.0, 1.0),
+            Vector4::new(1.0, 10.0, 1.0, 3.0),
+            Vector4::new(10.0, 1.0, 5.0, 1.0),
+        ] {
             assert!(lb <= kappa_of(&weighted_gram(&a, &x)) + 1e-12);
         }
     }

@@ -60,13 +60,33 @@ pub fn shape_isotropy_with(
     if rho <= 1.0 {
         // A degenerate box: c is fixed, the answer is exact.
         let c = Vector4::repeat(bounds.c_min());
-        return Ok(finish(j, bounds, &c, kappa_of(&weighted_gram(&a, &c)), Status::Optimal, Method::ClosedForm, 0));
+        return Ok(finish(
+            j,
+            bounds,
+            &c,
+            kappa_of(&weighted_gram(&a, &c)),
+            Status::Optimal,
+            Method::ClosedForm,
+            0,
+        ));
     }
     if solver != IsotropySolver::Clarabel {
         let out = solve_fast(&a, rho, CERTIFIED_GAP * 0.1);
         if out.converged || solver == IsotropySolver::Fast {
-            let status = if out.converged { Status::Optimal } else { Status::NotConverged };
-            return Ok(finish(j, bounds, &out.x, out.bound, status, Method::FastBarrier, out.iterations));
+            let status = if out.converged {
+                Status::Optimal
+            } else {
+                Status::NotConverged
+            };
+            return Ok(finish(
+                j,
+                bounds,
+                &out.x,
+                out.bound,
+                status,
+                Method::FastBarrier,
+                out.iterations,
+            ));
         }
     }
     Ok(clarabel_isotropy(j, &a, bounds))
@@ -77,7 +97,9 @@ fn clarabel_isotropy(j: &Matrix3x4<f64>, a: &Matrix3x4<f64>, bounds: &Bounds) ->
     let rho = bounds.ratio();
     // Variables (x₁..x₄, t, κ).
     let mut p = ConicProblem::new(6, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-    let outer: Vec<Matrix3<f64>> = (0..4).map(|i| a.column(i) * a.column(i).transpose()).collect();
+    let outer: Vec<Matrix3<f64>> = (0..4)
+        .map(|i| a.column(i) * a.column(i).transpose())
+        .collect();
     let mut t1: Vec<Matrix3<f64>> = outer.clone();
     t1.extend([Matrix3::zeros(), Matrix3::zeros()]);
     p.lmi(&(-Matrix3::identity()), &t1);
@@ -100,15 +122,35 @@ fn clarabel_isotropy(j: &Matrix3x4<f64>, a: &Matrix3x4<f64>, bounds: &Bounds) ->
     let x = Vector4::from_iterator(sol.x.iter().take(4).copied());
     if !sol.status.has_solution() || x.iter().any(|v| !v.is_finite()) {
         let c = Vector4::repeat((bounds.c_min() * bounds.c_max()).sqrt());
-        let mut r = finish(j, bounds, &c, f64::NAN, sol.status, Method::Clarabel, sol.iterations);
+        let mut r = finish(
+            j,
+            bounds,
+            &c,
+            f64::NAN,
+            sol.status,
+            Method::Clarabel,
+            sol.iterations,
+        );
         r.certificate = Certificate::local();
         return r;
     }
     let z1 = psd_part(&smat3(sol.z.get(0..6).unwrap_or(&[])));
     let z2 = psd_part(&smat3(sol.z.get(6..12).unwrap_or(&[])));
     let (tr1, tr2) = (z1.trace(), z2.trace());
-    let bound = if tr1 > 0.0 && tr2 > 0.0 { dual_bound(a, rho, &(z1 / tr1), &(z2 / tr2)) } else { 0.0 };
-    finish(j, bounds, &x, bound, sol.status, Method::Clarabel, sol.iterations)
+    let bound = if tr1 > 0.0 && tr2 > 0.0 {
+        dual_bound(a, rho, &(z1 / tr1), &(z2 / tr2))
+    } else {
+        0.0
+    };
+    finish(
+        j,
+        bounds,
+        &x,
+        bound,
+        sol.status,
+        Method::Clarabel,
+        sol.iterations,
+    )
 }
 
 /// The PSD part of a symmetric matrix (negative eigenvalues clipped), so a dual point is exactly PSD.
@@ -142,7 +184,18 @@ fn finish(
     let c = centre_in_box(x, bounds);
     let eigen = EigenStructure::of(j, &c);
     let kappa = eigen.aspect_ratio();
-    let certificate =
-        if bound.is_finite() && bound > 0.0 { Certificate::from_bound(kappa, bound) } else { Certificate::local() };
-    IsotropyResult { c, kappa, eigen, certificate, status, method, iterations }
+    let certificate = if bound.is_finite() && bound > 0.0 {
+        Certificate::from_bound(kappa, bound)
+    } else {
+        Certificate::local()
+    };
+    IsotropyResult {
+        c,
+        kappa,
+        eigen,
+        certificate,
+        status,
+        method,
+        iterations,
+    }
 }

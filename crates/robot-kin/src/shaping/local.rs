@@ -11,8 +11,6 @@ pub(crate) struct LocalOutcome {
     pub u: [f64; 4],
     /// Its cost.
     pub cost: f64,
-    /// Iterations used.
-    pub iterations: u64,
     /// True when the simplex collapsed below the tolerance (not the iteration limit).
     pub converged: bool,
 }
@@ -36,7 +34,12 @@ impl CostFunction for Problem<'_> {
 }
 
 /// Minimises `f` from `start` with an initial simplex of edge `step`.
-pub(crate) fn nelder_mead(f: &dyn Fn(&[f64; 4]) -> f64, start: &[f64; 4], step: f64, max_iters: u64) -> LocalOutcome {
+pub(crate) fn nelder_mead(
+    f: &dyn Fn(&[f64; 4]) -> f64,
+    start: &[f64; 4],
+    step: f64,
+    max_iters: u64,
+) -> LocalOutcome {
     let mut simplex = vec![start.to_vec()];
     for k in 0..4 {
         let mut v = start.to_vec();
@@ -45,11 +48,17 @@ pub(crate) fn nelder_mead(f: &dyn Fn(&[f64; 4]) -> f64, start: &[f64; 4], step: 
         }
         simplex.push(v);
     }
-    let fallback = LocalOutcome { u: *start, cost: f(start), iterations: 0, converged: false };
+    let fallback = LocalOutcome {
+        u: *start,
+        cost: f(start),
+        converged: false,
+    };
     let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-12) else {
         return fallback;
     };
-    let run = Executor::new(Problem { f }, solver).configure(|s| s.max_iters(max_iters)).run();
+    let run = Executor::new(Problem { f }, solver)
+        .configure(|s| s.max_iters(max_iters))
+        .run();
     let Ok(res) = run else {
         return fallback;
     };
@@ -65,5 +74,9 @@ pub(crate) fn nelder_mead(f: &dyn Fn(&[f64; 4]) -> f64, start: &[f64; 4], step: 
         state.get_termination_status(),
         TerminationStatus::Terminated(TerminationReason::SolverConverged)
     );
-    LocalOutcome { u, cost: state.get_best_cost(), iterations: state.get_iter(), converged }
+    LocalOutcome {
+        u,
+        cost: state.get_best_cost(),
+        converged,
+    }
 }

@@ -38,12 +38,16 @@ mod isotropy;
 mod local;
 mod modes;
 mod principal_axis;
+mod redundancy;
 mod result;
 mod sdp;
 
-pub use bounds::{Bounds, RANK_TOL};
 pub use alignment::{shape_alignment, AlignmentResult, LocalAlignment, PrincipalAxisAlignment};
+pub use bounds::{Bounds, RANK_TOL};
 pub use error::ShapingError;
-pub use modes::{shape_mode, Mode, ModeResult};
 pub use isotropy::{shape_isotropy, shape_isotropy_with, IsotropySolver};
+pub use modes::{shape_mode, Mode, ModeResult};
+pub use redundancy::{
+    shape_path, shape_waypoint, Elbow, Objective, PathShape, RedundancyOptions, WaypointShape,
+};
 pub use result::{Certificate, EigenStructure, IsotropyResult, Method, Status, CERTIFIED_GAP};

@@ -76,7 +76,12 @@ fn about_tangent(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> (f64
     let cg = EigenStructure::of(j, c).c_g;
     let (n1, n2) = normal_basis(t);
     let lt = t.dot(&(cg * t));
-    let n = Matrix2::new(n1.dot(&(cg * n1)), n1.dot(&(cg * n2)), n2.dot(&(cg * n1)), n2.dot(&(cg * n2)));
+    let n = Matrix2::new(
+        n1.dot(&(cg * n1)),
+        n1.dot(&(cg * n2)),
+        n2.dot(&(cg * n1)),
+        n2.dot(&(cg * n2)),
+    );
     let ev = n.symmetric_eigenvalues();
     let ct = cg * t;
     let deflection = (ct.normalize().dot(t)).abs().min(1.0).acos();
@@ -87,7 +92,12 @@ fn about_tangent(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> (f64
 ///
 /// # Errors
 /// [`ShapingError::NonFiniteJacobian`], [`ShapingError::RankDeficient`], [`ShapingError::InvalidTangent`].
-pub fn shape_mode(j: &Matrix3x4<f64>, tangent: &Vector3<f64>, mode: Mode, bounds: &Bounds) -> Result<ModeResult, ShapingError> {
+pub fn shape_mode(
+    j: &Matrix3x4<f64>,
+    tangent: &Vector3<f64>,
+    mode: Mode,
+    bounds: &Bounds,
+) -> Result<ModeResult, ShapingError> {
     let a = normalised_jacobian(j)?;
     let t = unit_tangent(tangent)?;
     if mode == Mode::Passive {
@@ -104,22 +114,42 @@ pub fn shape_mode(j: &Matrix3x4<f64>, tangent: &Vector3<f64>, mode: Mode, bounds
             method: Method::ClosedForm,
         });
     }
-    let kind = if mode == Mode::Corrective { Kind::TangentMostCompliant } else { Kind::TangentStiffest };
+    let kind = if mode == Mode::Corrective {
+        Kind::TangentMostCompliant
+    } else {
+        Kind::TangentStiffest
+    };
     let mut sol = solve_axis(&a, &t, bounds, kind, false);
     let mut status = sol.status;
     if !sol.status.has_solution() {
         sol = solve_axis(&a, &t, bounds, kind, true);
-        status = if sol.status.has_solution() { Status::Relaxed } else { sol.status };
+        status = if sol.status.has_solution() {
+            Status::Relaxed
+        } else {
+            sol.status
+        };
     }
-    let c = if sol.c.iter().all(|v| v.is_finite()) { sol.c } else { Vector4::repeat((bounds.c_min() * bounds.c_max()).sqrt()) };
+    let c = if sol.c.iter().all(|v| v.is_finite()) {
+        sol.c
+    } else {
+        Vector4::repeat((bounds.c_min() * bounds.c_max()).sqrt())
+    };
     let (r_min, r_max, deflection) = about_tangent(j, &c, &t);
     Ok(ModeResult {
         mode,
         c,
-        ratio: if kind == Kind::TangentMostCompliant { r_max } else { r_min },
+        ratio: if kind == Kind::TangentMostCompliant {
+            r_max
+        } else {
+            r_min
+        },
         deflection,
         eigen: EigenStructure::of(j, &c),
-        certificate: if status.has_solution() { sol.certificate } else { Certificate::local() },
+        certificate: if status.has_solution() {
+            sol.certificate
+        } else {
+            Certificate::local()
+        },
         status,
         method: Method::Clarabel,
     })

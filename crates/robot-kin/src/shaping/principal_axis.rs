@@ -45,14 +45,24 @@ pub(crate) struct AxisSolution {
 
 /// An orthonormal basis (n₁, n₂) of the plane normal to the unit vector `t`.
 pub(crate) fn normal_basis(t: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if t.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let helper = if t.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let n1 = (helper - t * t.dot(&helper)).normalize();
     let n2 = t.cross(&n1);
     (n1, n2)
 }
 
 /// Solves one principal-axis program for normalised `a` and unit tangent `t`.
-pub(crate) fn solve_axis(a: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds, kind: Kind, relaxed: bool) -> AxisSolution {
+pub(crate) fn solve_axis(
+    a: &Matrix3x4<f64>,
+    t: &Vector3<f64>,
+    bounds: &Bounds,
+    kind: Kind,
+    relaxed: bool,
+) -> AxisSolution {
     let rho = bounds.ratio();
     let (n1, n2) = normal_basis(t);
     let mut lt = [0.0; 4];
@@ -72,10 +82,22 @@ pub(crate) fn solve_axis(a: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds, 
         Kind::TangentMostCompliant => -1.0,
         Kind::TangentStiffest => 1.0,
     };
-    let q: Vec<f64> = lt.iter().map(|v| sign * v).chain(std::iter::once(0.0)).collect();
+    let q: Vec<f64> = lt
+        .iter()
+        .map(|v| sign * v)
+        .chain(std::iter::once(0.0))
+        .collect();
     let mut p = ConicProblem::new(5, &q);
     if !relaxed {
-        let row = |o: &[f64; 4]| (o.iter().copied().chain(std::iter::once(0.0)).collect::<Vec<f64>>(), 0.0);
+        let row = |o: &[f64; 4]| {
+            (
+                o.iter()
+                    .copied()
+                    .chain(std::iter::once(0.0))
+                    .collect::<Vec<f64>>(),
+                0.0,
+            )
+        };
         p.eq(&[row(&o1), row(&o2)]);
     }
     let mut rows = Vec::with_capacity(8);
@@ -120,7 +142,20 @@ pub(crate) fn solve_axis(a: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds, 
     let dual = sign * sol.dual;
     let certificate = Certificate::from_bound(value, dual);
     let feasible = x.max() > 0.0 && value > 1e-9;
-    let status = if feasible { sol.status } else { Status::Infeasible };
-    let c = if feasible { centre_in_box(&x.map(|v| v.max(0.0)), bounds) } else { Vector4::repeat(f64::NAN) };
-    AxisSolution { c, ratio: if feasible { value } else { 0.0 }, certificate, status }
+    let status = if feasible {
+        sol.status
+    } else {
+        Status::Infeasible
+    };
+    let c = if feasible {
+        centre_in_box(&x.map(|v| v.max(0.0)), bounds)
+    } else {
+        Vector4::repeat(f64::NAN)
+    };
+    AxisSolution {
+        c,
+        ratio: if feasible { value } else { 0.0 },
+        certificate,
+        status,
+    }
 }

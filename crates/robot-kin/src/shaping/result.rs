@@ -29,7 +29,10 @@ impl Status {
     /// True for [`Status::Optimal`] and [`Status::ReducedAccuracy`] and [`Status::Relaxed`]: the
     /// result holds a usable `c`.
     pub fn has_solution(self) -> bool {
-        matches!(self, Status::Optimal | Status::ReducedAccuracy | Status::Relaxed)
+        matches!(
+            self,
+            Status::Optimal | Status::ReducedAccuracy | Status::Relaxed
+        )
     }
 }
 
@@ -108,14 +111,22 @@ pub struct Certificate {
 impl Certificate {
     /// A local (uncertified) result.
     pub fn local() -> Self {
-        Self { certified: false, bound: f64::NAN, gap: f64::NAN }
+        Self {
+            certified: false,
+            bound: f64::NAN,
+            gap: f64::NAN,
+        }
     }
 
     /// Builds the certificate of `objective` against a proven `bound`.
     pub fn from_bound(objective: f64, bound: f64) -> Self {
         let gap = (objective - bound).abs() / bound.abs().max(1e-12);
         let certified = gap.is_finite() && gap <= CERTIFIED_GAP;
-        Self { certified, bound, gap }
+        Self {
+            certified,
+            bound,
+            gap,
+        }
     }
 }
 
@@ -165,12 +176,20 @@ impl EigenStructure {
         let eig = nalgebra::SymmetricEigen::new(sym);
         let mut idx = [0usize, 1, 2];
         idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-        let eigenvalues = Vector3::new(eig.eigenvalues[idx[0]], eig.eigenvalues[idx[1]], eig.eigenvalues[idx[2]]);
+        let eigenvalues = Vector3::new(
+            eig.eigenvalues[idx[0]],
+            eig.eigenvalues[idx[1]],
+            eig.eigenvalues[idx[2]],
+        );
         let axes = Matrix3::from_columns(&[
             eig.eigenvectors.column(idx[0]).into_owned(),
             eig.eigenvectors.column(idx[1]).into_owned(),
             eig.eigenvectors.column(idx[2]).into_owned(),
         ]);
-        Self { c_g: sym, eigenvalues, axes }
+        Self {
+            c_g: sym,
+            eigenvalues,
+            axes,
+        }
     }
 }

@@ -1,0 +1,156 @@
+//! Alignment (Fig. 14, Nelson et al. 2020) and the modes (§5): the local solve never beats a
+//! certified convex bound, and the convex answers mean what they say.
+
+use robot_kin::nalgebra::{Matrix3x4, Vector3, Vector4};
+use robot_kin::shaping::{
+    shape_alignment, shape_mode, Bounds, EigenStructure, Method, Mode, ShapingError, Status,
+};
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn jacobian(&mut self) -> Matrix3x4<f64> {
+        Matrix3x4::from_fn(|_, _| 2.0 * self.next() - 1.0)
+    }
+    fn unit(&mut self) -> Vector3<f64> {
+        Vector3::from_fn(|_, _| 2.0 * self.next() - 1.0).normalize()
+    }
+}
+
+#[test]
+fn local_alignment_never_beats_the_certified_bound() {
+    let mut rng = Rng(77);
+    let b = Bounds::paper();
+    for _ in 0..12 {
+        let j = rng.jacobian();
+        let t = rng.unit();
+        let r = shape_alignment(&j, &t, &b).unwrap();
+        assert!(r.lower_bound >= 0.0);
+        assert!(r.local.misalignment >= r.lower_bound - 1e-12, "{r:?}");
+        assert!(r.misalignment >= r.lower_bound - 1e-12);
+        assert!(r.misalignment <= r.local.misalignment + 1e-12);
+        // The reported objective is the paper's, recomputed from c.
+        let e = EigenStructure::of(&j, &r.c);
+        // acos near 1 turns an ulp of rounding into ~1e-8 rad.
+        assert!(
+            (e.misalignment(&t) - r.misalignment).abs() < 1e-6,
+            "{} vs {}: {r:?}",
+            e.misalignment(&t),
+            r.misalignment
+        );
+        assert!(r.c.iter().all(|&c| (b.c_min()..=b.c_max()).contains(&c)));
+        if r.certified {
+            assert!(r.misalignment < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn achievable_alignment_is_certified_zero() {
+    // Columns along the axes: C_g is diagonal for every c, so the tangent x is always a principal
+    // axis and the most compliant one once c1 is large.
+    let j = Matrix3x4::new(1.0, 0.0, 0.0, 0.3, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0);
+    let r = shape_alignment(&j, &Vector3::x(), &Bounds::paper()).unwrap();
+    assert!(r.certified, "{r:?}");
+    assert_eq!(r.method, Method::Clarabel);
+    assert!(r.misalignment < 1e-6);
+    assert!(r.principal_axis.ratio >= 1.0);
+    assert!(r.principal_axis.certificate.certified);
+}
+
+/// (λτ/λmin(N), λτ/λmax(N)) for C_g(c) about tangent t.
+fn ratios(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> (f64, f64) {
+    let cg = EigenStructure::of(j, c).c_g;
+    let t = t.normalize();
+    let helper = if t.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let n1 = (helper - t * t.dot(&helper)).normalize();
+    let n2 = t.cross(&n1);
+    let n = robot_kin::nalgebra::Matrix2::new(
+        n1.dot(&(cg * n1)),
+        n1.dot(&(cg * n2)),
+        n2.dot(&(cg * n1)),
+        n2.dot(&(cg * n2)),
+    );
+    let ev = n.symmetric_eigenvalues();
+    let lt = t.dot(&(cg * t));
+    (lt / ev.min(), lt / ev.max())
+}
+
+#[test]
+fn modes_order_and_passive_is_closed_form() {
+    let mut rng = Rng(5);
+    let b = Bounds::paper();
+    for _ in 0..8 {
+        let j = rng.jacobian();
+        let t = rng.unit();
+        let p = shape_mode(&j, &t, Mode::Passive, &b).unwrap();
+        assert_eq!(p.c, Vector4::repeat(b.c_max()));
+        assert!(p.certificate.certified);
+        let a = shape_mode(&j, &t, Mode::Assistive, &b).unwrap();
+        let rs = shape_mode(&j, &t, Mode::Resistive, &b).unwrap();
+        let c = shape_mode(&j, &t, Mode::Corrective, &b).unwrap();
+        assert_eq!(a.c, rs.c, "assistive and resistive shape C_g alike");
+        for m in [&a, &c] {
+            assert!(
+                matches!(
+                    m.status,
+                    Status::Optimal | Status::ReducedAccuracy | Status::Relaxed
+                ),
+                "{m:?}"
+            );
+            assert!(m.c.iter().all(|&v| (b.c_min()..=b.c_max()).contains(&v)));
+            if m.status == Status::Optimal {
+                assert!(m.deflection < 1e-4, "tangent kept a principal axis: {m:?}");
+            }
+        }
+        // Both exact (tangent a principal axis): each optimum is feasible for the other problem, so
+        // neither beats the other on its own ratio.
+        if a.status == Status::Optimal && c.status == Status::Optimal {
+            let (a_min, a_max) = ratios(&j, &a.c, &t);
+            let (c_min, c_max) = ratios(&j, &c.c, &t);
+            assert!(a.ratio <= c_min * (1.0 + 1e-6), "{a:?} {c:?}");
+            assert!(c.ratio >= a_max * (1.0 - 1e-6), "{a:?} {c:?}");
+            assert!((a.ratio - a_min).abs() <= 1e-9 * a_min.max(1.0));
+            assert!((c.ratio - c_max).abs() <= 1e-9 * c_max.max(1.0));
+        }
+    }
+}
+
+#[test]
+fn bad_tangent_is_a_typed_error() {
+    let j = Matrix3x4::identity();
+    let b = Bounds::paper();
+    for t in [
+        Vector3::zeros(),
+        Vector3::new(f64::NAN, 0.0, 1.0),
+        Vector3::new(f64::INFINITY, 0.0, 0.0),
+    ] {
+        assert!(matches!(
+            shape_alignment(&j, &t, &b),
+            Err(ShapingError::InvalidTangent { .. })
+        ));
+        assert!(matches!(
+            shape_mode(&j, &t, Mode::Corrective, &b),
+            Err(ShapingError::InvalidTangent { .. })
+        ));
+    }
+    let mut singular = Matrix3x4::identity();
+    singular[(1, 1)] = 0.0;
+    assert!(matches!(
+        shape_alignment(&singular, &Vector3::x(), &b),
+        Err(ShapingError::RankDeficient { .. })
+    ));
+    assert!(matches!(
+        "sideways".parse::<Mode>(),
+        Err(ShapingError::InvalidOption { .. })
+    ));
+}

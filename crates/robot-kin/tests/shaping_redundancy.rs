@@ -1,0 +1,116 @@
+//! Redundancy (§8–9, Nelson et al. 2020): the elbow angle ψ optimised with c is never worse than
+//! the fixed (z = 0) elbow.
+
+use robot_kin::nalgebra::Vector3;
+use robot_kin::shaping::{
+    shape_path, shape_waypoint, Bounds, Elbow, Objective, RedundancyOptions, ShapingError,
+};
+use robot_kin::{paper_helix, paper_line, Path, Robot};
+
+#[test]
+fn free_psi_is_never_worse_than_the_fixed_elbow() {
+    let robot = Robot::paper();
+    let b = Bounds::paper();
+    let opts = RedundancyOptions {
+        grid: 36,
+        ..RedundancyOptions::default()
+    };
+    let line = paper_line();
+    let z0 = shape_path(&robot, &line, Objective::Isotropy, Elbow::Z0, &b, &opts).unwrap();
+    let free = shape_path(&robot, &line, Objective::Isotropy, Elbow::Free, &b, &opts).unwrap();
+    assert!(free.total_cost <= z0.total_cost + 1e-12);
+    assert!((free.reference_cost - z0.total_cost).abs() < 1e-12);
+    assert!(free.waypoints.iter().all(|w| w.certified));
+    // Without smoothness, every waypoint on its own is no worse than the z = 0 elbow.
+    let per = RedundancyOptions {
+        psi_weight: 0.0,
+        c_weight: 0.0,
+        ..opts
+    };
+    let free = shape_path(&robot, &line, Objective::Isotropy, Elbow::Free, &b, &per).unwrap();
+    for (f, r) in free.waypoints.iter().zip(&z0.waypoints) {
+        assert!(
+            f.kappa <= r.kappa * (1.0 + 1e-9),
+            "{} > {}",
+            f.kappa,
+            r.kappa
+        );
+    }
+}
+
+#[test]
+fn waypoint_search_beats_its_fixed_candidate() {
+    let robot = Robot::paper();
+    let b = Bounds::paper();
+    let p = Vector3::new(0.7, 0.7, 0.7);
+    let t = Vector3::new(1.0, 1.0, 1.0);
+    let fixed = robot.ik_z0_path(&[p]).unwrap()[0];
+    let opts = RedundancyOptions::default();
+    let w = shape_waypoint(
+        &robot,
+        &p,
+        &t,
+        Objective::Isotropy,
+        &b,
+        Some((fixed.theta, fixed.psi)),
+        &opts,
+    )
+    .unwrap();
+    let r = shape_path(
+        &robot,
+        &Path {
+            points: vec![p],
+            tangents: vec![t.normalize()],
+        },
+        Objective::Isotropy,
+        Elbow::Z0,
+        &b,
+        &opts,
+    )
+    .unwrap();
+    assert!(w.kappa <= r.waypoints[0].kappa * (1.0 + 1e-9));
+    assert!((robot.fk(&w.theta).unwrap() - p).norm() < 1e-9);
+}
+
+#[test]
+fn pinv_helix_and_bad_paths() {
+    let robot = Robot::paper();
+    let b = Bounds::paper();
+    let opts = RedundancyOptions::default();
+    let helix = paper_helix(20).unwrap();
+    let r = shape_path(&robot, &helix, Objective::Isotropy, Elbow::Pinv, &b, &opts).unwrap();
+    assert_eq!(r.waypoints.len(), 20);
+    let far = Path {
+        points: vec![Vector3::new(5.0, 0.0, 0.0)],
+        tangents: vec![Vector3::x()],
+    };
+    assert!(matches!(
+        shape_path(&robot, &far, Objective::Isotropy, Elbow::Z0, &b, &opts),
+        Err(ShapingError::Kinematics { index: 0, .. })
+    ));
+    let empty = Path {
+        points: vec![],
+        tangents: vec![],
+    };
+    assert!(matches!(
+        shape_path(&robot, &empty, Objective::Isotropy, Elbow::Free, &b, &opts),
+        Err(ShapingError::InvalidOption { .. })
+    ));
+    let bad = RedundancyOptions { grid: 2, ..opts };
+    assert!(matches!(
+        shape_path(
+            &robot,
+            &paper_line(),
+            Objective::Isotropy,
+            Elbow::Free,
+            &b,
+            &bad
+        ),
+        Err(ShapingError::InvalidOption { .. })
+    ));
+    assert!("elbow-up".parse::<Elbow>().is_err());
+    assert!(matches!(
+        "corrective".parse::<Objective>(),
+        Ok(Objective::Mode(_))
+    ));
+}

@@ -1,0 +1,283 @@
+//! The end-to-end plan: task → inverse kinematics → stiffness shaping → VSM carriage positions.
+//!
+//! 1. **Task**: a path with unit tangents (the paper's line or helix, Figs. 12 and 17, Nelson et
+//!    al. 2020).
+//! 2. **IK**: the elbow in the plane z = 0 (Fig. 12), the pseudoinverse path (eq. 4, Fig. 13), or a
+//!    free elbow angle ψ optimised with the compliances ([`robot_kin::shaping::shape_path`]).
+//! 3. **Shaping**: actuator compliances cᵢ for the objective, with the bounds
+//!    [1/k_max, 1/k_min] taken from the joint stiffness the VSM can actually reach.
+//! 4. **VSM**: each joint stiffness kᵢ = 1/cᵢ mapped to the lead-screw carriage position dlᵢ by
+//!    the inverse of the belt–idler–beam joint stiffness map (`BeltIdlerVsm::dl_for_joint_stiffness`,
+//!    Nelson §6).
+//!
+//! Units follow the paper's unitless examples (L1 = L2 = 1; the fig8/fig9 VSM presets).
+
+use robot_kin::nalgebra::{Vector3, Vector4};
+use robot_kin::shaping::{
+    shape_path, Bounds, Elbow, Objective, PathShape, RedundancyOptions, ShapingError, Status,
+};
+use robot_kin::{KinError, Path, Robot};
+use std::fmt::Write as _;
+use thiserror::Error;
+use vsm_core::{SolveStatus, VsmError, VsmPreset};
+
+/// Why a plan could not be made.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The shaping refused its input.
+    #[error("shaping: {0}")]
+    Shaping(#[from] ShapingError),
+    /// The kinematics refused the path.
+    #[error("kinematics: {0}")]
+    Kinematics(#[from] KinError),
+    /// The VSM model refused (no equilibrium, stiffness out of range).
+    #[error("vsm: {0}")]
+    Vsm(#[from] VsmError),
+    /// The VSM's reachable joint stiffness is not a positive, increasing range.
+    #[error("the VSM preset {preset} reaches no usable joint stiffness range: k in [{k_min}, {k_max}] N·m/rad")]
+    NoStiffnessRange {
+        /// Preset name.
+        preset: &'static str,
+        /// Smallest positive stiffness found. Unit: [N·m/rad].
+        k_min: f64,
+        /// Largest stiffness found. Unit: [N·m/rad].
+        k_max: f64,
+    },
+}
+
+/// The joint stiffness a VSM can reach, and the monotone carriage branch that reaches it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VsmRange {
+    /// Smallest usable joint stiffness (> 0). Unit: [N·m/rad].
+    pub k_min: f64,
+    /// Largest joint stiffness. Unit: [N·m/rad].
+    pub k_max: f64,
+    /// Lower end of the monotone carriage branch between the two extremes. Unit: [m].
+    pub dl_min: f64,
+    /// Upper end of that branch. Unit: [m].
+    pub dl_max: f64,
+}
+
+impl VsmRange {
+    /// The compliance bounds [1/k_max, 1/k_min] this range allows.
+    ///
+    /// # Errors
+    /// [`PlanError::Shaping`] if the range is degenerate.
+    pub fn bounds(&self) -> Result<Bounds, PlanError> {
+        Ok(Bounds::new(1.0 / self.k_max, 1.0 / self.k_min)?)
+    }
+}
+
+/// Samples used to find the reachable range.
+const RANGE_SAMPLES: u32 = 81;
+
+/// The reachable joint stiffness dτ/dΔ of `preset` over its carriage range, and the carriage
+/// interval between the stiffest and the softest setting, on which the plan inverts the map.
+///
+/// The true joint stiffness of the belt–idler–beam VSM (vsm-core's `joint_stiffness`, the physical
+/// quantity behind the paper's K_app) is not monotone over the paper's carriage range: it peaks
+/// just right of the neutral position and falls towards `dl_max` (fig9: ≈ 1.29 at dl ≈ −2.5 down to
+/// ≈ 0.46 at dl = 5). The branch between the two extremes is monotone, so every reachable stiffness
+/// has one carriage position there.
+///
+/// # Errors
+/// [`PlanError::Vsm`] for a carriage position without equilibrium, [`PlanError::NoStiffnessRange`]
+/// when the stiffness is not positive or does not vary.
+pub fn vsm_range(preset: &VsmPreset) -> Result<VsmRange, PlanError> {
+    let r = preset
+        .vsm
+        .joint_stiffness_range(preset.dl_min, preset.dl_max, RANGE_SAMPLES)?;
+    if !(r.k_min > 0.0 && r.k_max > r.k_min && r.k_max.is_finite()) {
+        return Err(PlanError::NoStiffnessRange {
+            preset: preset.name,
+            k_min: r.k_min,
+            k_max: r.k_max,
+        });
+    }
+    Ok(VsmRange {
+        k_min: r.k_min,
+        k_max: r.k_max,
+        dl_min: r.dl_at_min.min(r.dl_at_max),
+        dl_max: r.dl_at_min.max(r.dl_at_max),
+    })
+}
+
+/// One waypoint of the plan.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanRow {
+    /// Waypoint. Unit: [m].
+    pub point: Vector3<f64>,
+    /// Joint angles. Unit: [rad].
+    pub theta: Vector4<f64>,
+    /// Elbow angle on the elbow circle. Unit: [rad].
+    pub psi: f64,
+    /// Actuator compliances. Unit: [rad/(N·m)].
+    pub c: Vector4<f64>,
+    /// Joint stiffnesses kᵢ = 1/cᵢ. Unit: [N·m/rad].
+    pub k: Vector4<f64>,
+    /// VSM carriage positions (NaN where the root search failed). Unit: [m].
+    pub dl: Vector4<f64>,
+    /// κ = λmax/λmin of C_g.
+    pub kappa: f64,
+    /// The paper's misalignment (Fig. 14). Unit: [rad].
+    pub misalignment: f64,
+    /// Mode ratio (NaN unless the objective is a mode).
+    pub ratio: f64,
+    /// Condition number of J.
+    pub cond_j: f64,
+    /// Whether the shaping is certified global.
+    pub certified: bool,
+    /// Status of the shaping.
+    pub status: Status,
+    /// Whether every dlᵢ root search converged.
+    pub dl_converged: bool,
+}
+
+/// A plan: per-waypoint IK, shaping and VSM settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The objective shaped for.
+    pub objective: Objective,
+    /// How the elbow was placed.
+    pub elbow: Elbow,
+    /// The VSM's reachable joint stiffness.
+    pub range: VsmRange,
+    /// The compliance bounds used.
+    pub bounds: Bounds,
+    /// One row per waypoint.
+    pub rows: Vec<PlanRow>,
+    /// The shaping behind the rows (with its fixed-elbow reference).
+    pub shape: PathShape,
+}
+
+/// Plans `path` for `objective` with the elbow placed by `elbow` and the VSM of `preset` on every
+/// actuator input.
+///
+/// # Errors
+/// [`PlanError`] for a path the robot cannot follow, a shaping input it refuses, or a VSM without a
+/// usable stiffness range.
+pub fn plan(
+    robot: &Robot,
+    path: &Path,
+    objective: Objective,
+    elbow: Elbow,
+    preset: &VsmPreset,
+    opts: &RedundancyOptions,
+) -> Result<Plan, PlanError> {
+    let range = vsm_range(preset)?;
+    let bounds = range.bounds()?;
+    let shape = shape_path(robot, path, objective, elbow, &bounds, opts)?;
+    let mut rows = Vec::with_capacity(shape.waypoints.len());
+    for (w, point) in shape.waypoints.iter().zip(&path.points) {
+        let k = w.c.map(|c| 1.0 / c);
+        let mut dl = Vector4::repeat(f64::NAN);
+        let mut dl_converged = true;
+        for i in 0..4 {
+            // Clamp against rounding at the ends of the range.
+            let ki = k[i].clamp(range.k_min, range.k_max);
+            match preset
+                .vsm
+                .dl_for_joint_stiffness(ki, range.dl_min, range.dl_max)
+            {
+                Ok(s) if s.status == SolveStatus::Converged => dl[i] = s.dl,
+                Ok(s) => {
+                    dl[i] = s.dl;
+                    dl_converged = false;
+                }
+                Err(_) => dl_converged = false,
+            }
+        }
+        rows.push(PlanRow {
+            point: *point,
+            theta: w.theta,
+            psi: w.psi,
+            c: w.c,
+            k,
+            dl,
+            kappa: w.kappa,
+            misalignment: w.misalignment,
+            ratio: w.ratio,
+            cond_j: w.cond_j,
+            certified: w.certified,
+            status: w.status,
+            dl_converged,
+        });
+    }
+    Ok(Plan {
+        objective,
+        elbow,
+        range,
+        bounds,
+        rows,
+        shape,
+    })
+}
+
+impl Plan {
+    /// The plan as CSV: one header line, one line per waypoint.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from(
+            "i,x,y,z,theta1,theta2,theta3,theta4,psi,c1,c2,c3,c4,k1,k2,k3,k4,dl1,dl2,dl3,dl4,kappa,misalignment_rad,ratio,cond_j,certified,status\n",
+        );
+        for (i, r) in self.rows.iter().enumerate() {
+            let _ = write!(s, "{i},{},{},{}", r.point.x, r.point.y, r.point.z);
+            for v in r
+                .theta
+                .iter()
+                .chain(std::iter::once(&r.psi))
+                .chain(r.c.iter())
+                .chain(r.k.iter())
+                .chain(r.dl.iter())
+            {
+                let _ = write!(s, ",{v}");
+            }
+            let _ = writeln!(
+                s,
+                ",{},{},{},{},{},{}",
+                r.kappa, r.misalignment, r.ratio, r.cond_j, r.certified, r.status
+            );
+        }
+        s
+    }
+
+    /// The per-waypoint table for a terminal.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:>3} {:>28} {:>6} {:>27} {:>7} {:>7} {:>27} {:>5}",
+            "i",
+            "theta [rad]",
+            "psi",
+            "c (compliance)",
+            "kappa",
+            "mis[deg]",
+            "dl (carriage)",
+            "cert"
+        );
+        for (i, r) in self.rows.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "{i:>3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.3} {:>8.2} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5}",
+                r.theta[0],
+                r.theta[1],
+                r.theta[2],
+                r.theta[3],
+                r.psi,
+                r.c[0],
+                r.c[1],
+                r.c[2],
+                r.c[3],
+                r.kappa,
+                r.misalignment.to_degrees(),
+                r.dl[0],
+                r.dl[1],
+                r.dl[2],
+                r.dl[3],
+                if r.certified { "yes" } else { "local" }
+            );
+        }
+        s
+    }
+}
