@@ -35,6 +35,8 @@ pub struct BeltIdlerVsm {
     b_e: f64,
     /// Ellipse semi-major axis a_e = √(c² + b_e²) (eq. 25). Unit: [m].
     a_e: f64,
+    /// sin φ, cos φ (cached).
+    sc_phi: (f64, f64),
 }
 
 /// The PRBM equilibrium at one carriage position ([`BeltIdlerVsm::state`]). Field names follow
@@ -206,16 +208,7 @@ impl BeltIdlerVsm {
                 max: PI,
             });
         }
-        let b_e = l_b * phi.sin();
-        Ok(Self {
-            c,
-            l_b,
-            phi,
-            ei,
-            pulley_radius,
-            b_e,
-            a_e: c.hypot(b_e),
-        })
+        Ok(Self::new_unvalidated(c, l_b, phi, ei, pulley_radius))
     }
 
     /// A VSM from parameters already known to be valid (the named presets).
@@ -229,6 +222,7 @@ impl BeltIdlerVsm {
             pulley_radius,
             b_e,
             a_e: c.hypot(b_e),
+            sc_phi: phi.sin_cos(),
         }
     }
 
@@ -302,12 +296,48 @@ impl BeltIdlerVsm {
     /// Idler on the PRB circle at angle Θ for γ (eqs 26–27, 30–31).
     #[inline]
     fn prb_point(&self, s: &Setup, theta: f64, g: f64) -> (f64, f64) {
-        let (sp, cp) = self.phi.sin_cos();
+        let (sp, cp) = self.sc_phi;
         let (sq, cq) = (self.phi + theta).sin_cos();
         (
             s.dl + (1.0 - g) * self.l_b * cp + g * self.l_b * cq,
             (1.0 - g) * self.l_b * sp + g * self.l_b * sq,
         )
+    }
+
+    /// H(Θ) = h(P(Θ, γ)) and dH/dΘ.
+    #[inline]
+    fn h_and_slope(&self, s: &Setup, theta: f64, g: f64) -> (f64, f64) {
+        let (sp, cp) = self.sc_phi;
+        let (sq, cq) = (self.phi + theta).sin_cos();
+        let r = g * self.l_b;
+        let x = s.dl + (self.l_b - r) * cp + r * cq;
+        let y = (self.l_b - r) * sp + r * sq;
+        let (ia2, ib2) = (1.0 / (s.a * s.a), 1.0 / s.b2);
+        (
+            x * x * ia2 + y * y * ib2 - 1.0,
+            2.0 * r * (-x * ia2 * sq + y * ib2 * cq),
+        )
+    }
+
+    /// Newton's method on H from `t0`, accepted only if it stays on the same side of Θ = 0, within
+    /// `reach` of `t0`, and converges (|step| ≤ 1e-15) in 30 steps.
+    fn newton_theta(&self, s: &Setup, g: f64, t0: f64, reach: f64) -> Option<f64> {
+        let mut t = t0;
+        for _ in 0..30 {
+            let (h, dh) = self.h_and_slope(s, t, g);
+            let step = h / dh;
+            if !step.is_finite() {
+                return None;
+            }
+            t -= step;
+            if (t - t0).abs() > reach || (t0 != 0.0 && t.signum() != t0.signum()) {
+                return None;
+            }
+            if step.abs() <= 1e-15 * (1.0 + t.abs()) {
+                return Some(t);
+            }
+        }
+        None
     }
 
     #[inline]
@@ -327,14 +357,15 @@ impl BeltIdlerVsm {
             return Some(0.0);
         }
         if let Some(t0) = guess.filter(|t| t.is_finite() && *t != 0.0) {
-            // Warm start: a small bracket around the previous root.
-            let w = 1e-3 * (1.0 + t0.abs());
-            let (lo, hi) = (t0 - w, t0 + w);
-            let (h_lo, h_hi) = (hh(lo), hh(hi));
-            if h_lo.signum() != h_hi.signum() && lo.signum() == hi.signum() {
-                if let Some(r) = brent(hh, lo, hi, 1e-15, 100) {
-                    return Some(r.x);
-                }
+            // Warm start: Newton from the previous root (γ moved only a little).
+            if let Some(t) = self.newton_theta(s, g, t0, 0.05) {
+                return Some(t);
+            }
+        } else {
+            // Cold start: march by Newton from Θ = 0 towards decreasing H (the tip starts outside the
+            // ellipse); accepted when each step keeps H > 0 (no root skipped) until convergence.
+            if let Some(t) = self.newton_march(s, g) {
+                return Some(t);
             }
         }
         let steps = (PI / SCAN_STEP).ceil() as u32;
@@ -359,6 +390,35 @@ impl BeltIdlerVsm {
             }
             prev_p = hp;
             prev_m = hm;
+        }
+        None
+    }
+
+    /// From Θ = 0 (H > 0) Newton steps towards the ellipse; `None` when a step jumps past a root
+    /// (H < 0), turns back, or does not converge: the caller then scans.
+    fn newton_march(&self, s: &Setup, g: f64) -> Option<f64> {
+        let (mut h, mut dh) = self.h_and_slope(s, 0.0, g);
+        let dir = -dh.signum();
+        let mut t = 0.0_f64;
+        for _ in 0..40 {
+            let step = -h / dh;
+            if !step.is_finite() || step * dir <= 0.0 || step.abs() > 0.5 {
+                return None;
+            }
+            let t_new = t + step;
+            let (h_new, dh_new) = self.h_and_slope(s, t_new, g);
+            if h_new < -1e-15 {
+                // Jumped over the root: it lies in [t, t_new], which held no other crossing only if
+                // H stayed convex; bracket and refine.
+                let hh = |x: f64| self.h_and_slope(s, x, g).0;
+                return brent(hh, t.min(t_new), t.max(t_new), 1e-15, 100).map(|r| r.x);
+            }
+            t = t_new;
+            h = h_new;
+            dh = dh_new;
+            if step.abs() <= 1e-15 * (1.0 + t.abs()) || h.abs() <= 1e-16 {
+                return Some(t);
+            }
         }
         None
     }

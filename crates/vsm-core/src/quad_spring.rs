@@ -204,10 +204,10 @@ impl QuadSpring {
     #[inline]
     pub fn eval(&self, d_q: f64, l_q: f64) -> Result<QuadEval, VsmError> {
         let (l1, l2) = self.spans(d_q, l_q)?;
-        let s = &self.spring;
-        let (k1, k2) = (s.stiffness_unchecked(l1), s.stiffness_unchecked(l2));
+        let (f1, k1) = self.spring.force_and_stiffness_unchecked(l1);
+        let (f2, k2) = self.spring.force_and_stiffness_unchecked(l2);
         Ok(QuadEval {
-            force: s.force_unchecked(l2) - s.force_unchecked(l1),
+            force: f2 - f1,
             stiffness: k1 + k2,
             stiffness_l: 0.5 * (k2 - k1),
         })

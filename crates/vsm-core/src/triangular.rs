@@ -60,13 +60,32 @@ impl TriangularSpring {
         l_t.hypot(self.b)
     }
 
+    /// l_s = √(l_t² + b²) without `hypot`'s overflow care (the callers' lengths are bounded; an
+    /// overflow gives ∞/NaN, never a panic).
+    #[inline]
+    fn l_s(&self, l_t: f64) -> f64 {
+        (l_t * l_t + self.b * self.b).sqrt()
+    }
+
+    /// `(f_t, k_t)` with one square root: the controller-tick path of [`crate::QuadSpring::eval`].
+    #[inline]
+    #[must_use]
+    pub fn force_and_stiffness_unchecked(&self, l_t: f64) -> (f64, f64) {
+        let l_s = self.l_s(l_t);
+        let inv = 1.0 / l_s;
+        let f = 2.0 * self.k_s * (l_s - self.l_s0) * l_t * inv;
+        let k = 2.0 * self.k_s * (1.0 - self.l_s0 * self.b * self.b * inv * inv * inv);
+        (f, k)
+    }
+
     /// Force f_t(l_t) = 2 k_s (l_s − l_s0) l_t / l_s (eq. 2, Malosio et al.), pulling V towards O.
     /// Unit: [N]. Non-finite `l_t` propagates as NaN (no panic); use [`Self::force`] for a checked call.
     #[inline]
     #[must_use]
     pub fn force_unchecked(&self, l_t: f64) -> f64 {
-        let l_s = l_t.hypot(self.b);
-        2.0 * self.k_s * (l_s - self.l_s0) * l_t / l_s
+        let l_s = self.l_s(l_t);
+        let inv = 1.0 / l_s;
+        2.0 * self.k_s * (l_s - self.l_s0) * l_t * inv
     }
 
     /// Differential stiffness k_t = df_t/dl_t = 2 k_s (1 − l_s0 b² / l_s³) (eq. 3, differentiated by
@@ -74,15 +93,15 @@ impl TriangularSpring {
     #[inline]
     #[must_use]
     pub fn stiffness_unchecked(&self, l_t: f64) -> f64 {
-        let l_s = l_t.hypot(self.b);
-        2.0 * self.k_s * (1.0 - self.l_s0 * self.b * self.b / (l_s * l_s * l_s))
+        let inv = 1.0 / self.l_s(l_t);
+        2.0 * self.k_s * (1.0 - self.l_s0 * self.b * self.b * inv * inv * inv)
     }
 
     /// dk_t/dl_t = 6 k_s l_s0 b² l_t / l_s⁵. Unit: [N/m²].
     #[inline]
     #[must_use]
     pub fn stiffness_slope_unchecked(&self, l_t: f64) -> f64 {
-        let l_s = l_t.hypot(self.b);
+        let l_s = self.l_s(l_t);
         let l_s2 = l_s * l_s;
         6.0 * self.k_s * self.l_s0 * self.b * self.b * l_t / (l_s2 * l_s2 * l_s)
     }
@@ -156,6 +175,9 @@ mod tests {
             let h = 1e-6;
             let fd = (s.force_unchecked(l_t + h) - s.force_unchecked(l_t - h)) / (2.0 * h);
             prop_assert!((s.stiffness_unchecked(l_t) - fd).abs() <= 1e-6 * (1.0 + k_s));
+            let (f, k) = s.force_and_stiffness_unchecked(l_t);
+            prop_assert!((f - s.force_unchecked(l_t)).abs() <= 1e-12 * (1.0 + f.abs()));
+            prop_assert!((k - s.stiffness_unchecked(l_t)).abs() <= 1e-12 * (1.0 + k.abs()));
             let fd2 = (s.stiffness_unchecked(l_t + h) - s.stiffness_unchecked(l_t - h)) / (2.0 * h);
             let slope = s.stiffness_slope_unchecked(l_t);
             prop_assert!((slope - fd2).abs() <= 1e-5 * (1.0 + slope.abs()));
