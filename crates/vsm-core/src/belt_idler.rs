@@ -17,23 +17,23 @@ use crate::prbm::{
 use crate::roots::brent;
 use core::f64::consts::PI;
 
-/// The belt–idler–beam VSM (Nelson et al. 2020, §6). Lengths in [m], EI in [N·m²] (the paper's
+/// The belt–idler–beam VSM (Nelson et al. 2020, §6). Lengths in \[m\], EI in \[N·m²\] (the paper's
 /// examples are unitless: any consistent unit system works).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeltIdlerVsm {
-    /// Half spacing of the pulley centres c (focal distance of the ellipse). Unit: [m].
+    /// Half spacing of the pulley centres c (focal distance of the ellipse). Unit: \[m\].
     c: f64,
-    /// Beam length L_b. Unit: [m].
+    /// Beam length L_b. Unit: \[m\].
     l_b: f64,
-    /// Undeflected beam angle φ from +x. Unit: [rad].
+    /// Undeflected beam angle φ from +x. Unit: \[rad\].
     phi: f64,
-    /// Flexural rigidity EI of the beam. Unit: [N·m²].
+    /// Flexural rigidity EI of the beam. Unit: \[N·m²\].
     ei: f64,
-    /// Pulley radius r. Unit: [m].
+    /// Pulley radius r. Unit: \[m\].
     pulley_radius: f64,
-    /// Ellipse semi-minor axis b_e = L_b sin φ (eq. 24). Unit: [m].
+    /// Ellipse semi-minor axis b_e = L_b sin φ (eq. 24). Unit: \[m\].
     b_e: f64,
-    /// Ellipse semi-major axis a_e = √(c² + b_e²) (eq. 25). Unit: [m].
+    /// Ellipse semi-major axis a_e = √(c² + b_e²) (eq. 25). Unit: \[m\].
     a_e: f64,
     /// sin φ, cos φ (cached).
     sc_phi: (f64, f64),
@@ -43,9 +43,9 @@ pub struct BeltIdlerVsm {
 /// `python-api.md`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VsmState {
-    /// Carriage position dl. Unit: [m].
+    /// Carriage position dl. Unit: \[m\].
     pub dl: f64,
-    /// PRB angle Θ (eqs 30–31), negative when the beam is pushed down. Unit: [rad].
+    /// PRB angle Θ (eqs 30–31), negative when the beam is pushed down. Unit: \[rad\].
     pub theta: f64,
     /// Howell's load ratio n (n > 0 compression; equals the paper's eq. 35 here). Dimensionless.
     pub n: f64,
@@ -53,21 +53,21 @@ pub struct VsmState {
     pub gamma: f64,
     /// Stiffness coefficient K_Θ(n). Dimensionless.
     pub k_theta: f64,
-    /// PRB torsion spring K = γ K_Θ EI / L_b (eq. 36). Unit: [N·m/rad].
+    /// PRB torsion spring K = γ K_Θ EI / L_b (eq. 36). Unit: \[N·m/rad\].
     pub k: f64,
-    /// Beam base moment M = K Θ (eq. 37). Unit: [N·m].
+    /// Beam base moment M = K Θ (eq. 37). Unit: \[N·m\].
     pub moment: f64,
     /// Transmission ratio α = sin(φ_F − Θ − φ) (eq. 38). Dimensionless.
     pub alpha: f64,
-    /// Apparent stiffness K_app = M/α (eq. 39; the paper's "proportional to"). Unit: [N·m].
+    /// Apparent stiffness K_app = M/α (eq. 39; the paper's "proportional to"). Unit: \[N·m\].
     pub k_app: f64,
-    /// Direction of the belt force on the idler φ_F (eq. 34, via atan2). Unit: [rad].
+    /// Direction of the belt force on the idler φ_F (eq. 34, via atan2). Unit: \[rad\].
     pub phi_f: f64,
-    /// Idler centre P = (x, y) (eqs 28–31). Unit: [m].
+    /// Idler centre P = (x, y) (eqs 28–31). Unit: \[m\].
     pub idler: [f64; 2],
-    /// Magnitude of the belt force on the beam tip |F| = M/(γ L_b α). Unit: [N].
+    /// Magnitude of the belt force on the beam tip |F| = M/(γ L_b α). Unit: \[N\].
     pub tip_force: f64,
-    /// Belt tension T = |F| / (2 cos(half the angle between the belt segments)). Unit: [N].
+    /// Belt tension T = |F| / (2 cos(half the angle between the belt segments)). Unit: \[N\].
     pub belt_tension: f64,
     /// Beam angle ratio |Θ|/Θmax(n) (paper Figs 8–9; ≤ 1 inside the PRBM's validity). Dimensionless.
     pub beam_angle_ratio: f64,
@@ -84,21 +84,21 @@ pub struct VsmState {
 /// The same equilibrium with the exact elastica ([`BeltIdlerVsm::state_exact`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExactState {
-    /// Carriage position dl. Unit: [m].
+    /// Carriage position dl. Unit: \[m\].
     pub dl: f64,
-    /// Tip slope change θ₀ of the elastica, counter-clockwise positive. Unit: [rad].
+    /// Tip slope change θ₀ of the elastica, counter-clockwise positive. Unit: \[rad\].
     pub theta0: f64,
     /// Howell's load ratio n of the belt force. Dimensionless.
     pub n: f64,
-    /// Direction of the belt force φ_F. Unit: [rad].
+    /// Direction of the belt force φ_F. Unit: \[rad\].
     pub phi_f: f64,
-    /// Idler centre P on the ellipse. Unit: [m].
+    /// Idler centre P on the ellipse. Unit: \[m\].
     pub idler: [f64; 2],
-    /// Magnitude of the belt force on the tip. Unit: [N].
+    /// Magnitude of the belt force on the tip. Unit: \[N\].
     pub tip_force: f64,
-    /// Clamp moment of the beam (counter-clockwise positive). Unit: [N·m].
+    /// Clamp moment of the beam (counter-clockwise positive). Unit: \[N·m\].
     pub moment: f64,
-    /// Belt tension. Unit: [N].
+    /// Belt tension. Unit: \[N\].
     pub belt_tension: f64,
     /// Lead-screw load ratio |F_x|/|F|. Dimensionless.
     pub screw_load_ratio: f64,
@@ -124,11 +124,11 @@ pub struct PrbmError {
 /// Joint torque and its derivative ([`BeltIdlerVsm::joint_stiffness`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointStiffness {
-    /// Carriage position dl. Unit: [m].
+    /// Carriage position dl. Unit: \[m\].
     pub dl: f64,
-    /// Torque τ(0) = T r transmitted by the idler span at zero relative rotation (the preload). Unit: [N·m].
+    /// Torque τ(0) = T r transmitted by the idler span at zero relative rotation (the preload). Unit: \[N·m\].
     pub torque: f64,
-    /// dτ/dΔ at Δ = 0 by implicit differentiation of the equilibrium. Unit: [N·m/rad].
+    /// dτ/dΔ at Δ = 0 by implicit differentiation of the equilibrium. Unit: \[N·m/rad\].
     pub stiffness: f64,
     /// Status of the underlying equilibrium.
     pub status: SolveStatus,
@@ -137,22 +137,22 @@ pub struct JointStiffness {
 /// The reachable joint stiffness over a carriage interval ([`BeltIdlerVsm::joint_stiffness_range`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointStiffnessRange {
-    /// Smallest dτ/dΔ. Unit: [N·m/rad].
+    /// Smallest dτ/dΔ. Unit: \[N·m/rad\].
     pub k_min: f64,
-    /// Largest dτ/dΔ. Unit: [N·m/rad].
+    /// Largest dτ/dΔ. Unit: \[N·m/rad\].
     pub k_max: f64,
-    /// Carriage position of k_min. Unit: [m].
+    /// Carriage position of k_min. Unit: \[m\].
     pub dl_at_min: f64,
-    /// Carriage position of k_max. Unit: [m].
+    /// Carriage position of k_max. Unit: \[m\].
     pub dl_at_max: f64,
 }
 
 /// The carriage position that gives a target joint stiffness ([`BeltIdlerVsm::dl_for_joint_stiffness`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DlSolution {
-    /// Carriage position. Unit: [m].
+    /// Carriage position. Unit: \[m\].
     pub dl: f64,
-    /// The joint stiffness reached there. Unit: [N·m/rad].
+    /// The joint stiffness reached there. Unit: \[N·m/rad\].
     pub stiffness: f64,
     /// Function evaluations of the root search.
     pub evaluations: u32,
@@ -189,8 +189,8 @@ struct Point {
 }
 
 impl BeltIdlerVsm {
-    /// A VSM with pulley half-spacing `c` [m], beam length `l_b` [m], undeflected beam angle `phi`
-    /// [rad] ∈ (0, π), flexural rigidity `ei` [N·m²] and pulley radius `pulley_radius` [m].
+    /// A VSM with pulley half-spacing `c` \[m\], beam length `l_b` \[m\], undeflected beam angle `phi`
+    /// \[rad\] ∈ (0, π), flexural rigidity `ei` \[N·m²\] and pulley radius `pulley_radius` \[m\].
     ///
     /// # Errors
     /// Non-finite or non-positive lengths/rigidity, φ outside (0, π).
@@ -226,37 +226,37 @@ impl BeltIdlerVsm {
         }
     }
 
-    /// Half spacing of the pulleys c. Unit: [m].
+    /// Half spacing of the pulleys c. Unit: \[m\].
     #[must_use]
     pub fn c(&self) -> f64 {
         self.c
     }
-    /// Beam length L_b. Unit: [m].
+    /// Beam length L_b. Unit: \[m\].
     #[must_use]
     pub fn l_b(&self) -> f64 {
         self.l_b
     }
-    /// Undeflected beam angle φ. Unit: [rad].
+    /// Undeflected beam angle φ. Unit: \[rad\].
     #[must_use]
     pub fn phi(&self) -> f64 {
         self.phi
     }
-    /// Flexural rigidity EI. Unit: [N·m²].
+    /// Flexural rigidity EI. Unit: \[N·m²\].
     #[must_use]
     pub fn ei(&self) -> f64 {
         self.ei
     }
-    /// Pulley radius r. Unit: [m].
+    /// Pulley radius r. Unit: \[m\].
     #[must_use]
     pub fn pulley_radius(&self) -> f64 {
         self.pulley_radius
     }
-    /// Ellipse semi-axes (a_e, b_e) (eqs 24–25). Unit: [m].
+    /// Ellipse semi-axes (a_e, b_e) (eqs 24–25). Unit: \[m\].
     #[must_use]
     pub fn ellipse(&self) -> (f64, f64) {
         (self.a_e, self.b_e)
     }
-    /// The carriage position with no beam preload, dl = −L_b cos φ. Unit: [m].
+    /// The carriage position with no beam preload, dl = −L_b cos φ. Unit: \[m\].
     #[must_use]
     pub fn neutral_dl(&self) -> f64 {
         -self.l_b * self.phi.cos()
@@ -516,7 +516,7 @@ impl BeltIdlerVsm {
         }
     }
 
-    /// The PRBM equilibrium at carriage position `dl` [m]: the fixed point of γ ↔ n (idler on the
+    /// The PRBM equilibrium at carriage position `dl` \[m\]: the fixed point of γ ↔ n (idler on the
     /// ellipse ∩ PRB circle nearest the undeflected tip, belt force along the bisector, n, γ(n)) to
     /// |Δγ| < 1e-12, then eqs (36)–(39) and the Figs 8–9 quantities.
     ///
@@ -669,10 +669,10 @@ impl BeltIdlerVsm {
         None
     }
 
-    /// Joint torque τ(Δ) = T r (ARCHITECTURE.md §4.1): a relative rotation Δ [rad] of the output vs the
+    /// Joint torque τ(Δ) = T r (ARCHITECTURE.md §4.1): a relative rotation Δ \[rad\] of the output vs the
     /// input pulley shortens the idler-side belt by rΔ, i.e. a_e → a_e − rΔ/2; the PRBM equilibrium on
     /// that ellipse gives the tip force, the belt tension T (force balance at the idler) and τ.
-    /// For Δ < 0 at the neutral carriage position the belt goes slack and τ = 0. Unit: [N·m].
+    /// For Δ < 0 at the neutral carriage position the belt goes slack and τ = 0. Unit: \[N·m\].
     ///
     /// # Errors
     /// Non-finite input; Δ so large that the ellipse degenerates (a ≤ c); no intersection.
@@ -685,7 +685,7 @@ impl BeltIdlerVsm {
     /// The true joint stiffness dτ/dΔ at Δ = 0 (the physical quantity behind K_app), by implicit
     /// differentiation of the PRBM equilibrium E₁ = h(P(Θ, γ); a) = 0, E₂ = γ − γ(n(P)) = 0 with
     /// da/dΔ = −r/2. At the neutral carriage position this is the right-hand derivative (the belt is
-    /// slack for Δ < 0). Unit: [N·m/rad].
+    /// slack for Δ < 0). Unit: \[N·m/rad\].
     ///
     /// # Errors
     /// As [`Self::state`].
@@ -805,7 +805,7 @@ impl BeltIdlerVsm {
     }
 
     /// Inverse map: the carriage position in [`dl_min`, `dl_max`] whose joint stiffness dτ/dΔ equals
-    /// `k` [N·m/rad], by Brent's method. The stiffness is smallest near the neutral position and grows
+    /// `k` \[N·m/rad\], by Brent's method. The stiffness is smallest near the neutral position and grows
     /// on both sides, so when the interval contains the neutral position the search runs on the part
     /// to its right (dl ≥ −L_b cos φ), else on the whole interval, which must then be monotone.
     ///

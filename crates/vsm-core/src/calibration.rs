@@ -16,11 +16,11 @@ use nalgebra::{DMatrix, DVector, Matrix2, Matrix3, Vector2, Vector3};
 /// One calibration measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalibrationSample {
-    /// Handle displacement from the unloaded equilibrium d_q. Unit: [m].
+    /// Handle displacement from the unloaded equilibrium d_q. Unit: \[m\].
     pub d_q: f64,
-    /// Vertex distance l_q = x2 − x1. Unit: [m].
+    /// Vertex distance l_q = x2 − x1. Unit: \[m\].
     pub l_q: f64,
-    /// Measured external force on the handle f_m (positive towards +x). Unit: [N].
+    /// Measured external force on the handle f_m (positive towards +x). Unit: \[N\].
     pub force: f64,
 }
 
@@ -36,15 +36,15 @@ pub struct Estimate {
 /// The result of [`calibrate`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
-    /// Coil spring stiffness k_s. Unit: [N/m].
+    /// Coil spring stiffness k_s. Unit: \[N/m\].
     pub k_s: Estimate,
-    /// Coil spring free length l_s,0. Unit: [m].
+    /// Coil spring free length l_s,0. Unit: \[m\].
     pub l_s0: Estimate,
-    /// Half hinge distance b. Unit: [m].
+    /// Half hinge distance b. Unit: \[m\].
     pub b: Estimate,
     /// Parameter covariance in the order (k_s, l_s0, b). Units: products of the parameters' units.
     pub covariance: [[f64; 3]; 3],
-    /// Root-mean-square residual. Unit: [N].
+    /// Root-mean-square residual. Unit: \[N\].
     pub rms_residual: f64,
     /// Gauss–Newton iterations.
     pub iterations: u64,
@@ -53,7 +53,7 @@ pub struct Calibration {
 }
 
 impl Calibration {
-    /// A [`QuadSpring`] with the estimated parameters and the given maximum coil length `l_s_max` [m].
+    /// A [`QuadSpring`] with the estimated parameters and the given maximum coil length `l_s_max` \[m\].
     ///
     /// # Errors
     /// As [`QuadSpring::new`].

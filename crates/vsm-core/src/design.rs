@@ -1,5 +1,5 @@
-//! The (L_b, φ) design sweep of Nelson et al. 2020, §7 ("values of L_b in the range [1 5] and values of
-//! φ in the range [0 π/2] were simulated"): per design, the stiffness range over a carriage window and
+//! The (L_b, φ) design sweep of Nelson et al. 2020, §7 ("values of L_b in the range \[1 5\] and values of
+//! φ in the range \[0 π/2\] were simulated"): per design, the stiffness range over a carriage window and
 //! the worst beam and lead-screw load ratios.
 
 use crate::belt_idler::BeltIdlerVsm;
@@ -8,15 +8,15 @@ use crate::error::{finite, positive, VsmError};
 /// The fixed parts of a design sweep.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DesignSweep {
-    /// Pulley half spacing c. Unit: [m].
+    /// Pulley half spacing c. Unit: \[m\].
     pub c: f64,
-    /// Flexural rigidity EI. Unit: [N·m²].
+    /// Flexural rigidity EI. Unit: \[N·m²\].
     pub ei: f64,
-    /// Pulley radius r. Unit: [m].
+    /// Pulley radius r. Unit: \[m\].
     pub pulley_radius: f64,
-    /// Lower end of the carriage window. Unit: [m].
+    /// Lower end of the carriage window. Unit: \[m\].
     pub dl_min: f64,
-    /// Upper end of the carriage window. Unit: [m].
+    /// Upper end of the carriage window. Unit: \[m\].
     pub dl_max: f64,
     /// Carriage positions evaluated per design (≥ 2).
     pub dl_samples: u32,
@@ -26,19 +26,19 @@ pub struct DesignSweep {
 /// PRBM is outside its validity (|Θ| > Θmax(n) or n outside the fits), are skipped and counted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DesignPoint {
-    /// Beam length L_b. Unit: [m].
+    /// Beam length L_b. Unit: \[m\].
     pub l_b: f64,
-    /// Undeflected beam angle φ. Unit: [rad].
+    /// Undeflected beam angle φ. Unit: \[rad\].
     pub phi: f64,
     /// Carriage positions with a valid PRBM equilibrium.
     pub valid_samples: u32,
-    /// Smallest K_app (eq. 39) over the valid positions. Unit: [N·m].
+    /// Smallest K_app (eq. 39) over the valid positions. Unit: \[N·m\].
     pub k_app_min: f64,
-    /// Largest K_app. Unit: [N·m].
+    /// Largest K_app. Unit: \[N·m\].
     pub k_app_max: f64,
-    /// Smallest true joint stiffness dτ/dΔ. Unit: [N·m/rad].
+    /// Smallest true joint stiffness dτ/dΔ. Unit: \[N·m/rad\].
     pub joint_k_min: f64,
-    /// Largest true joint stiffness dτ/dΔ. Unit: [N·m/rad].
+    /// Largest true joint stiffness dτ/dΔ. Unit: \[N·m/rad\].
     pub joint_k_max: f64,
     /// Worst beam angle ratio |Θ|/Θmax(n) over all reachable positions (valid or not).
     pub max_beam_angle_ratio: f64,

@@ -3,7 +3,7 @@
 //! RK4 shooting solution as cross-check (prbm.md §3.2).
 //!
 //! Normalised frame (Howell's): clamp at the origin, undeformed axis along +x, L = EI = 1, the tip force
-//! at angle φ ∈ [0, π] from +x (counter-clockwise, towards the deflection side +y), no tip moment.
+//! at angle φ ∈ \[0, π\] from +x (counter-clockwise, towards the deflection side +y), no tip moment.
 //! EI θ″ = −F sin(φ − θ), θ(0) = 0, θ′(1) = 0. Scale lengths by L, loads F L²/EI.
 
 use crate::error::{finite, SolveStatus, VsmError};
@@ -13,7 +13,7 @@ use core::f64::consts::{FRAC_PI_2, PI};
 /// The tip of the normalised elastica (L = EI = 1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ElasticaTip {
-    /// Tip slope angle θ₀ = θ(L). Unit: [rad].
+    /// Tip slope angle θ₀ = θ(L). Unit: \[rad\].
     pub theta0: f64,
     /// Tip coordinate along the undeformed axis, x/L. Dimensionless.
     pub x: f64,
@@ -83,11 +83,11 @@ pub(crate) fn tip_for_angle_raw(phi: f64, theta0: f64) -> ElasticaTip {
     }
 }
 
-/// The exact tip for a given tip angle θ₀ ∈ [0, φ) and force angle φ ∈ [0, π] (closed form,
+/// The exact tip for a given tip angle θ₀ ∈ [0, φ) and force angle φ ∈ \[0, π\] (closed form,
 /// prbm.md §3.1). For φ = π (pure compression) and θ₀ → 0 this is Euler's buckled branch.
 ///
 /// # Errors
-/// Non-finite input, φ outside [0, π] or θ₀ outside [0, φ).
+/// Non-finite input, φ outside \[0, π\] or θ₀ outside [0, φ).
 pub fn elastica_tip_for_angle(phi: f64, theta0: f64) -> Result<ElasticaTip, VsmError> {
     check_phi(phi)?;
     finite("theta0", theta0)?;
@@ -103,12 +103,12 @@ pub fn elastica_tip_for_angle(phi: f64, theta0: f64) -> Result<ElasticaTip, VsmE
     Ok(tip_for_angle_raw(phi, theta0))
 }
 
-/// The exact tip for a given load F L²/EI ≥ 0 at angle φ ∈ [0, π]: Brent's method on
+/// The exact tip for a given load F L²/EI ≥ 0 at angle φ ∈ \[0, π\]: Brent's method on
 /// λL(θ₀) = √(F L²/EI) over θ₀ ∈ (0, φ) (monotone, prbm.md §3.1), to |Δθ₀| ≤ 1e-14.
 /// A compressive load below Euler's buckling load (φ = π, F L²/EI ≤ π²/4) leaves the beam straight.
 ///
 /// # Errors
-/// Non-finite or negative load, φ outside [0, π].
+/// Non-finite or negative load, φ outside \[0, π\].
 pub fn elastica_tip_for_load(phi: f64, load: f64) -> Result<ElasticaSolution, VsmError> {
     check_phi(phi)?;
     crate::error::non_negative("load", load)?;
@@ -150,7 +150,7 @@ pub fn elastica_tip_for_load(phi: f64, load: f64) -> Result<ElasticaSolution, Vs
     }
 }
 
-/// RK4 integration of θ″ = −λ² sin(φ − θ), x′ = cos θ, y′ = sin θ over s ∈ [0, 1] with θ(0) = 0,
+/// RK4 integration of θ″ = −λ² sin(φ − θ), x′ = cos θ, y′ = sin θ over s ∈ \[0, 1\] with θ(0) = 0,
 /// θ′(0) = w; returns (θ(1), θ′(1), x(1), y(1)).
 fn integrate(phi: f64, load: f64, w: f64, steps: u32) -> (f64, f64, f64, f64) {
     let h = 1.0 / f64::from(steps);
@@ -174,7 +174,7 @@ fn integrate(phi: f64, load: f64, w: f64, steps: u32) -> (f64, f64, f64, f64) {
 /// tip moment or a non-uniform beam later.
 ///
 /// # Errors
-/// Non-finite or negative load, φ outside [0, π], `steps` = 0.
+/// Non-finite or negative load, φ outside \[0, π\], `steps` = 0.
 pub fn elastica_shooting(phi: f64, load: f64, steps: u32) -> Result<ElasticaSolution, VsmError> {
     check_phi(phi)?;
     crate::error::non_negative("load", load)?;

@@ -47,29 +47,29 @@ pub enum VsmError {
     /// A coil spring of a LINarm triangular spring would be longer than its maximum length.
     #[error("coil spring length {length} m exceeds its maximum length {max} m")]
     SpringOverExtended {
-        /// The coil spring length the input implies. Unit: [m].
+        /// The coil spring length the input implies. Unit: \[m\].
         length: f64,
-        /// The maximum admissible length l_s,max. Unit: [m].
+        /// The maximum admissible length l_s,max. Unit: \[m\].
         max: f64,
     },
     /// A LINarm stiffness set-point the quadrangular spring cannot produce at d_q = 0.
     #[error("stiffness {k_q} N/m is outside the reachable range [{min}, {max}] N/m")]
     StiffnessOutOfRange {
-        /// The requested stiffness. Unit: [N/m].
+        /// The requested stiffness. Unit: \[N/m\].
         k_q: f64,
-        /// The smallest reachable stiffness (l_q = 0). Unit: [N/m].
+        /// The smallest reachable stiffness (l_q = 0). Unit: \[N/m\].
         min: f64,
-        /// The largest reachable stiffness (coil springs at l_s,max). Unit: [N/m].
+        /// The largest reachable stiffness (coil springs at l_s,max). Unit: \[N/m\].
         max: f64,
     },
     /// The external force on the LINarm handle exceeds what the springs can balance within their stroke.
     #[error("external force {force} N is outside the balanceable range [{min}, {max}] N")]
     ForceBeyondStroke {
-        /// The external force given. Unit: [N].
+        /// The external force given. Unit: \[N\].
         force: f64,
-        /// The most negative balanceable force. Unit: [N].
+        /// The most negative balanceable force. Unit: \[N\].
         min: f64,
-        /// The most positive balanceable force. Unit: [N].
+        /// The most positive balanceable force. Unit: \[N\].
         max: f64,
     },
     /// Too few samples for a calibration (the fit needs more samples than parameters).
@@ -90,25 +90,25 @@ pub enum VsmError {
     /// carriage position.
     #[error("carriage position dl = {dl}: the beam tip cannot reach the belt ellipse (semi-axes {a_e} x {b_e}); admissible dl is about [{dl_min}, {dl_max}]")]
     NoIntersection {
-        /// The carriage position. Unit: [m].
+        /// The carriage position. Unit: \[m\].
         dl: f64,
-        /// Semi-major axis of the belt ellipse. Unit: [m].
+        /// Semi-major axis of the belt ellipse. Unit: \[m\].
         a_e: f64,
-        /// Semi-minor axis of the belt ellipse. Unit: [m].
+        /// Semi-minor axis of the belt ellipse. Unit: \[m\].
         b_e: f64,
-        /// A conservative lower limit of dl (tip circle of radius L_b). Unit: [m].
+        /// A conservative lower limit of dl (tip circle of radius L_b). Unit: \[m\].
         dl_min: f64,
-        /// A conservative upper limit of dl. Unit: [m].
+        /// A conservative upper limit of dl. Unit: \[m\].
         dl_max: f64,
     },
     /// A target joint stiffness outside what the admissible carriage range can produce.
     #[error("joint stiffness {k} N·m/rad is outside the reachable range [{min}, {max}] N·m/rad")]
     JointStiffnessOutOfRange {
-        /// The requested stiffness. Unit: [N·m/rad].
+        /// The requested stiffness. Unit: \[N·m/rad\].
         k: f64,
-        /// The smallest reachable stiffness. Unit: [N·m/rad].
+        /// The smallest reachable stiffness. Unit: \[N·m/rad\].
         min: f64,
-        /// The largest reachable stiffness. Unit: [N·m/rad].
+        /// The largest reachable stiffness. Unit: \[N·m/rad\].
         max: f64,
     },
     /// An interval whose lower end is not below its upper end.

@@ -20,7 +20,7 @@ const GAMMA_BREAK_HI: f64 = 0.5;
 /// The boundary between the two linear pieces of γ(n).
 const GAMMA_BREAK_LO: f64 = -1.8316;
 
-/// Howell's load ratio from a tip force `(fx, fy)` and the undeformed beam axis angle `axis` [rad]:
+/// Howell's load ratio from a tip force `(fx, fy)` and the undeformed beam axis angle `axis` \[rad\]:
 /// returns `(n, side)` with n = −F_a/|F_t| and side = ±1.0 the deflection side (sign of F_t; +1 for a
 /// purely axial force). A purely axial force gives n = ±∞.
 #[must_use]
@@ -121,7 +121,7 @@ const THETA_MAX_DEG: [(f64, f64); 17] = [
     (10.0, 126.1),
 ];
 
-/// The PRBM's validity limit Θmax(n) [rad]: linear interpolation in n of prbm.md §1.5, end values held.
+/// The PRBM's validity limit Θmax(n) \[rad\]: linear interpolation in n of prbm.md §1.5, end values held.
 #[must_use]
 pub fn theta_max(n: f64) -> f64 {
     let n = if n.is_nan() {

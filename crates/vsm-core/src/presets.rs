@@ -31,9 +31,9 @@ pub struct VsmPreset {
     pub name: &'static str,
     /// The mechanism.
     pub vsm: BeltIdlerVsm,
-    /// Lower end of the carriage range. Unit: [m] (paper: unitless).
+    /// Lower end of the carriage range. Unit: \[m\] (paper: unitless).
     pub dl_min: f64,
-    /// Upper end of the carriage range. Unit: [m] (paper: unitless).
+    /// Upper end of the carriage range. Unit: \[m\] (paper: unitless).
     pub dl_max: f64,
     /// The paper's claims.
     pub claims: PaperClaims,
@@ -53,18 +53,18 @@ pub struct VsmRow {
 /// The model's answers to the paper's claims over a table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PresetSummary {
-    /// Smallest K_app over the rows. Unit: [N·m].
+    /// Smallest K_app over the rows. Unit: \[N·m\].
     pub k_app_min: f64,
-    /// Largest K_app over the rows. Unit: [N·m].
+    /// Largest K_app over the rows. Unit: \[N·m\].
     pub k_app_max: f64,
     /// K_app(dl_max)/K_app(dl_min): the change between the ends of the range.
     pub k_app_end_ratio: f64,
     /// `true` when the neutral carriage position (K_app = 0) lies inside the range, so that
     /// max/min of K_app is unbounded.
     pub neutral_inside: bool,
-    /// Smallest true joint stiffness dτ/dΔ. Unit: [N·m/rad].
+    /// Smallest true joint stiffness dτ/dΔ. Unit: \[N·m/rad\].
     pub joint_k_min: f64,
-    /// Largest true joint stiffness dτ/dΔ. Unit: [N·m/rad].
+    /// Largest true joint stiffness dτ/dΔ. Unit: \[N·m/rad\].
     pub joint_k_max: f64,
     /// Largest beam angle ratio.
     pub max_beam_angle_ratio: f64,
@@ -89,7 +89,7 @@ impl PaperClaims {
 }
 
 impl VsmPreset {
-    /// `fig8`: c = 10, EI = 3, L_b = 2, φ = π/4, dl ∈ [−2, 7]; claims ">10x", beam angle ratio < 1,
+    /// `fig8`: c = 10, EI = 3, L_b = 2, φ = π/4, dl ∈ \[−2, 7\]; claims ">10x", beam angle ratio < 1,
     /// screw load ≤ about 35 % (Nelson et al. 2020, §7, Fig. 8).
     #[must_use]
     pub fn fig8() -> Self {
@@ -108,7 +108,7 @@ impl VsmPreset {
         }
     }
 
-    /// `fig9`: c = 10, EI = 3, L_b = 4, φ = π/6, dl ∈ [−5, 5]; claims "about 20x", beam angle ratio
+    /// `fig9`: c = 10, EI = 3, L_b = 4, φ = π/6, dl ∈ \[−5, 5\]; claims "about 20x", beam angle ratio
     /// < 1, screw load ≤ about 40 % (Nelson et al. 2020, §7, Fig. 9).
     #[must_use]
     pub fn fig9() -> Self {
@@ -137,7 +137,7 @@ impl VsmPreset {
         }
     }
 
-    /// The table at `points` (≥ 2) evenly spaced carriage positions over [dl_min, dl_max].
+    /// The table at `points` (≥ 2) evenly spaced carriage positions over \[dl_min, dl_max\].
     ///
     /// # Errors
     /// The first error of a solve (none for the paper's presets).

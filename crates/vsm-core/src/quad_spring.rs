@@ -9,7 +9,7 @@
 //! f_q(d_q, l_q) = f_t(l_q/2 − d_q) − f_t(l_q/2 + d_q)                 (eq. 5, signs made explicit)
 //!
 //! and the restoring stiffness is k_q,d = −∂f_q/∂d_q = k_t(l_t1) + k_t(l_t2) > 0 (eq. 6), the
-//! set-point sensitivity k_q,l = ∂f_q/∂l_q = ½ [k_t(l_t2) − k_t(l_t1)].
+//! set-point sensitivity k_q,l = ∂f_q/∂l_q = ½ \[k_t(l_t2) − k_t(l_t1)\].
 //! An external force f_m on the handle is in equilibrium when f_m + f_q = 0, hence the force estimate
 //! f_m = −f_q(d_q, l_q) from positions only (Fig. 10).
 
@@ -25,9 +25,9 @@ use crate::triangular::TriangularSpring;
 pub struct QuadSpring {
     /// The triangular spring used on both sides.
     spring: TriangularSpring,
-    /// Maximum coil spring length l_s,max. Unit: [m].
+    /// Maximum coil spring length l_s,max. Unit: \[m\].
     l_s_max: f64,
-    /// Maximum triangular spring length l_t,max = √(l_s,max² − b²). Unit: [m].
+    /// Maximum triangular spring length l_t,max = √(l_s,max² − b²). Unit: \[m\].
     l_t_max: f64,
 }
 
@@ -35,22 +35,22 @@ pub struct QuadSpring {
 /// [`QuadSpring::eval`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct QuadEval {
-    /// Spring force on the handle f_q (eq. 5). Unit: [N].
+    /// Spring force on the handle f_q (eq. 5). Unit: \[N\].
     pub force: f64,
-    /// Restoring stiffness k_q,d = −∂f_q/∂d_q (eq. 6). Unit: [N/m].
+    /// Restoring stiffness k_q,d = −∂f_q/∂d_q (eq. 6). Unit: \[N/m\].
     pub stiffness: f64,
-    /// Set-point sensitivity k_q,l = ∂f_q/∂l_q (eq. 6). Unit: [N/m].
+    /// Set-point sensitivity k_q,l = ∂f_q/∂l_q (eq. 6). Unit: \[N/m\].
     pub stiffness_l: f64,
 }
 
 /// The handle's equilibrium under an external force ([`QuadSpring::equilibrium`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandleEquilibrium {
-    /// Handle position x_m. Unit: [m].
+    /// Handle position x_m. Unit: \[m\].
     pub x_m: f64,
-    /// Displacement from the unloaded equilibrium d_q = x_m − x_e. Unit: [m].
+    /// Displacement from the unloaded equilibrium d_q = x_m − x_e. Unit: \[m\].
     pub d_q: f64,
-    /// Restoring stiffness k_q,d at the equilibrium. Unit: [N/m].
+    /// Restoring stiffness k_q,d at the equilibrium. Unit: \[N/m\].
     pub stiffness: f64,
     /// Iterations of the safeguarded Newton solve.
     pub iterations: u32,
@@ -61,9 +61,9 @@ pub struct HandleEquilibrium {
 /// Position resolutions of LINarm's encoders (Malosio et al., §IV and Fig. 15).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EncoderResolution {
-    /// Resolution of each carriage position x1, x2 (motor encoder through the belt). Unit: [m].
+    /// Resolution of each carriage position x1, x2 (motor encoder through the belt). Unit: \[m\].
     pub motor: f64,
-    /// Resolution of the handle position x_m (handle encoder). Unit: [m].
+    /// Resolution of the handle position x_m (handle encoder). Unit: \[m\].
     pub handle: f64,
 }
 
@@ -81,13 +81,13 @@ impl EncoderResolution {
 /// First-order worst-case bounds of the force and stiffness estimates ([`QuadSpring::estimate_error`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimateError {
-    /// The force estimate f_m = −f_q. Unit: [N].
+    /// The force estimate f_m = −f_q. Unit: \[N\].
     pub force: f64,
-    /// Bound of |error| of the force estimate. Unit: [N].
+    /// Bound of |error| of the force estimate. Unit: \[N\].
     pub force_bound: f64,
-    /// The stiffness k_q,d. Unit: [N/m].
+    /// The stiffness k_q,d. Unit: \[N/m\].
     pub stiffness: f64,
-    /// Bound of |error| of the stiffness. Unit: [N/m].
+    /// Bound of |error| of the stiffness. Unit: \[N/m\].
     pub stiffness_bound: f64,
 }
 
@@ -95,8 +95,8 @@ pub struct EstimateError {
 const MAX_EQ_ITER: u32 = 100;
 
 impl QuadSpring {
-    /// A quadrangular spring from coil springs of stiffness `k_s` [N/m], free length `l_s0` [m] and
-    /// maximum length `l_s_max` [m], hinged at half distance `b` [m].
+    /// A quadrangular spring from coil springs of stiffness `k_s` \[N/m\], free length `l_s0` \[m\] and
+    /// maximum length `l_s_max` \[m\], hinged at half distance `b` \[m\].
     ///
     /// # Errors
     /// Non-finite or non-positive parameters; `l_s_max` not above both `b` and `l_s0`
@@ -138,39 +138,39 @@ impl QuadSpring {
     pub fn triangular(&self) -> &TriangularSpring {
         &self.spring
     }
-    /// Coil spring stiffness k_s. Unit: [N/m].
+    /// Coil spring stiffness k_s. Unit: \[N/m\].
     #[must_use]
     pub fn k_s(&self) -> f64 {
         self.spring.k_s()
     }
-    /// Coil spring free length l_s,0. Unit: [m].
+    /// Coil spring free length l_s,0. Unit: \[m\].
     #[must_use]
     pub fn l_s0(&self) -> f64 {
         self.spring.l_s0()
     }
-    /// Half hinge distance b. Unit: [m].
+    /// Half hinge distance b. Unit: \[m\].
     #[must_use]
     pub fn b(&self) -> f64 {
         self.spring.b()
     }
-    /// Maximum coil spring length l_s,max. Unit: [m].
+    /// Maximum coil spring length l_s,max. Unit: \[m\].
     #[must_use]
     pub fn l_s_max(&self) -> f64 {
         self.l_s_max
     }
-    /// Maximum triangular spring span l_t,max = √(l_s,max² − b²). Unit: [m].
+    /// Maximum triangular spring span l_t,max = √(l_s,max² − b²). Unit: \[m\].
     #[must_use]
     pub fn l_t_max(&self) -> f64 {
         self.l_t_max
     }
-    /// Largest vertex distance l_q = 2 l_t,max (both coil springs at l_s,max at d_q = 0). Unit: [m].
+    /// Largest vertex distance l_q = 2 l_t,max (both coil springs at l_s,max at d_q = 0). Unit: \[m\].
     #[must_use]
     pub fn l_q_max(&self) -> f64 {
         2.0 * self.l_t_max
     }
 
     /// Reachable stiffness at d_q = 0: `(k_min, k_max)` with k_min = max(0, 4 k_s (1 − l_s0/b)) at
-    /// l_q = 0 (or where k_t vanishes) and k_max = 4 k_s (1 − l_s0 b²/l_s,max³) at l_q = l_q,max. Unit: [N/m].
+    /// l_q = 0 (or where k_t vanishes) and k_max = 4 k_s (1 − l_s0 b²/l_s,max³) at l_q = l_q,max. Unit: \[N/m\].
     #[must_use]
     pub fn stiffness_range(&self) -> (f64, f64) {
         let (k_s, l_s0, b) = (self.k_s(), self.l_s0(), self.b());
@@ -213,7 +213,7 @@ impl QuadSpring {
         })
     }
 
-    /// Spring force on the handle f_q(d_q, l_q) (eq. 5). Unit: [N].
+    /// Spring force on the handle f_q(d_q, l_q) (eq. 5). Unit: \[N\].
     ///
     /// # Errors
     /// As [`Self::eval`].
@@ -222,7 +222,7 @@ impl QuadSpring {
         Ok(self.spring.force_unchecked(l2) - self.spring.force_unchecked(l1))
     }
 
-    /// Restoring stiffness k_q,d = −∂f_q/∂d_q = k_t(l_q/2 + d_q) + k_t(l_q/2 − d_q) (eq. 6). Unit: [N/m].
+    /// Restoring stiffness k_q,d = −∂f_q/∂d_q = k_t(l_q/2 + d_q) + k_t(l_q/2 − d_q) (eq. 6). Unit: \[N/m\].
     ///
     /// # Errors
     /// As [`Self::eval`].
@@ -231,7 +231,7 @@ impl QuadSpring {
         Ok(self.spring.stiffness_unchecked(l1) + self.spring.stiffness_unchecked(l2))
     }
 
-    /// Set-point sensitivity k_q,l = ∂f_q/∂l_q = ½ [k_t(l_q/2 − d_q) − k_t(l_q/2 + d_q)] (eq. 6). Unit: [N/m].
+    /// Set-point sensitivity k_q,l = ∂f_q/∂l_q = ½ \[k_t(l_q/2 − d_q) − k_t(l_q/2 + d_q)\] (eq. 6). Unit: \[N/m\].
     ///
     /// # Errors
     /// As [`Self::eval`].
@@ -241,7 +241,7 @@ impl QuadSpring {
     }
 
     /// Estimate of the external force on the handle from positions only, f_m = −f_q(d_q, l_q)
-    /// (Malosio et al., §III and Fig. 10). Positive f_m pushes the handle towards +x. Unit: [N].
+    /// (Malosio et al., §III and Fig. 10). Positive f_m pushes the handle towards +x. Unit: \[N\].
     ///
     /// # Errors
     /// As [`Self::eval`].
@@ -289,8 +289,8 @@ impl QuadSpring {
         })
     }
 
-    /// Inverse map: carriage set-points `(x1, x2)` [m] that put the unloaded equilibrium at `x_e` [m]
-    /// with stiffness `k_q` [N/m] at d_q = 0. Closed form: k_q = 2 k_t(l_q/2) = 4 k_s (1 − l_s0 b²/l_s³)
+    /// Inverse map: carriage set-points `(x1, x2)` \[m\] that put the unloaded equilibrium at `x_e` \[m\]
+    /// with stiffness `k_q` \[N/m\] at d_q = 0. Closed form: k_q = 2 k_t(l_q/2) = 4 k_s (1 − l_s0 b²/l_s³)
     /// gives l_s = (l_s0 b² / (1 − k_q/(4 k_s)))^(1/3) and l_q = 2 √(l_s² − b²).
     ///
     /// # Errors
@@ -309,8 +309,8 @@ impl QuadSpring {
         Ok((x_e - l_t, x_e + l_t))
     }
 
-    /// The handle position under an external force `f_ext` [N] (positive towards +x) with the carriages
-    /// at `x1 ≤ x2` [m]: the root of f_q(d_q, l_q) + f_ext = 0 within the stroke (no coil spring beyond
+    /// The handle position under an external force `f_ext` \[N\] (positive towards +x) with the carriages
+    /// at `x1 ≤ x2` \[m\]: the root of f_q(d_q, l_q) + f_ext = 0 within the stroke (no coil spring beyond
     /// l_s,max), by Newton's method safeguarded by bisection, to |Δd_q| ≤ 1e-15 m.
     ///
     /// # Errors

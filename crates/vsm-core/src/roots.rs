@@ -13,7 +13,7 @@ pub(crate) struct Root {
     pub status: SolveStatus,
 }
 
-/// Brent's method (Brent 1973, ch. 4) for f(x) = 0 on [a, b] with f(a), f(b) of opposite sign (or one
+/// Brent's method (Brent 1973, ch. 4) for f(x) = 0 on \[a, b\] with f(a), f(b) of opposite sign (or one
 /// of them zero). Returns `None` when the bracket does not change sign or is not finite.
 pub(crate) fn brent<F: FnMut(f64) -> f64>(
     mut f: F,

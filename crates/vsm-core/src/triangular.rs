@@ -11,17 +11,17 @@ use crate::error::{positive, VsmError};
 /// [`TriangularSpring::new`]; the evaluations are then branch-free closed forms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TriangularSpring {
-    /// Coil spring stiffness k_s. Unit: [N/m].
+    /// Coil spring stiffness k_s. Unit: \[N/m\].
     k_s: f64,
-    /// Coil spring free length l_s,0. Unit: [m].
+    /// Coil spring free length l_s,0. Unit: \[m\].
     l_s0: f64,
-    /// Half distance b between the hinges B₁, B₂. Unit: [m].
+    /// Half distance b between the hinges B₁, B₂. Unit: \[m\].
     b: f64,
 }
 
 impl TriangularSpring {
-    /// A triangular spring of two coil springs of stiffness `k_s` [N/m] and free length `l_s0` [m],
-    /// hinged at half distance `b` [m]. All three must be finite and > 0.
+    /// A triangular spring of two coil springs of stiffness `k_s` \[N/m\] and free length `l_s0` \[m\],
+    /// hinged at half distance `b` \[m\]. All three must be finite and > 0.
     ///
     /// # Errors
     /// [`VsmError::NonFinite`] or [`VsmError::NotPositive`] naming the parameter.
@@ -38,23 +38,23 @@ impl TriangularSpring {
         Self { k_s, l_s0, b }
     }
 
-    /// Coil spring stiffness k_s. Unit: [N/m].
+    /// Coil spring stiffness k_s. Unit: \[N/m\].
     #[must_use]
     pub fn k_s(&self) -> f64 {
         self.k_s
     }
-    /// Coil spring free length l_s,0. Unit: [m].
+    /// Coil spring free length l_s,0. Unit: \[m\].
     #[must_use]
     pub fn l_s0(&self) -> f64 {
         self.l_s0
     }
-    /// Half hinge distance b. Unit: [m].
+    /// Half hinge distance b. Unit: \[m\].
     #[must_use]
     pub fn b(&self) -> f64 {
         self.b
     }
 
-    /// Coil spring length l_s = √(l_t² + b²) (Malosio et al., §II-A). Unit: [m].
+    /// Coil spring length l_s = √(l_t² + b²) (Malosio et al., §II-A). Unit: \[m\].
     #[must_use]
     pub fn coil_length(&self, l_t: f64) -> f64 {
         l_t.hypot(self.b)
@@ -79,7 +79,7 @@ impl TriangularSpring {
     }
 
     /// Force f_t(l_t) = 2 k_s (l_s − l_s0) l_t / l_s (eq. 2, Malosio et al.), pulling V towards O.
-    /// Unit: [N]. Non-finite `l_t` propagates as NaN (no panic); use [`Self::force`] for a checked call.
+    /// Unit: \[N\]. Non-finite `l_t` propagates as NaN (no panic); use [`Self::force`] for a checked call.
     #[inline]
     #[must_use]
     pub fn force_unchecked(&self, l_t: f64) -> f64 {
@@ -89,7 +89,7 @@ impl TriangularSpring {
     }
 
     /// Differential stiffness k_t = df_t/dl_t = 2 k_s (1 − l_s0 b² / l_s³) (eq. 3, differentiated by
-    /// hand from eq. 2). Unit: [N/m].
+    /// hand from eq. 2). Unit: \[N/m\].
     #[inline]
     #[must_use]
     pub fn stiffness_unchecked(&self, l_t: f64) -> f64 {
@@ -97,7 +97,7 @@ impl TriangularSpring {
         2.0 * self.k_s * (1.0 - self.l_s0 * self.b * self.b * inv * inv * inv)
     }
 
-    /// dk_t/dl_t = 6 k_s l_s0 b² l_t / l_s⁵. Unit: [N/m²].
+    /// dk_t/dl_t = 6 k_s l_s0 b² l_t / l_s⁵. Unit: \[N/m²\].
     #[inline]
     #[must_use]
     pub fn stiffness_slope_unchecked(&self, l_t: f64) -> f64 {
@@ -106,7 +106,7 @@ impl TriangularSpring {
         6.0 * self.k_s * self.l_s0 * self.b * self.b * l_t / (l_s2 * l_s2 * l_s)
     }
 
-    /// Force f_t (eq. 2). Unit: [N].
+    /// Force f_t (eq. 2). Unit: \[N\].
     ///
     /// # Errors
     /// [`VsmError::NonFinite`] if `l_t` is not finite.
@@ -115,7 +115,7 @@ impl TriangularSpring {
         Ok(self.force_unchecked(l_t))
     }
 
-    /// Differential stiffness k_t = df_t/dl_t (eq. 3). Unit: [N/m].
+    /// Differential stiffness k_t = df_t/dl_t (eq. 3). Unit: \[N/m\].
     ///
     /// # Errors
     /// [`VsmError::NonFinite`] if `l_t` is not finite.
@@ -124,7 +124,7 @@ impl TriangularSpring {
         Ok(self.stiffness_unchecked(l_t))
     }
 
-    /// Average stiffness k̄_t = f_t / l_t (eq. 4); its limit 2 k_s (1 − l_s0/b) at l_t = 0. Unit: [N/m].
+    /// Average stiffness k̄_t = f_t / l_t (eq. 4); its limit 2 k_s (1 − l_s0/b) at l_t = 0. Unit: \[N/m\].
     ///
     /// # Errors
     /// [`VsmError::NonFinite`] if `l_t` is not finite.
