@@ -16,11 +16,16 @@
 //!     (CONTROLLER_TICK_RESULT).
 //!   - real time, 30 s at 460 800 baud: (RT_RESULT).
 
-use criterion::{black_box, Criterion};
+// A bench that cannot build its controller has nothing to measure: panicking is fine here.
+#![allow(clippy::panic)]
+
+use criterion::Criterion;
 use linarm_ctl::{
-    Command, Controller, DeviceStatus, Exercise, Limits, Link, LinkConfig, Measured, MonotonicClock, PatientModel,
-    Progress, Safety, Session, SessionConfig, Setpoint, SimConfig, Simulator, Telemetry,
+    Command, Controller, DeviceStatus, Exercise, Limits, Link, LinkConfig, Measured,
+    MonotonicClock, PatientModel, Progress, Safety, Session, SessionConfig, Setpoint, SimConfig,
+    Simulator, Telemetry,
 };
+use std::hint::black_box;
 use std::time::Duration;
 
 fn state(i: u32) -> Measured {
@@ -30,7 +35,11 @@ fn state(i: u32) -> Measured {
         x1: 0.35 + 0.01 * s,
         x2: 0.45 + 0.01 * s,
         x_m: 0.40 + 0.02 * s,
-        status: DeviceStatus { homed: true, enabled: true, ..Default::default() },
+        status: DeviceStatus {
+            homed: true,
+            enabled: true,
+            ..Default::default()
+        },
         ..Default::default()
     }
 }
@@ -50,7 +59,11 @@ fn bench_tick(c: &mut Criterion) {
     let mut safety = Safety::new(Limits::linarm_prototype());
     let _ = safety.enable();
     let tel = Telemetry::default();
-    let cmd = Command { x1: 0.35, x2: 0.45, enable: true };
+    let cmd = Command {
+        x1: 0.35,
+        x2: 0.45,
+        enable: true,
+    };
     c.bench_function("safety_step", |b| {
         b.iter(|| {
             i = (i + 1) % states.len();
@@ -85,12 +98,26 @@ impl Exercise for HoldFor {
 
 fn rt_run(seconds: f64, baud: u32) -> Result<(), linarm_ctl::LinarmError> {
     let rt = linarm_ctl::setup_realtime(linarm_ctl::RtPolicy::BestEffort, 80)?;
-    let patient = PatientModel::Held { x_m: 0.42, k: 2000.0, c: 20.0 };
-    let sim = Simulator::new(SimConfig { baud, patient, ..SimConfig::default() })?;
+    let patient = PatientModel::Held {
+        x_m: 0.42,
+        k: 2000.0,
+        c: 20.0,
+    };
+    let sim = Simulator::new(SimConfig {
+        baud,
+        patient,
+        ..SimConfig::default()
+    })?;
     let rts = sim.spawn_realtime(Duration::from_micros(250))?;
     let mut clock = MonotonicClock;
-    let cfg = LinkConfig { baud, ..LinkConfig::new(rts.port_path()) };
-    let mut link = Link::connect(cfg, Duration::from_nanos(linarm_ctl::Clock::now_ns(&mut clock)))?;
+    let cfg = LinkConfig {
+        baud,
+        ..LinkConfig::new(rts.port_path())
+    };
+    let mut link = Link::connect(
+        cfg,
+        Duration::from_nanos(linarm_ctl::Clock::now_ns(&mut clock)),
+    )?;
     for _ in 0..2000 {
         let t = linarm_ctl::Clock::now_ns(&mut clock);
         linarm_ctl::Clock::sleep_until(&mut clock, t + 1_000_000);
@@ -99,15 +126,26 @@ fn rt_run(seconds: f64, baud: u32) -> Result<(), linarm_ctl::LinarmError> {
             break;
         }
     }
-    let limits = Limits { state_timeout: Some(0.05), ..Limits::linarm_prototype() };
-    let mut s = Session::new(link, Controller::linarm_prototype()?, Safety::new(limits), SessionConfig::default())?;
+    let limits = Limits {
+        state_timeout: Some(0.05),
+        ..Limits::linarm_prototype()
+    };
+    let mut s = Session::new(
+        link,
+        Controller::linarm_prototype()?,
+        Safety::new(limits),
+        SessionConfig::default(),
+    )?;
     s.home(&mut clock, 60.0)?;
     let summary = s.run(&mut HoldFor(seconds), &mut clock, |_, _| {})?;
     println!(
         "real-time run: {seconds} s at {baud} baud, SCHED_FIFO {}, mlockall {}",
         rt.sched_fifo, rt.mlockall
     );
-    println!("  end {:?}, ticks {}, states {}, ticks without state {}", summary.end, summary.ticks, summary.states, summary.ticks_without_state);
+    println!(
+        "  end {:?}, ticks {}, states {}, ticks without state {}",
+        summary.end, summary.ticks, summary.states, summary.ticks_without_state
+    );
     let j = summary.jitter;
     println!(
         "  period error p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; lateness p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; missed deadlines {}",
@@ -130,8 +168,14 @@ fn main() {
         .configure_from_args();
     bench_tick(&mut c);
     c.final_summary();
-    if let Some(secs) = std::env::var("LINARM_RT_SECONDS").ok().and_then(|s| s.parse::<f64>().ok()) {
-        let baud = std::env::var("LINARM_RT_BAUD").ok().and_then(|s| s.parse().ok()).unwrap_or(460_800);
+    if let Some(secs) = std::env::var("LINARM_RT_SECONDS")
+        .ok()
+        .and_then(|s| s.parse::<f64>().ok())
+    {
+        let baud = std::env::var("LINARM_RT_BAUD")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(460_800);
         if let Err(e) = rt_run(secs, baud) {
             eprintln!("real-time run failed: {e}");
         }

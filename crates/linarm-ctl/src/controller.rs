@@ -104,9 +104,17 @@ impl SpringModel for vsm_core::QuadSpring {
 /// there), so a state beyond l_s,max, which the safety stage trips on, still has a finite model value.
 fn saturate(s: &vsm_core::QuadSpring, d_q: f64, l_q: f64) -> (f64, f64) {
     let l_t_max = s.l_t_max();
-    let l = if l_q.is_finite() { l_q.clamp(0.0, 2.0 * l_t_max) } else { 0.0 };
+    let l = if l_q.is_finite() {
+        l_q.clamp(0.0, 2.0 * l_t_max)
+    } else {
+        0.0
+    };
     let reach = (l_t_max - 0.5 * l).max(0.0);
-    let d = if d_q.is_finite() { d_q.clamp(-reach, reach) } else { 0.0 };
+    let d = if d_q.is_finite() {
+        d_q.clamp(-reach, reach)
+    } else {
+        0.0
+    };
     (d, l)
 }
 
@@ -456,7 +464,10 @@ fn check_param(name: &'static str, value: f64, ok: bool) -> Result<()> {
 impl Controller<vsm_core::QuadSpring> {
     /// The LINarm prototype's spring (`QuadSpring::linarm_prototype`) with the default tuning.
     pub fn linarm_prototype() -> Result<Self> {
-        Self::new(vsm_core::QuadSpring::linarm_prototype(), ControllerConfig::default())
+        Self::new(
+            vsm_core::QuadSpring::linarm_prototype(),
+            ControllerConfig::default(),
+        )
     }
 }
 

@@ -15,7 +15,11 @@ use crate::error::{LinarmError, Result};
 
 /// Minimum-jerk position between `x0` and `x1` [m] at normalised time `tau` (clamped to [0, 1]).
 pub fn min_jerk(x0: f64, x1: f64, tau: f64) -> f64 {
-    let s = if tau.is_finite() { tau.clamp(0.0, 1.0) } else { 1.0 };
+    let s = if tau.is_finite() {
+        tau.clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
     let s3 = s * s * s;
     x0 + (x1 - x0) * s3 * (10.0 - 15.0 * s + 6.0 * s * s)
 }
@@ -60,9 +64,9 @@ pub enum Segment {
 impl Segment {
     fn duration(&self) -> f64 {
         match *self {
-            Segment::Move { duration, .. } | Segment::Hold { duration, .. } | Segment::Rest { duration, .. } => {
-                duration
-            }
+            Segment::Move { duration, .. }
+            | Segment::Hold { duration, .. }
+            | Segment::Rest { duration, .. } => duration,
         }
     }
     /// (reference, anchor) at time `t` [s] into the segment; `prev_anchor` is the anchor of the
@@ -124,7 +128,14 @@ pub struct ExerciseParams {
 
 impl Default for ExerciseParams {
     fn default() -> Self {
-        Self { mode: Mode::Assistive, k_d: 300.0, corridor: 0.02, reps: 10, rest: 0.5, lead_in: 0.5 }
+        Self {
+            mode: Mode::Assistive,
+            k_d: 300.0,
+            corridor: 0.02,
+            reps: 10,
+            rest: 0.5,
+            lead_in: 0.5,
+        }
     }
 }
 
@@ -164,10 +175,16 @@ impl PointToPoint {
         non_negative("rest", params.rest)?;
         non_negative("lead_in", params.lead_in)?;
         if params.reps == 0 {
-            return Err(LinarmError::ExerciseParameter { name: "reps", value: 0.0 });
+            return Err(LinarmError::ExerciseParameter {
+                name: "reps",
+                value: 0.0,
+            });
         }
         let Some(first) = segments.first() else {
-            return Err(LinarmError::ExerciseParameter { name: "segments", value: 0.0 });
+            return Err(LinarmError::ExerciseParameter {
+                name: "segments",
+                value: 0.0,
+            });
         };
         let start = first.ends().0;
         non_negative("start", start.abs())?;
@@ -179,7 +196,10 @@ impl PointToPoint {
             non_negative("segment position", b.abs())?;
         }
         if params.rest > 0.0 {
-            segments.push(Segment::Rest { at: start, duration: params.rest });
+            segments.push(Segment::Rest {
+                at: start,
+                duration: params.rest,
+            });
         }
         let rep_duration = segments.iter().map(Segment::duration).sum();
         Ok(Self {
@@ -188,30 +208,68 @@ impl PointToPoint {
             segments,
             rep_duration,
             start,
-            progress: Progress { rep: 0, reps: params.reps, fraction: 0.0, done: false },
+            progress: Progress {
+                rep: 0,
+                reps: params.reps,
+                fraction: 0.0,
+                done: false,
+            },
         })
     }
 
     /// Reaching: from `start` out to `goal` [m] in `t_move` [s], hold `t_hold` [s], back in
     /// `t_move`, rest.
-    pub fn reaching(start: f64, goal: f64, t_move: f64, t_hold: f64, params: ExerciseParams) -> Result<Self> {
+    pub fn reaching(
+        start: f64,
+        goal: f64,
+        t_move: f64,
+        t_hold: f64,
+        params: ExerciseParams,
+    ) -> Result<Self> {
         positive("t_move", t_move)?;
-        let mut segs = vec![Segment::Move { from: start, to: goal, duration: t_move }];
+        let mut segs = vec![Segment::Move {
+            from: start,
+            to: goal,
+            duration: t_move,
+        }];
         if t_hold > 0.0 {
-            segs.push(Segment::Hold { at: goal, duration: t_hold });
+            segs.push(Segment::Hold {
+                at: goal,
+                duration: t_hold,
+            });
         }
-        segs.push(Segment::Move { from: goal, to: start, duration: t_move });
+        segs.push(Segment::Move {
+            from: goal,
+            to: start,
+            duration: t_move,
+        });
         Self::new("reaching", segs, params)
     }
 
     /// Hand-to-mouth along the axis: lift from `table` to `mouth` [m] in 1.2·`t_move`, hold 1 s
     /// (drink), lower in `t_move`, rest.
-    pub fn hand_to_mouth(table: f64, mouth: f64, t_move: f64, params: ExerciseParams) -> Result<Self> {
+    pub fn hand_to_mouth(
+        table: f64,
+        mouth: f64,
+        t_move: f64,
+        params: ExerciseParams,
+    ) -> Result<Self> {
         positive("t_move", t_move)?;
         let segs = vec![
-            Segment::Move { from: table, to: mouth, duration: 1.2 * t_move },
-            Segment::Hold { at: mouth, duration: 1.0 },
-            Segment::Move { from: mouth, to: table, duration: t_move },
+            Segment::Move {
+                from: table,
+                to: mouth,
+                duration: 1.2 * t_move,
+            },
+            Segment::Hold {
+                at: mouth,
+                duration: 1.0,
+            },
+            Segment::Move {
+                from: mouth,
+                to: table,
+                duration: t_move,
+            },
         ];
         Self::new("hand-to-mouth", segs, params)
     }
@@ -265,7 +323,11 @@ impl Exercise for PointToPoint {
         match self.reference(t) {
             Some((x_ref, x_anchor, rep)) => {
                 self.progress.rep = rep;
-                self.progress.fraction = if total > 0.0 { (t / total).clamp(0.0, 1.0) } else { 1.0 };
+                self.progress.fraction = if total > 0.0 {
+                    (t / total).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
                 Some(Setpoint {
                     mode: self.params.mode,
                     x_ref,
@@ -306,15 +368,34 @@ pub enum Coupling {
 
 /// Setpoints of the two devices of a bilateral exercise from the exercise's setpoint `sp` and the
 /// leader's filtered handle position `leader_x` [m].
-pub fn bilateral_setpoints(coupling: Coupling, sp: &Setpoint, leader_x: f64) -> (Setpoint, Setpoint) {
+pub fn bilateral_setpoints(
+    coupling: Coupling,
+    sp: &Setpoint,
+    leader_x: f64,
+) -> (Setpoint, Setpoint) {
     match coupling {
         Coupling::SharedTarget => (*sp, *sp),
         Coupling::Mirror { axis } => {
             let x = 2.0 * axis - leader_x;
             let a = 2.0 * axis - sp.x_anchor;
-            (*sp, Setpoint { mode: Mode::Assistive, x_ref: x, x_anchor: a, ..*sp })
+            (
+                *sp,
+                Setpoint {
+                    mode: Mode::Assistive,
+                    x_ref: x,
+                    x_anchor: a,
+                    ..*sp
+                },
+            )
         }
-        Coupling::Follow => (*sp, Setpoint { mode: Mode::Assistive, x_ref: leader_x, ..*sp }),
+        Coupling::Follow => (
+            *sp,
+            Setpoint {
+                mode: Mode::Assistive,
+                x_ref: leader_x,
+                ..*sp
+            },
+        ),
     }
 }
 
@@ -334,7 +415,12 @@ mod tests {
 
     #[test]
     fn reaching_runs_its_reps_and_ends() {
-        let p = ExerciseParams { reps: 3, rest: 0.5, lead_in: 0.5, ..Default::default() };
+        let p = ExerciseParams {
+            reps: 3,
+            rest: 0.5,
+            lead_in: 0.5,
+            ..Default::default()
+        };
         let mut ex = PointToPoint::reaching(0.3, 0.5, 1.0, 0.2, p).unwrap();
         assert!((ex.duration() - (0.5 + 3.0 * 2.7)).abs() < 1e-12);
         let m = Measured::default();
@@ -349,10 +435,15 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_errors() {
-        let p = ExerciseParams { reps: 0, ..Default::default() };
+        let p = ExerciseParams {
+            reps: 0,
+            ..Default::default()
+        };
         assert!(PointToPoint::reaching(0.3, 0.5, 1.0, 0.0, p).is_err());
         assert!(PointToPoint::reaching(0.3, 0.5, -1.0, 0.0, ExerciseParams::default()).is_err());
-        assert!(PointToPoint::reaching(f64::NAN, 0.5, 1.0, 0.0, ExerciseParams::default()).is_err());
+        assert!(
+            PointToPoint::reaching(f64::NAN, 0.5, 1.0, 0.0, ExerciseParams::default()).is_err()
+        );
     }
 
     #[test]

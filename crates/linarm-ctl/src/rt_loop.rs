@@ -93,7 +93,13 @@ pub struct Histogram {
 
 impl Histogram {
     fn new(range_us: usize) -> Self {
-        Self { bins: vec![0; range_us], overflow: 0, count: 0, max_ns: 0, sum_ns: 0 }
+        Self {
+            bins: vec![0; range_us],
+            overflow: 0,
+            count: 0,
+            max_ns: 0,
+            sum_ns: 0,
+        }
     }
     /// Record one duration [ns]. No allocation.
     pub fn record(&mut self, ns: u64) {
@@ -128,7 +134,11 @@ impl Histogram {
         if self.count == 0 {
             return 0;
         }
-        let q = if q.is_finite() { q.clamp(0.0, 1.0) } else { 1.0 };
+        let q = if q.is_finite() {
+            q.clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
         let rank = ((q * self.count as f64).ceil() as u64).max(1);
         let mut seen = 0u64;
         for (us, &n) in self.bins.iter().enumerate() {
@@ -198,7 +208,12 @@ impl JitterStats {
 
     /// Empty statistics.
     pub fn new() -> Self {
-        Self { lateness: Histogram::new(Self::RANGE_US), period_error: Histogram::new(Self::RANGE_US), missed: 0, ticks: 0 }
+        Self {
+            lateness: Histogram::new(Self::RANGE_US),
+            period_error: Histogram::new(Self::RANGE_US),
+            missed: 0,
+            ticks: 0,
+        }
     }
     /// Summary in seconds.
     pub fn summary(&self) -> JitterSummary {
@@ -259,10 +274,20 @@ impl Periodic {
     /// A schedule with period `period` [s] (from 10 µs to 10 s).
     pub fn new(period: f64) -> Result<Self> {
         if !(period.is_finite() && (1e-5..=10.0).contains(&period)) {
-            return Err(LinarmError::ExerciseParameter { name: "period", value: period });
+            return Err(LinarmError::ExerciseParameter {
+                name: "period",
+                value: period,
+            });
         }
         let period_ns = (period * NS_PER_S as f64).round() as u64;
-        Ok(Self { period_ns, next_ns: 0, index: 0, last_wake: None, started: false, stats: JitterStats::new() })
+        Ok(Self {
+            period_ns,
+            next_ns: 0,
+            index: 0,
+            last_wake: None,
+            started: false,
+            stats: JitterStats::new(),
+        })
     }
     /// The period. Unit: [ns].
     pub fn period_ns(&self) -> u64 {
@@ -294,7 +319,9 @@ impl Periodic {
         self.stats.lateness.record(woke.saturating_sub(deadline));
         if let Some(prev) = self.last_wake {
             let actual = woke.saturating_sub(prev);
-            self.stats.period_error.record(actual.abs_diff(self.period_ns));
+            self.stats
+                .period_error
+                .record(actual.abs_diff(self.period_ns));
         }
         self.last_wake = Some(woke);
         self.stats.ticks += 1;
@@ -324,9 +351,17 @@ impl DeviceClocked {
     /// Expect a state every `period` [s].
     pub fn new(period: f64) -> Result<Self> {
         if !(period.is_finite() && period > 0.0) {
-            return Err(LinarmError::ExerciseParameter { name: "period", value: period });
+            return Err(LinarmError::ExerciseParameter {
+                name: "period",
+                value: period,
+            });
         }
-        Ok(Self { period, last_device_t: None, last_arrival: None, stats: JitterStats::new() })
+        Ok(Self {
+            period,
+            last_device_t: None,
+            last_arrival: None,
+            stats: JitterStats::new(),
+        })
     }
     /// The expected period. Unit: [s].
     pub fn period(&self) -> f64 {
@@ -342,7 +377,9 @@ impl DeviceClocked {
     pub fn on_state(&mut self, device_t: f64, arrival_ns: u64) -> f64 {
         let p_ns = (self.period * 1e9) as u64;
         if let Some(prev) = self.last_arrival {
-            self.stats.lateness.record(arrival_ns.saturating_sub(prev).abs_diff(p_ns));
+            self.stats
+                .lateness
+                .record(arrival_ns.saturating_sub(prev).abs_diff(p_ns));
         }
         self.last_arrival = Some(arrival_ns);
         let mut dt = self.period;
@@ -354,7 +391,9 @@ impl DeviceClocked {
                 if periods > 1.0 {
                     self.stats.missed += (periods - 1.0) as u64;
                 }
-                self.stats.period_error.record(((d - self.period).abs() * 1e9) as u64);
+                self.stats
+                    .period_error
+                    .record(((d - self.period).abs() * 1e9) as u64);
             }
         }
         self.last_device_t = Some(device_t);
@@ -404,10 +443,16 @@ pub fn setup_realtime(policy: RtPolicy, priority: i32) -> Result<RtReport> {
     }
     if policy == RtPolicy::Enforce {
         if !r.sched_fifo {
-            return Err(LinarmError::Realtime { what: "SCHED_FIFO", errno: r.fifo_errno });
+            return Err(LinarmError::Realtime {
+                what: "SCHED_FIFO",
+                errno: r.fifo_errno,
+            });
         }
         if !r.mlockall {
-            return Err(LinarmError::Realtime { what: "mlockall", errno: r.mlock_errno });
+            return Err(LinarmError::Realtime {
+                what: "mlockall",
+                errno: r.mlock_errno,
+            });
         }
     }
     Ok(r)
@@ -421,27 +466,37 @@ pub mod sys {
 
     /// `clock_gettime(CLOCK_MONOTONIC)`. Unit: [ns].
     pub fn monotonic_now_ns() -> u64 {
-        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
         // SAFETY: `ts` is a valid, writable `timespec` for the duration of the call, and
         // CLOCK_MONOTONIC is always supported on Linux; the call writes only `ts`.
         let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
         if rc != 0 {
             return 0;
         }
-        u64::try_from(ts.tv_sec).unwrap_or(0) * super::NS_PER_S + u64::try_from(ts.tv_nsec).unwrap_or(0)
+        u64::try_from(ts.tv_sec).unwrap_or(0) * super::NS_PER_S
+            + u64::try_from(ts.tv_nsec).unwrap_or(0)
     }
 
     /// `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` to `deadline_ns`, resumed after signals.
     pub fn sleep_until_ns(deadline_ns: u64) {
         let ts = libc::timespec {
-            tv_sec: libc::time_t::try_from(deadline_ns / super::NS_PER_S).unwrap_or(libc::time_t::MAX),
+            tv_sec: libc::time_t::try_from(deadline_ns / super::NS_PER_S)
+                .unwrap_or(libc::time_t::MAX),
             tv_nsec: libc::c_long::try_from(deadline_ns % super::NS_PER_S).unwrap_or(0),
         };
         loop {
             // SAFETY: `ts` is a valid `timespec` with tv_nsec < 1e9; with TIMER_ABSTIME the
             // `remain` pointer is not used and may be null. The call has no other side effects.
             let rc = unsafe {
-                libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut())
+                libc::clock_nanosleep(
+                    libc::CLOCK_MONOTONIC,
+                    libc::TIMER_ABSTIME,
+                    &ts,
+                    std::ptr::null_mut(),
+                )
             };
             // Returns the error number directly; EINTR = interrupted by a signal: sleep again
             // (the deadline is absolute, so nothing drifts).
@@ -453,7 +508,9 @@ pub mod sys {
 
     /// SCHED_FIFO at `priority` for the calling thread; `Err(errno)` (EPERM when unprivileged).
     pub fn set_fifo(priority: i32) -> Result<(), i32> {
-        let param = libc::sched_param { sched_priority: priority };
+        let param = libc::sched_param {
+            sched_priority: priority,
+        };
         // SAFETY: `param` is a valid `sched_param` read by the call; pid 0 is the calling thread.
         let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
         if rc == 0 {

@@ -254,7 +254,12 @@ impl std::fmt::Display for Fault {
             }
             Fault::DeviceFault { code } => write!(f, "device fault code {code:#06x}"),
             Fault::EStop => write!(f, "e-stop"),
-            Fault::SwitchInconsistent { switch, position, expected, tolerance } => write!(
+            Fault::SwitchInconsistent {
+                switch,
+                position,
+                expected,
+                tolerance,
+            } => write!(
                 f,
                 "switch {switch} closed at {position} m, {expected} m ± {tolerance} m expected"
             ),
@@ -390,7 +395,9 @@ pub mod switch {
 /// `handle_min`/`handle_max`, the spring end switch at `max_coil_length`. (The index switch is
 /// left to the firmware, which resets the handle count on it.)
 pub fn check_switches(m: &Measured, limits: &Limits) -> Result<(), Fault> {
-    let Some(tol) = limits.switch_tolerance else { return Ok(()) };
+    let Some(tol) = limits.switch_tolerance else {
+        return Ok(());
+    };
     let closed = |i: usize| m.switches.get(i).copied().unwrap_or(false);
     let checks = [
         (switch::V1_HOME, m.x1, limits.carriage_min),
@@ -405,8 +412,14 @@ pub fn check_switches(m: &Measured, limits: &Limits) -> Result<(), Fault> {
     ];
     for (i, position, expected) in checks {
         if let Some(expected) = expected {
-            if closed(i) && !((position - expected).abs() <= tol) {
-                return Err(Fault::SwitchInconsistent { switch: i, position, expected, tolerance: tol });
+            let off = (position - expected).abs();
+            if closed(i) && (off > tol || off.is_nan()) {
+                return Err(Fault::SwitchInconsistent {
+                    switch: i,
+                    position,
+                    expected,
+                    tolerance: tol,
+                });
             }
         }
     }
@@ -477,7 +490,14 @@ pub fn clamp_targets(c: &Command, limits: &Limits) -> (Command, bool) {
         // Nothing to do: return the command bit for bit (no rounding through x_e, l_q).
         let (x1, c1) = clamp_opt(c.x1, limits.carriage_min, limits.carriage_max);
         let (x2, c2) = clamp_opt(c.x2, limits.carriage_min, limits.carriage_max);
-        return (Command { x1, x2, enable: c.enable }, c1 || c2);
+        return (
+            Command {
+                x1,
+                x2,
+                enable: c.enable,
+            },
+            c1 || c2,
+        );
     }
     let out = Command {
         x1: x_e - 0.5 * l_q,

@@ -14,7 +14,9 @@
 //!   latched in the [`Safety`] supervisor until [`Session::clear_and_enable`].
 //! * Logging and the observer callback run after the write, outside the time-critical part.
 
-use crate::controller::{Command, Controller, DeviceStatus, Measured, SpringModel, Telemetry, SWITCH_COUNT};
+use crate::controller::{
+    Command, Controller, DeviceStatus, Measured, SpringModel, Telemetry, SWITCH_COUNT,
+};
 use crate::error::{LinarmError, Result};
 use crate::exercise::{Exercise, Progress};
 use crate::link::{Link, LinkConfig};
@@ -86,7 +88,10 @@ pub fn measured_from_state(s: &DeviceState) -> Measured {
 }
 
 fn switch_bits(m: &Measured) -> u8 {
-    m.switches.iter().enumerate().fold(0u8, |acc, (i, &on)| if on { acc | (1 << i) } else { acc })
+    m.switches
+        .iter()
+        .enumerate()
+        .fold(0u8, |acc, (i, &on)| if on { acc | (1 << i) } else { acc })
 }
 
 impl Device for Link {
@@ -94,7 +99,9 @@ impl Device for Link {
         match self.latest_state(now) {
             Ok(s) => Ok(s.map(|s| measured_from_state(&s))),
             // Staleness is the loop's own watchdog's business (on the loop clock).
-            Err(LinarmError::Stale { .. }) => Ok(self.take_state().map(|s| measured_from_state(&s))),
+            Err(LinarmError::Stale { .. }) => {
+                Ok(self.take_state().map(|s| measured_from_state(&s)))
+            }
             Err(e) => Err(e),
         }
     }
@@ -133,7 +140,10 @@ pub struct SimDevice {
 
 impl std::fmt::Debug for SimDevice {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimDevice").field("sim", &self.sim).field("link", &self.link).finish()
+        f.debug_struct("SimDevice")
+            .field("sim", &self.sim)
+            .field("link", &self.link)
+            .finish()
     }
 }
 
@@ -145,7 +155,11 @@ impl SimDevice {
         let sim = Simulator::new(sim_cfg)?;
         let cfg = link_cfg(sim.port_path().to_path_buf());
         let link = Link::connect(cfg, sim.now())?;
-        let mut dev = Self { sim, link, max_step: Duration::from_micros(500) };
+        let mut dev = Self {
+            sim,
+            link,
+            max_step: Duration::from_micros(500),
+        };
         dev.handshake(Duration::from_millis(200))?;
         Ok(dev)
     }
@@ -162,11 +176,15 @@ impl SimDevice {
             if self.link.is_handshaken() {
                 return Ok(());
             }
-            if !self.link.is_handshaken() && self.link.phase() != crate::link::LinkPhase::Handshaking {
+            if !self.link.is_handshaken()
+                && self.link.phase() != crate::link::LinkPhase::Handshaking
+            {
                 let _ = self.link.reconnect(t);
             }
         }
-        Err(LinarmError::HandshakeTimeout { waited_s: timeout.as_secs_f64() })
+        Err(LinarmError::HandshakeTimeout {
+            waited_s: timeout.as_secs_f64(),
+        })
     }
     /// The simulator's time.
     pub fn now(&self) -> Duration {
@@ -251,7 +269,11 @@ pub struct SessionConfig {
 
 impl Default for SessionConfig {
     fn default() -> Self {
-        Self { period: 1e-3, clocking: Clocking::Deadline, max_duration: None }
+        Self {
+            period: 1e-3,
+            clocking: Clocking::Deadline,
+            max_duration: None,
+        }
     }
 }
 
@@ -344,15 +366,26 @@ pub struct Session<D: Device, S: SpringModel = vsm_core::QuadSpring> {
 
 impl<D: Device, S: SpringModel> std::fmt::Debug for Session<D, S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Session").field("cfg", &self.cfg).field("safety", &self.safety.state()).finish()
+        f.debug_struct("Session")
+            .field("cfg", &self.cfg)
+            .field("safety", &self.safety.state())
+            .finish()
     }
 }
 
 impl<D: Device, S: SpringModel> Session<D, S> {
     /// A session; `safety` starts disabled.
-    pub fn new(device: D, controller: Controller<S>, safety: Safety, cfg: SessionConfig) -> Result<Self> {
+    pub fn new(
+        device: D,
+        controller: Controller<S>,
+        safety: Safety,
+        cfg: SessionConfig,
+    ) -> Result<Self> {
         if !(cfg.period.is_finite() && cfg.period > 0.0) {
-            return Err(LinarmError::ExerciseParameter { name: "period", value: cfg.period });
+            return Err(LinarmError::ExerciseParameter {
+                name: "period",
+                value: cfg.period,
+            });
         }
         Ok(Self {
             device,
@@ -407,7 +440,10 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     pub fn clear_and_enable(&mut self) -> Result<Option<Fault>> {
         let cleared = self.safety.clear_and_enable();
         if let Some(log) = self.log.as_mut() {
-            log.note(format!("re-enable cleared={}", cleared.map_or("none", |f| f.name())));
+            log.note(format!(
+                "re-enable cleared={}",
+                cleared.map_or("none", |f| f.name())
+            ));
         }
         self.controller.reset();
         self.device.enable()?;
@@ -449,7 +485,11 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             self.device.heartbeat()?;
         }
         match last {
-            Some(m) if m.status.fault => Err(LinarmError::SafetyTrip { fault: Fault::DeviceFault { code: m.status.fault_code } }),
+            Some(m) if m.status.fault => Err(LinarmError::SafetyTrip {
+                fault: Fault::DeviceFault {
+                    code: m.status.fault_code,
+                },
+            }),
             _ => Err(LinarmError::HandshakeTimeout { waited_s: timeout }),
         }
     }
@@ -540,7 +580,11 @@ impl<D: Device, S: SpringModel> Session<D, S> {
                         break SessionEnd::Faulted(f);
                     }
                     if let Some(log) = self.log.as_mut() {
-                        let mut r = LogRecord { t, flags: 1 << 4, ..LogRecord::default() };
+                        let mut r = LogRecord {
+                            t,
+                            flags: 1 << 4,
+                            ..LogRecord::default()
+                        };
                         r.target1 = self.last_command.x1;
                         r.target2 = self.last_command.x2;
                         r.enable = self.last_command.enable;
@@ -563,7 +607,9 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             }
             self.last_state = Some(m);
             // ---- exercise + update ----
-            let Some(sp) = exercise.setpoint(t, &m) else { break SessionEnd::Completed };
+            let Some(sp) = exercise.setpoint(t, &m) else {
+                break SessionEnd::Completed;
+            };
             self.controller.set_setpoint(sp);
             let proposed = self.controller.update(&m, dt);
             let tel = *self.controller.telemetry();
@@ -578,7 +624,10 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             summary.max_force = summary.max_force.max(tel.force.abs());
             summary.stiffness_clamped_ticks += u64::from(tel.stiffness_clamped);
             summary.reach_clamped_ticks += u64::from(tel.reach_clamped);
-            let fault_code = out.tripped.or(self.safety.latched()).map_or(0, |f| f.code());
+            let fault_code = out
+                .tripped
+                .or(self.safety.latched())
+                .map_or(0, |f| f.code());
             if let Some(log) = self.log.as_mut() {
                 let flags = u8::from(tel.stiffness_clamped)
                     | u8::from(tel.reach_clamped) << 1

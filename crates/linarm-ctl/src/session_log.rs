@@ -71,8 +71,24 @@ pub struct LogRecord {
 impl LogRecord {
     /// Column names, in order.
     pub const COLUMNS: [&'static str; 18] = [
-        "t_s", "x1_m", "x2_m", "xm_m", "target1_m", "target2_m", "enable", "force_n", "velocity_mps", "kd_npm",
-        "kq_npm", "kc_npm", "xref_m", "mode", "rep", "fault", "flags", "switches",
+        "t_s",
+        "x1_m",
+        "x2_m",
+        "xm_m",
+        "target1_m",
+        "target2_m",
+        "enable",
+        "force_n",
+        "velocity_mps",
+        "kd_npm",
+        "kq_npm",
+        "kc_npm",
+        "xref_m",
+        "mode",
+        "rep",
+        "fault",
+        "flags",
+        "switches",
     ];
 
     fn write_csv(&self, s: &mut String) {
@@ -101,10 +117,17 @@ impl LogRecord {
     }
 
     fn parse(line: &str, n: usize) -> Result<Self> {
-        let bad = |what: &str| LinarmError::LogParse { line: n, reason: what.to_owned() };
+        let bad = |what: &str| LinarmError::LogParse {
+            line: n,
+            reason: what.to_owned(),
+        };
         let mut it = line.split(',');
         let mut f = || -> Result<f64> {
-            it.next().ok_or_else(|| bad("missing column"))?.trim().parse::<f64>().map_err(|e| bad(&e.to_string()))
+            it.next()
+                .ok_or_else(|| bad("missing column"))?
+                .trim()
+                .parse::<f64>()
+                .map_err(|e| bad(&e.to_string()))
         };
         let t = f()?;
         let x1 = f()?;
@@ -168,7 +191,11 @@ pub struct LogOptions {
 impl Default for LogOptions {
     /// At 1 kHz: flush every 50 ms, fsync every second, 16 s of buffering.
     fn default() -> Self {
-        Self { flush_every: 50, sync_every: 1000, capacity: 16_384 }
+        Self {
+            flush_every: 50,
+            sync_every: 1000,
+            capacity: 16_384,
+        }
     }
 }
 
@@ -187,10 +214,16 @@ pub struct LogStats {
 
 enum Msg {
     Record(LogRecord),
-    Fault { t: f64, fault: Fault, done: SyncSender<()> },
+    Fault {
+        t: f64,
+        fault: Fault,
+        done: SyncSender<()>,
+    },
     Note(String),
     Sync(SyncSender<()>),
-    End { dropped: u64 },
+    End {
+        dropped: u64,
+    },
 }
 
 /// The writing end of a session log.
@@ -203,18 +236,28 @@ pub struct SessionLog {
 
 impl std::fmt::Debug for SessionLog {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SessionLog").field("path", &self.path).field("dropped", &self.dropped).finish()
+        f.debug_struct("SessionLog")
+            .field("path", &self.path)
+            .field("dropped", &self.dropped)
+            .finish()
     }
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> LinarmError {
-    LinarmError::Log { path: path.to_path_buf(), reason: e.to_string() }
+    LinarmError::Log {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
 }
 
 impl SessionLog {
     /// Create (truncate) `path`, write the header with `meta` (key, value) pairs, fsync it, and
     /// start the logger thread.
-    pub fn create(path: impl AsRef<Path>, meta: &[(&str, String)], opts: LogOptions) -> Result<Self> {
+    pub fn create(
+        path: impl AsRef<Path>,
+        meta: &[(&str, String)],
+        opts: LogOptions,
+    ) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
         let file = File::create(&path).map_err(|e| io_err(&path, e))?;
         let mut w = BufWriter::new(file);
@@ -235,7 +278,12 @@ impl SessionLog {
             .name("linarm-log".into())
             .spawn(move || writer_thread(w, rx, opts, wpath))
             .map_err(|e| io_err(&path, e))?;
-        Ok(Self { path, tx: Some(tx), worker: Some(worker), dropped: 0 })
+        Ok(Self {
+            path,
+            tx: Some(tx),
+            worker: Some(worker),
+            dropped: 0,
+        })
     }
 
     /// The file.
@@ -266,7 +314,14 @@ impl SessionLog {
     pub fn fault(&mut self, t: f64, fault: Fault) {
         if let Some(tx) = &self.tx {
             let (dtx, drx) = mpsc::sync_channel(1);
-            if tx.send(Msg::Fault { t, fault, done: dtx }).is_ok() {
+            if tx
+                .send(Msg::Fault {
+                    t,
+                    fault,
+                    done: dtx,
+                })
+                .is_ok()
+            {
                 let _ = drx.recv();
             }
         }
@@ -296,14 +351,22 @@ impl SessionLog {
 
     fn stop(&mut self) -> Result<LogStats> {
         if let Some(tx) = self.tx.take() {
-            let _ = tx.send(Msg::End { dropped: self.dropped });
+            let _ = tx.send(Msg::End {
+                dropped: self.dropped,
+            });
         }
         match self.worker.take() {
             Some(h) => match h.join() {
-                Ok(r) => r.map(|s| LogStats { dropped: self.dropped, ..s }),
+                Ok(r) => r.map(|s| LogStats {
+                    dropped: self.dropped,
+                    ..s
+                }),
                 Err(_) => Err(io_err(&self.path, "logger thread panicked")),
             },
-            None => Ok(LogStats { dropped: self.dropped, ..LogStats::default() }),
+            None => Ok(LogStats {
+                dropped: self.dropped,
+                ..LogStats::default()
+            }),
         }
     }
 }
@@ -314,7 +377,12 @@ impl Drop for SessionLog {
     }
 }
 
-fn writer_thread(mut w: BufWriter<File>, rx: Receiver<Msg>, opts: LogOptions, path: PathBuf) -> Result<LogStats> {
+fn writer_thread(
+    mut w: BufWriter<File>,
+    rx: Receiver<Msg>,
+    opts: LogOptions,
+    path: PathBuf,
+) -> Result<LogStats> {
     let mut stats = LogStats::default();
     let mut line = String::with_capacity(256);
     let mut since_flush = 0u32;
@@ -367,7 +435,11 @@ fn writer_thread(mut w: BufWriter<File>, rx: Receiver<Msg>, opts: LogOptions, pa
             }
         }
     }
-    let _ = writeln!(w, "# end records={} dropped={dropped_at_end}", stats.records);
+    let _ = writeln!(
+        w,
+        "# end records={} dropped={dropped_at_end}",
+        stats.records
+    );
     sync(&mut w, &mut stats)?;
     Ok(stats)
 }
@@ -405,7 +477,10 @@ pub struct LogData {
 impl LogData {
     /// Metadata value for `key`.
     pub fn meta(&self, key: &str) -> Option<&str> {
-        self.meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+        self.meta
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
 }
 
@@ -432,7 +507,10 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogData> {
         let line = buf.trim_end();
         if n == 1 {
             if line != LOG_MAGIC {
-                return Err(LinarmError::LogParse { line: 1, reason: format!("not a v1 session log: {line:?}") });
+                return Err(LinarmError::LogParse {
+                    line: 1,
+                    reason: format!("not a v1 session log: {line:?}"),
+                });
             }
             continue;
         }
@@ -447,9 +525,19 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogData> {
                     .and_then(|s| s.split(' ').next())
                     .and_then(|s| s.parse().ok())
                     .unwrap_or(f64::NAN);
-                let name = f.split(" name=").nth(1).and_then(|s| s.split(' ').next()).unwrap_or("").to_owned();
+                let name = f
+                    .split(" name=")
+                    .nth(1)
+                    .and_then(|s| s.split(' ').next())
+                    .unwrap_or("")
+                    .to_owned();
                 let detail = f.split(" detail=").nth(1).unwrap_or("").to_owned();
-                data.faults.push(LoggedFault { t, name, detail, after_record: data.records.len() });
+                data.faults.push(LoggedFault {
+                    t,
+                    name,
+                    detail,
+                    after_record: data.records.len(),
+                });
             } else if let Some(note) = rest.strip_prefix("note ") {
                 data.notes.push(note.to_owned());
             } else if rest.starts_with("end ") {
@@ -459,7 +547,10 @@ pub fn read_log(path: impl AsRef<Path>) -> Result<LogData> {
         }
         if !header_seen {
             if line != LogRecord::COLUMNS.join(",") {
-                return Err(LinarmError::LogParse { line: n, reason: "unexpected column header".into() });
+                return Err(LinarmError::LogParse {
+                    line: n,
+                    reason: "unexpected column header".into(),
+                });
             }
             header_seen = true;
             continue;
@@ -481,9 +572,15 @@ mod tests {
     #[test]
     fn round_trip_with_meta_fault_and_end() {
         let p = tmp("rt");
-        let mut log = SessionLog::create(&p, &[("mode", "assistive".into())], LogOptions::default()).unwrap();
+        let mut log =
+            SessionLog::create(&p, &[("mode", "assistive".into())], LogOptions::default()).unwrap();
         for i in 0..10 {
-            let r = LogRecord { t: i as f64 * 1e-3, x_m: 0.4 + 1e-3 * i as f64, rep: 1, ..Default::default() };
+            let r = LogRecord {
+                t: i as f64 * 1e-3,
+                x_m: 0.4 + 1e-3 * i as f64,
+                rep: 1,
+                ..Default::default()
+            };
             assert!(log.record(&r));
         }
         log.fault(0.01, Fault::EStop);
@@ -504,7 +601,10 @@ mod tests {
     fn torn_tail_after_a_crash_is_ignored() {
         let p = tmp("torn");
         let mut log = SessionLog::create(&p, &[], LogOptions::default()).unwrap();
-        log.record(&LogRecord { t: 1.0, ..Default::default() });
+        log.record(&LogRecord {
+            t: 1.0,
+            ..Default::default()
+        });
         log.sync();
         // Simulate the crash: leak the logger (no end line) and append half a line.
         std::mem::forget(log);

@@ -3,10 +3,18 @@
 //! up to the fault; for link losses, detection within 3 state periods and the simulated device safe
 //! (disabled) within its command watchdog; every trip latched until the explicit re-enable.
 
+// Tests: a failed unwrap is a failed test (clippy.toml allows it inside #[test] fns only).
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
 use linarm_ctl::{
-    read_log, Controller, Device, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig, LogOptions, Mode,
-    PatientModel, PointToPoint, ReachingProfile, Safety, Session, SessionConfig, SessionEnd, SessionLog, SimClock,
-    SimConfig, SimDevice, SimFault, Status, Switches,
+    read_log, Controller, Device, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
+    LogOptions, Mode, PatientModel, PointToPoint, ReachingProfile, Safety, Session, SessionConfig,
+    SessionEnd, SessionLog, SimClock, SimConfig, SimDevice, SimFault, Status, Switches,
 };
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Duration;
@@ -28,25 +36,109 @@ enum Expect {
 fn scenarios() -> Vec<(&'static str, SimFault, Expect)> {
     use Direction::{ToDevice, ToHost};
     vec![
-        ("drop 3 bytes to host", SimFault::DropBytes { dir: ToHost, count: 3 }, Expect::Either),
-        ("drop 3 bytes to device", SimFault::DropBytes { dir: ToDevice, count: 3 }, Expect::Either),
-        ("flip 2 bytes to host", SimFault::FlipBits { dir: ToHost, count: 2, mask: 0x10 }, Expect::Either),
-        ("flip 2 bytes to device", SimFault::FlipBits { dir: ToDevice, count: 2, mask: 0x41 }, Expect::Either),
-        ("insert garbage to host", SimFault::InsertBytes { dir: ToHost, bytes: vec![0x00, 0x13, 0x37, 0xFF, 0x00] }, Expect::Either),
-        ("insert garbage to device", SimFault::InsertBytes { dir: ToDevice, bytes: vec![0x55, 0x00, 0xAA] }, Expect::Either),
+        (
+            "drop 3 bytes to host",
+            SimFault::DropBytes {
+                dir: ToHost,
+                count: 3,
+            },
+            Expect::Either,
+        ),
+        (
+            "drop 3 bytes to device",
+            SimFault::DropBytes {
+                dir: ToDevice,
+                count: 3,
+            },
+            Expect::Either,
+        ),
+        (
+            "flip 2 bytes to host",
+            SimFault::FlipBits {
+                dir: ToHost,
+                count: 2,
+                mask: 0x10,
+            },
+            Expect::Either,
+        ),
+        (
+            "flip 2 bytes to device",
+            SimFault::FlipBits {
+                dir: ToDevice,
+                count: 2,
+                mask: 0x41,
+            },
+            Expect::Either,
+        ),
+        (
+            "insert garbage to host",
+            SimFault::InsertBytes {
+                dir: ToHost,
+                bytes: vec![0x00, 0x13, 0x37, 0xFF, 0x00],
+            },
+            Expect::Either,
+        ),
+        (
+            "insert garbage to device",
+            SimFault::InsertBytes {
+                dir: ToDevice,
+                bytes: vec![0x55, 0x00, 0xAA],
+            },
+            Expect::Either,
+        ),
         ("duplicate frame", SimFault::DuplicateFrame, Expect::Either),
-        ("truncate frame", SimFault::TruncateFrame { keep: 7 }, Expect::Either),
-        ("stall 30 ms", SimFault::Stall { duration: Duration::from_millis(30) }, Expect::LinkLoss),
-        ("unplug", SimFault::Unplug { replug_after: Some(Duration::from_millis(100)) }, Expect::LinkLoss),
+        (
+            "truncate frame",
+            SimFault::TruncateFrame { keep: 7 },
+            Expect::Either,
+        ),
+        (
+            "stall 30 ms",
+            SimFault::Stall {
+                duration: Duration::from_millis(30),
+            },
+            Expect::LinkLoss,
+        ),
+        (
+            "unplug",
+            SimFault::Unplug {
+                replug_after: Some(Duration::from_millis(100)),
+            },
+            Expect::LinkLoss,
+        ),
         ("firmware reboot", SimFault::Reboot, Expect::LinkLoss),
         (
             "stuck handle-min switch",
-            SimFault::StuckSwitch { switch: Switches::HANDLE_MIN, closed: true, duration: Some(Duration::from_millis(50)) },
+            SimFault::StuckSwitch {
+                switch: Switches::HANDLE_MIN,
+                closed: true,
+                duration: Some(Duration::from_millis(50)),
+            },
             Expect::Trip,
         ),
-        ("frozen motor-1 encoder", SimFault::FrozenEncoder { encoder: Encoder::Motor1, duration: None }, Expect::Either),
-        ("frozen handle encoder", SimFault::FrozenEncoder { encoder: Encoder::Handle, duration: None }, Expect::Either),
-        ("busy firmware rx", SimFault::RxServicePeriod { period: Duration::from_millis(5) }, Expect::Either),
+        (
+            "frozen motor-1 encoder",
+            SimFault::FrozenEncoder {
+                encoder: Encoder::Motor1,
+                duration: None,
+            },
+            Expect::Either,
+        ),
+        (
+            "frozen handle encoder",
+            SimFault::FrozenEncoder {
+                encoder: Encoder::Handle,
+                duration: None,
+            },
+            Expect::Either,
+        ),
+        (
+            "busy firmware rx",
+            SimFault::RxServicePeriod {
+                period: Duration::from_millis(5),
+            },
+            Expect::Either,
+        ),
     ]
 }
 
@@ -65,16 +157,40 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
     let limits = Limits::linarm_prototype();
     let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default()).unwrap();
     s.home(&mut clock, 60.0).unwrap();
-    let path = std::env::temp_dir().join(format!("linarm-campaign-{}-{rep}-{}.csv", std::process::id(), name.replace(' ', "_")));
-    let log = SessionLog::create(&path, &[("fault", name.to_owned())], LogOptions::default()).unwrap();
+    let path = std::env::temp_dir().join(format!(
+        "linarm-campaign-{}-{rep}-{}.csv",
+        std::process::id(),
+        name.replace(' ', "_")
+    ));
+    let log =
+        SessionLog::create(&path, &[("fault", name.to_owned())], LogOptions::default()).unwrap();
     let mut s = s.with_log(log);
 
     let t_start = s.device().now();
-    let profile = ReachingProfile { start_m: 0.33, end_m: 0.48, duration_s: 1.5, rest_s: 0.3, t0_s: t_start.as_secs_f64() + 0.5 };
-    s.device_mut().sim_mut().set_patient(PatientModel::Reaching { profile, k: 300.0, c: 10.0 });
+    let profile = ReachingProfile {
+        start_m: 0.33,
+        end_m: 0.48,
+        duration_s: 1.5,
+        rest_s: 0.3,
+        t0_s: t_start.as_secs_f64() + 0.5,
+    };
+    s.device_mut()
+        .sim_mut()
+        .set_patient(PatientModel::Reaching {
+            profile,
+            k: 300.0,
+            c: 10.0,
+        });
     let fault_at = t_start + Duration::from_secs_f64(fault_at_s);
     s.device_mut().sim_mut().schedule(fault_at, fault.clone());
-    let params = ExerciseParams { mode: Mode::Assistive, k_d: 250.0, reps: 1, rest: 0.3, lead_in: 0.5, ..Default::default() };
+    let params = ExerciseParams {
+        mode: Mode::Assistive,
+        k_d: 250.0,
+        reps: 1,
+        rest: 0.3,
+        lead_in: 0.5,
+        ..Default::default()
+    };
     let mut ex = PointToPoint::reaching(0.33, 0.48, 1.5, 0.3, params).unwrap();
 
     let lim = *s.safety().limits();
@@ -103,26 +219,48 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
     if let SessionEnd::Faulted(f) = summary.end {
         assert_eq!(d.faults.len(), 1, "{name}");
         assert_eq!(d.faults[0].name, f.name(), "{name}");
-        assert_eq!(d.faults[0].after_record, d.records.len(), "{name}: records after the fault line");
+        assert_eq!(
+            d.faults[0].after_record,
+            d.records.len(),
+            "{name}: records after the fault line"
+        );
         // Every tick ran through the log except the one that detected a link loss or stale stream
         // (no state, or the read failed) — that one is the fault line itself.
         let ticks = summary.ticks as usize;
-        assert!(d.records.len() + 1 >= ticks, "{name}: {} records for {ticks} ticks", d.records.len());
+        assert!(
+            d.records.len() + 1 >= ticks,
+            "{name}: {} records for {ticks} ticks",
+            d.records.len()
+        );
     }
     let _ = std::fs::remove_file(&path);
 
     match expect {
         Expect::LinkLoss => {
-            assert!(matches!(summary.end, SessionEnd::Faulted(_)), "{name}: {:?}", summary.end);
+            assert!(
+                matches!(summary.end, SessionEnd::Faulted(_)),
+                "{name}: {:?}",
+                summary.end
+            );
             let det = detect_ns.unwrap();
-            assert!(det <= 3 * PERIOD_NS, "{name}: link loss detected after {det} ns");
+            assert!(
+                det <= 3 * PERIOD_NS,
+                "{name}: link loss detected after {det} ns"
+            );
             // The device is safe within its watchdog, whether or not our disable got through.
             let deadline = fault_at + Duration::from_nanos(DEVICE_WATCHDOG_NS + 5 * PERIOD_NS);
             s.device_mut().advance(deadline).unwrap();
             let st = s.device().sim().status();
-            assert!(!st.contains(Status::ENABLED), "{name}: device still enabled: {st}");
+            assert!(
+                !st.contains(Status::ENABLED),
+                "{name}: device still enabled: {st}"
+            );
         }
-        Expect::Trip => assert!(matches!(summary.end, SessionEnd::Faulted(_)), "{name}: {:?}", summary.end),
+        Expect::Trip => assert!(
+            matches!(summary.end, SessionEnd::Faulted(_)),
+            "{name}: {:?}",
+            summary.end
+        ),
         Expect::Either => {}
     }
 
@@ -130,23 +268,36 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
     if let SessionEnd::Faulted(_) = summary.end {
         let mut again = PointToPoint::reaching(0.33, 0.48, 1.5, 0.3, params).unwrap();
         let refused = s.run(&mut again, &mut clock, |_, _| {});
-        assert!(matches!(refused, Err(linarm_ctl::LinarmError::FaultLatched { .. })), "{name}: {refused:?}");
+        assert!(
+            matches!(refused, Err(linarm_ctl::LinarmError::FaultLatched { .. })),
+            "{name}: {refused:?}"
+        );
         assert!(s.safety().latched().is_some());
         // Reconnect if needed (re-resolving the replugged port), then the operator re-enables.
         let t_end = clock.get() + 500 * PERIOD_NS;
         while clock.get() < t_end {
             clock.advance(PERIOD_NS);
-            if s.device_mut().reconnect(Duration::from_nanos(clock.get())).unwrap_or(false) {
+            if s.device_mut()
+                .reconnect(Duration::from_nanos(clock.get()))
+                .unwrap_or(false)
+            {
                 break;
             }
         }
         assert!(s.device().link().is_handshaken(), "{name}: no reconnect");
         let st = s.device().sim().status();
-        assert!(!st.contains(Status::ENABLED), "{name}: enabled without operator: {st}");
+        assert!(
+            !st.contains(Status::ENABLED),
+            "{name}: enabled without operator: {st}"
+        );
         let cleared = s.clear_and_enable().unwrap();
         assert!(cleared.is_some());
     }
-    Outcome { end: summary.end, detect_ns, commands_outside: outside }
+    Outcome {
+        end: summary.end,
+        detect_ns,
+        commands_outside: outside,
+    }
 }
 
 #[test]
@@ -164,11 +315,17 @@ fn fault_campaign() {
                         SessionEnd::Faulted(f) => f.name().to_owned(),
                         e => format!("{e:?}"),
                     };
-                    table.push(format!("{name:26} t={at:5.3}s → {end:16} detect {:?} µs", o.detect_ns.map(|n| n / 1000)));
+                    table.push(format!(
+                        "{name:26} t={at:5.3}s → {end:16} detect {:?} µs",
+                        o.detect_ns.map(|n| n / 1000)
+                    ));
                 }
                 Err(e) => {
                     panics += 1;
-                    let msg = e.downcast_ref::<String>().cloned().or_else(|| e.downcast_ref::<&str>().map(|s| (*s).to_owned()));
+                    let msg = e
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| e.downcast_ref::<&str>().map(|s| (*s).to_owned()));
                     table.push(format!("{name:26} t={at:5.3}s → PANIC {msg:?}"));
                 }
             }
@@ -190,10 +347,18 @@ fn nan_like_garbage_never_reaches_the_wire() {
         x1: 0.35,
         x2: 0.45,
         x_m: 0.4,
-        status: linarm_ctl::DeviceStatus { homed: true, enabled: true, ..Default::default() },
+        status: linarm_ctl::DeviceStatus {
+            homed: true,
+            enabled: true,
+            ..Default::default()
+        },
         ..Default::default()
     };
-    let bad = linarm_ctl::Command { x1: f64::NAN, x2: 0.45, enable: true };
+    let bad = linarm_ctl::Command {
+        x1: f64::NAN,
+        x2: 0.45,
+        enable: true,
+    };
     let out = s.step(&m, &linarm_ctl::Telemetry::default(), &bad, 1e-3);
     assert!(matches!(out.tripped, Some(Fault::NonFinite { .. })));
     assert!(!out.command.enable && out.command.x1 == 0.35);

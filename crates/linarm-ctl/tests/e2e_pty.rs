@@ -1,6 +1,14 @@
 //! Lockstep end-to-end over a real pty: the session (controller + safety + log) drives the simulated
 //! device through the serial link. Simulated time only; no wall-clock assertion anywhere.
 
+// Tests: a failed unwrap is a failed test (clippy.toml allows it inside #[test] fns only).
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
 use linarm_ctl::{
     read_log, Controller, Exercise, ExerciseParams, Limits, LogOptions, Measured, Mode,
     PatientModel, PointToPoint, Progress, ReachingProfile, Safety, Session, SessionConfig,

@@ -1,11 +1,21 @@
 //! Every pure safety function, inside, at and beyond its bound; and the supervisor's latching.
 
+// Tests: a failed unwrap is a failed test (clippy.toml allows it inside #[test] fns only).
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
 use linarm_ctl::safety::{
-    check_device_status, check_finite_command, check_finite_state, check_force, check_homed, check_position,
-    check_positions, check_speed, check_spring_elongation, check_state_age, check_switches, clamp_opt, clamp_targets,
-    rate_limit, safe_command, switch, Quantity,
+    check_device_status, check_finite_command, check_finite_state, check_force, check_homed,
+    check_position, check_positions, check_speed, check_spring_elongation, check_state_age,
+    check_switches, clamp_opt, clamp_targets, rate_limit, safe_command, switch, Quantity,
 };
-use linarm_ctl::{coil_length, Command, DeviceStatus, Fault, Limits, Measured, Safety, SafetyState, Telemetry};
+use linarm_ctl::{
+    coil_length, Command, DeviceStatus, Fault, Limits, Measured, Safety, SafetyState, Telemetry,
+};
 
 const EPS: f64 = 1e-9;
 
@@ -15,7 +25,11 @@ fn homed(x1: f64, x2: f64, x_m: f64) -> Measured {
         x1,
         x2,
         x_m,
-        status: DeviceStatus { homed: true, enabled: true, ..Default::default() },
+        status: DeviceStatus {
+            homed: true,
+            enabled: true,
+            ..Default::default()
+        },
         ..Default::default()
     }
 }
@@ -28,7 +42,12 @@ fn position_inside_at_and_beyond() {
     assert!(check_position(Quantity::Handle, 0.7, lo, hi).is_ok());
     assert_eq!(
         check_position(Quantity::Handle, 0.7 + EPS, lo, hi),
-        Err(Fault::PositionLimit { quantity: Quantity::Handle, value: 0.7 + EPS, min: lo, max: hi })
+        Err(Fault::PositionLimit {
+            quantity: Quantity::Handle,
+            value: 0.7 + EPS,
+            min: lo,
+            max: hi
+        })
     );
     assert!(check_position(Quantity::Handle, 0.1 - EPS, lo, hi).is_err());
     assert!(check_position(Quantity::Handle, 1e9, None, None).is_ok());
@@ -42,15 +61,24 @@ fn positions_of_the_prototype_stroke() {
     assert!(check_positions(&homed(0.0, 0.8, 0.7), &l).is_ok());
     assert!(matches!(
         check_positions(&homed(0.3, 0.5, 0.71), &l),
-        Err(Fault::PositionLimit { quantity: Quantity::Handle, .. })
+        Err(Fault::PositionLimit {
+            quantity: Quantity::Handle,
+            ..
+        })
     ));
     assert!(matches!(
         check_positions(&homed(-0.001, 0.5, 0.4), &l),
-        Err(Fault::PositionLimit { quantity: Quantity::Carriage1, .. })
+        Err(Fault::PositionLimit {
+            quantity: Quantity::Carriage1,
+            ..
+        })
     ));
     assert!(matches!(
         check_positions(&homed(0.3, 0.801, 0.4), &l),
-        Err(Fault::PositionLimit { quantity: Quantity::Carriage2, .. })
+        Err(Fault::PositionLimit {
+            quantity: Quantity::Carriage2,
+            ..
+        })
     ));
 }
 
@@ -80,12 +108,24 @@ fn force_and_speed_inside_at_and_beyond() {
     assert!(check_force(10.0, Some(50.0)).is_ok());
     assert!(check_force(50.0, Some(50.0)).is_ok());
     assert!(check_force(-50.0, Some(50.0)).is_ok());
-    assert_eq!(check_force(-50.1, Some(50.0)), Err(Fault::ForceLimit { force: -50.1, max: 50.0 }));
+    assert_eq!(
+        check_force(-50.1, Some(50.0)),
+        Err(Fault::ForceLimit {
+            force: -50.1,
+            max: 50.0
+        })
+    );
     assert!(check_force(f64::NAN, Some(50.0)).is_err());
     assert!(check_force(1e6, None).is_ok());
     assert!(check_speed(0.5, Some(1.0)).is_ok());
     assert!(check_speed(1.0, Some(1.0)).is_ok());
-    assert_eq!(check_speed(1.01, Some(1.0)), Err(Fault::SpeedLimit { speed: 1.01, max: 1.0 }));
+    assert_eq!(
+        check_speed(1.01, Some(1.0)),
+        Err(Fault::SpeedLimit {
+            speed: 1.01,
+            max: 1.0
+        })
+    );
     assert!(check_speed(-1.01, Some(1.0)).is_err());
 }
 
@@ -93,7 +133,13 @@ fn force_and_speed_inside_at_and_beyond() {
 fn state_age_inside_at_and_beyond() {
     assert!(check_state_age(0.001, Some(0.0025)).is_ok());
     assert!(check_state_age(0.0025, Some(0.0025)).is_ok());
-    assert_eq!(check_state_age(0.003, Some(0.0025)), Err(Fault::StateTimeout { age: 0.003, timeout: 0.0025 }));
+    assert_eq!(
+        check_state_age(0.003, Some(0.0025)),
+        Err(Fault::StateTimeout {
+            age: 0.003,
+            timeout: 0.0025
+        })
+    );
     assert!(check_state_age(f64::NAN, Some(0.0025)).is_err());
     assert!(check_state_age(100.0, None).is_ok());
 }
@@ -101,29 +147,69 @@ fn state_age_inside_at_and_beyond() {
 #[test]
 fn finite_checks() {
     assert!(check_finite_state(&homed(0.3, 0.5, 0.4)).is_ok());
-    let m = Measured { t: f64::INFINITY, ..homed(0.3, 0.5, 0.4) };
-    assert_eq!(check_finite_state(&m), Err(Fault::NonFinite { quantity: Quantity::Time }));
-    let m = Measured { x2: f64::NAN, ..homed(0.3, 0.5, 0.4) };
-    assert_eq!(check_finite_state(&m), Err(Fault::NonFinite { quantity: Quantity::Carriage2 }));
-    assert!(check_finite_command(&Command { x1: 0.1, x2: 0.2, enable: true }).is_ok());
+    let m = Measured {
+        t: f64::INFINITY,
+        ..homed(0.3, 0.5, 0.4)
+    };
     assert_eq!(
-        check_finite_command(&Command { x1: 0.1, x2: f64::NAN, enable: true }),
-        Err(Fault::NonFinite { quantity: Quantity::Target2 })
+        check_finite_state(&m),
+        Err(Fault::NonFinite {
+            quantity: Quantity::Time
+        })
+    );
+    let m = Measured {
+        x2: f64::NAN,
+        ..homed(0.3, 0.5, 0.4)
+    };
+    assert_eq!(
+        check_finite_state(&m),
+        Err(Fault::NonFinite {
+            quantity: Quantity::Carriage2
+        })
+    );
+    assert!(check_finite_command(&Command {
+        x1: 0.1,
+        x2: 0.2,
+        enable: true
+    })
+    .is_ok());
+    assert_eq!(
+        check_finite_command(&Command {
+            x1: 0.1,
+            x2: f64::NAN,
+            enable: true
+        }),
+        Err(Fault::NonFinite {
+            quantity: Quantity::Target2
+        })
     );
 }
 
 #[test]
 fn homing_and_device_status() {
     let unhomed = DeviceStatus::default();
-    let ok = DeviceStatus { homed: true, ..Default::default() };
-    assert!(check_homed(&unhomed, false, true).is_ok(), "holding still is allowed unhomed");
+    let ok = DeviceStatus {
+        homed: true,
+        ..Default::default()
+    };
+    assert!(
+        check_homed(&unhomed, false, true).is_ok(),
+        "holding still is allowed unhomed"
+    );
     assert_eq!(check_homed(&unhomed, true, true), Err(Fault::NotHomed));
     assert!(check_homed(&unhomed, true, false).is_ok());
     assert!(check_homed(&ok, true, true).is_ok());
     assert!(check_device_status(&ok).is_ok());
-    assert_eq!(check_device_status(&DeviceStatus { estop: true, ..ok }), Err(Fault::EStop));
     assert_eq!(
-        check_device_status(&DeviceStatus { fault: true, fault_code: 0x10, ..ok }),
+        check_device_status(&DeviceStatus { estop: true, ..ok }),
+        Err(Fault::EStop)
+    );
+    assert_eq!(
+        check_device_status(&DeviceStatus {
+            fault: true,
+            fault_code: 0x10,
+            ..ok
+        }),
         Err(Fault::DeviceFault { code: 0x10 })
     );
 }
@@ -131,7 +217,11 @@ fn homing_and_device_status() {
 #[test]
 fn switches_inside_at_and_beyond_their_tolerance() {
     // Binary-exact numbers so that "at" is exactly at the tolerance.
-    let l = Limits { handle_min: Some(0.125), switch_tolerance: Some(0.0078125), ..Limits::linarm_prototype() };
+    let l = Limits {
+        handle_min: Some(0.125),
+        switch_tolerance: Some(0.0078125),
+        ..Limits::linarm_prototype()
+    };
     let mut m = homed(0.3, 0.5, 0.4);
     assert!(check_switches(&m, &l).is_ok());
     m.switches[switch::HANDLE_MIN] = true;
@@ -142,12 +232,25 @@ fn switches_inside_at_and_beyond_their_tolerance() {
     m.x_m = 0.125 + 0.0079;
     assert!(matches!(
         check_switches(&m, &l),
-        Err(Fault::SwitchInconsistent { switch: switch::HANDLE_MIN, .. })
+        Err(Fault::SwitchInconsistent {
+            switch: switch::HANDLE_MIN,
+            ..
+        })
     ));
     let mut m = homed(0.3, 0.5, 0.4);
     m.switches[switch::V2_HOME] = true;
-    assert!(check_switches(&m, &l).is_err(), "carriage 2 far from its home switch");
-    assert!(check_switches(&m, &Limits { switch_tolerance: None, ..l }).is_ok());
+    assert!(
+        check_switches(&m, &l).is_err(),
+        "carriage 2 far from its home switch"
+    );
+    assert!(check_switches(
+        &m,
+        &Limits {
+            switch_tolerance: None,
+            ..l
+        }
+    )
+    .is_ok());
 }
 
 #[test]
@@ -157,25 +260,73 @@ fn clamps_and_rate_limits() {
     assert_eq!(clamp_opt(1.5, Some(0.0), Some(1.0)), (1.0, true));
     assert_eq!(clamp_opt(-1.5, None, Some(1.0)), (-1.5, false));
     let l = Limits::linarm_prototype();
-    let inside = Command { x1: 0.3, x2: 0.5, enable: true };
+    let inside = Command {
+        x1: 0.3,
+        x2: 0.5,
+        enable: true,
+    };
     assert_eq!(clamp_targets(&inside, &l), (inside, false));
-    let at = Command { x1: 0.0, x2: 0.2, enable: true };
+    let at = Command {
+        x1: 0.0,
+        x2: 0.2,
+        enable: true,
+    };
     assert_eq!(clamp_targets(&at, &l), (at, false));
-    let (c, moved) = clamp_targets(&Command { x1: -0.05, x2: 0.15, enable: true }, &l);
+    let (c, moved) = clamp_targets(
+        &Command {
+            x1: -0.05,
+            x2: 0.15,
+            enable: true,
+        },
+        &l,
+    );
     assert!(moved);
-    assert!((c.x1 - 0.0).abs() < 1e-12 && (c.x2 - 0.2).abs() < 1e-12, "pretension kept: {c:?}");
-    let (c, moved) = clamp_targets(&Command { x1: 0.5, x2: 0.3, enable: true }, &l);
+    assert!(
+        (c.x1 - 0.0).abs() < 1e-12 && (c.x2 - 0.2).abs() < 1e-12,
+        "pretension kept: {c:?}"
+    );
+    let (c, moved) = clamp_targets(
+        &Command {
+            x1: 0.5,
+            x2: 0.3,
+            enable: true,
+        },
+        &l,
+    );
     assert!(moved && c.x1 == c.x2, "negative pretension → 0: {c:?}");
-    let (c, moved) = clamp_targets(&Command { x1: 0.1, x2: 0.7, enable: true }, &l);
+    let (c, moved) = clamp_targets(
+        &Command {
+            x1: 0.1,
+            x2: 0.7,
+            enable: true,
+        },
+        &l,
+    );
     assert!(moved && c.x2 - c.x1 <= l.max_pretension.unwrap() + 1e-12);
 
-    let prev = Command { x1: 0.3, x2: 0.5, enable: true };
+    let prev = Command {
+        x1: 0.3,
+        x2: 0.5,
+        enable: true,
+    };
     let step = 0.3 * 1e-3;
-    let within = Command { x1: 0.3 + 0.5 * step, x2: 0.5, enable: true };
+    let within = Command {
+        x1: 0.3 + 0.5 * step,
+        x2: 0.5,
+        enable: true,
+    };
     assert_eq!(rate_limit(&prev, &within, Some(0.3), 1e-3), (within, false));
-    let at = Command { x1: 0.3 + step, x2: 0.5 - step, enable: true };
-    assert_eq!(rate_limit(&prev, &at, Some(0.3), 1e-3).1, false);
-    let beyond = Command { x1: 0.4, x2: 0.5, enable: true };
+    let at = Command {
+        x1: 0.3 + step,
+        x2: 0.5 - step,
+        enable: true,
+    };
+    assert!(!rate_limit(&prev, &at, Some(0.3), 1e-3).1);
+    let beyond = Command {
+        x1: 0.4,
+        x2: 0.5,
+        enable: true,
+    };
     let (c, limited) = rate_limit(&prev, &beyond, Some(0.3), 1e-3);
     assert!(limited && (c.x1 - (0.3 + step)).abs() < 1e-15);
     assert_eq!(rate_limit(&prev, &beyond, None, 1e-3), (beyond, false));
@@ -184,27 +335,69 @@ fn clamps_and_rate_limits() {
 #[test]
 fn safe_command_holds_measured_or_falls_back() {
     let m = homed(0.31, 0.52, 0.4);
-    let last = Command { x1: 0.3, x2: 0.5, enable: true };
-    assert_eq!(safe_command(Some(&m), &last), Command { x1: 0.31, x2: 0.52, enable: false });
+    let last = Command {
+        x1: 0.3,
+        x2: 0.5,
+        enable: true,
+    };
+    assert_eq!(
+        safe_command(Some(&m), &last),
+        Command {
+            x1: 0.31,
+            x2: 0.52,
+            enable: false
+        }
+    );
     let bad = Measured { x1: f64::NAN, ..m };
-    assert_eq!(safe_command(Some(&bad), &last), Command { enable: false, ..last });
-    assert_eq!(safe_command(None, &last), Command { enable: false, ..last });
+    assert_eq!(
+        safe_command(Some(&bad), &last),
+        Command {
+            enable: false,
+            ..last
+        }
+    );
+    assert_eq!(
+        safe_command(None, &last),
+        Command {
+            enable: false,
+            ..last
+        }
+    );
 }
 
 #[test]
 fn any_trip_disables_latches_and_needs_explicit_reenable() {
     let mut s = Safety::new(Limits::linarm_prototype());
     let m = homed(0.35, 0.45, 0.4);
-    let c = Command { x1: 0.35, x2: 0.45, enable: true };
+    let c = Command {
+        x1: 0.35,
+        x2: 0.45,
+        enable: true,
+    };
     // Disabled: the safe command.
     assert!(!s.step(&m, &Telemetry::default(), &c, 1e-3).command.enable);
     s.enable().unwrap();
     assert!(s.step(&m, &Telemetry::default(), &c, 1e-3).command.enable);
-    let tel = Telemetry { force: 80.0, ..Default::default() };
+    let tel = Telemetry {
+        force: 80.0,
+        ..Default::default()
+    };
     let out = s.step(&m, &tel, &c, 1e-3);
-    assert_eq!(out.tripped, Some(Fault::ForceLimit { force: 80.0, max: 50.0 }));
+    assert_eq!(
+        out.tripped,
+        Some(Fault::ForceLimit {
+            force: 80.0,
+            max: 50.0
+        })
+    );
     assert!(!out.command.enable);
-    assert_eq!(s.state(), SafetyState::Faulted(Fault::ForceLimit { force: 80.0, max: 50.0 }));
+    assert_eq!(
+        s.state(),
+        SafetyState::Faulted(Fault::ForceLimit {
+            force: 80.0,
+            max: 50.0
+        })
+    );
     // The cause is gone, but the fault stays latched.
     for _ in 0..10 {
         assert!(!s.step(&m, &Telemetry::default(), &c, 1e-3).command.enable);
@@ -219,8 +412,20 @@ fn any_trip_disables_latches_and_needs_explicit_reenable() {
 fn enabled_but_unhomed_trips() {
     let mut s = Safety::new(Limits::linarm_prototype());
     s.enable().unwrap();
-    let m = Measured { status: DeviceStatus::default(), ..homed(0.35, 0.45, 0.4) };
-    let out = s.step(&m, &Telemetry::default(), &Command { x1: 0.35, x2: 0.45, enable: true }, 1e-3);
+    let m = Measured {
+        status: DeviceStatus::default(),
+        ..homed(0.35, 0.45, 0.4)
+    };
+    let out = s.step(
+        &m,
+        &Telemetry::default(),
+        &Command {
+            x1: 0.35,
+            x2: 0.45,
+            enable: true,
+        },
+        1e-3,
+    );
     assert_eq!(out.tripped, Some(Fault::NotHomed));
 }
 
@@ -229,7 +434,10 @@ fn watchdog_trips_once_and_latches() {
     let mut s = Safety::new(Limits::linarm_prototype());
     s.enable().unwrap();
     assert_eq!(s.watch_state_age(0.002), None);
-    assert!(matches!(s.watch_state_age(0.003), Some(Fault::StateTimeout { .. })));
+    assert!(matches!(
+        s.watch_state_age(0.003),
+        Some(Fault::StateTimeout { .. })
+    ));
     assert_eq!(s.watch_state_age(0.004), None, "already latched");
     assert!(s.latched().is_some());
 }
@@ -237,14 +445,22 @@ fn watchdog_trips_once_and_latches() {
 #[test]
 fn stepped_commands_never_leave_the_limits() {
     // A wild controller: the supervisor keeps every command inside the limits and rate limited.
-    let mut s = Safety::new(Limits { max_force: None, max_handle_speed: None, ..Limits::linarm_prototype() });
+    let mut s = Safety::new(Limits {
+        max_force: None,
+        max_handle_speed: None,
+        ..Limits::linarm_prototype()
+    });
     s.enable().unwrap();
     let m = homed(0.35, 0.45, 0.4);
     let mut prev: Option<Command> = None;
     let mut x = 0.123_f64;
     for _ in 0..10_000 {
         x = (x * 3.7).fract();
-        let wild = Command { x1: 2.0 * x - 0.5, x2: 1.5 - 2.0 * x, enable: true };
+        let wild = Command {
+            x1: 2.0 * x - 0.5,
+            x2: 1.5 - 2.0 * x,
+            enable: true,
+        };
         let out = s.step(&m, &Telemetry::default(), &wild, 1e-3);
         assert!(s.command_within_limits(&out.command), "{:?}", out.command);
         if let Some(p) = prev {

@@ -10,16 +10,21 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use linarm_ctl::{
-    Clock, Controller, Device, Exercise, ExerciseParams, LinarmError, Limits, Link, LinkConfig, LogOptions, Measured,
-    MonotonicClock, Mode, PatientModel, PointToPoint, ReachingProfile, RtPolicy, Safety, Session, SessionConfig,
-    SessionLog, SessionSummary, SimClock, SimConfig, SimDevice, Simulator, TickReport,
+    Clock, Controller, Device, Exercise, ExerciseParams, Limits, LinarmError, Link, LinkConfig,
+    LogOptions, Measured, Mode, MonotonicClock, PatientModel, PointToPoint, ReachingProfile,
+    RtPolicy, Safety, Session, SessionConfig, SessionLog, SessionSummary, SimClock, SimConfig,
+    SimDevice, Simulator, TickReport,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 #[derive(Parser)]
-#[command(name = "linarm", version, about = "LINarm variable-stiffness rehabilitation device: control, exercises, simulator")]
+#[command(
+    name = "linarm",
+    version,
+    about = "LINarm variable-stiffness rehabilitation device: control, exercises, simulator"
+)]
 struct Args {
     #[command(subcommand)]
     command: Cmd,
@@ -119,7 +124,11 @@ enum Cmd {
 fn main() -> ExitCode {
     let args = Args::parse();
     let r = match args.command {
-        Cmd::Sim { link, baud, duration } => cmd_sim(link, baud, duration),
+        Cmd::Sim {
+            link,
+            baud,
+            duration,
+        } => cmd_sim(link, baud, duration),
         Cmd::Run { .. } => cmd_run(&args.command),
         Cmd::Home { port } => cmd_home(&port),
         Cmd::Status { port } => cmd_status(&port),
@@ -140,7 +149,10 @@ fn now(clock: &mut impl Clock) -> Duration {
 /// Open and handshake a link in real time.
 fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
     let mut clock = MonotonicClock;
-    let cfg = LinkConfig { baud, ..LinkConfig::new(path) };
+    let cfg = LinkConfig {
+        baud,
+        ..LinkConfig::new(path)
+    };
     let mut link = Link::connect(cfg, now(&mut clock))?;
     let start = clock.now_ns();
     while clock.now_ns() - start < 2_000_000_000 {
@@ -158,12 +170,24 @@ fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
 }
 
 fn embedded_sim(baud: u32, patient: PatientModel) -> Result<linarm_ctl::RealtimeSim, LinarmError> {
-    let sim = Simulator::new(SimConfig { baud, patient, ..SimConfig::default() })?;
+    let sim = Simulator::new(SimConfig {
+        baud,
+        patient,
+        ..SimConfig::default()
+    })?;
     sim.spawn_realtime(Duration::from_micros(250))
 }
 
-fn cmd_sim(link: Option<PathBuf>, baud: u32, duration: Option<f64>) -> Result<ExitCode, LinarmError> {
-    let sim = Simulator::new(SimConfig { link_path: link, baud, ..SimConfig::default() })?;
+fn cmd_sim(
+    link: Option<PathBuf>,
+    baud: u32,
+    duration: Option<f64>,
+) -> Result<ExitCode, LinarmError> {
+    let sim = Simulator::new(SimConfig {
+        link_path: link,
+        baud,
+        ..SimConfig::default()
+    })?;
     let rt = sim.spawn_realtime(Duration::from_micros(250))?;
     println!("{}", rt.port_path().display());
     eprintln!("simulated LINarm running at {baud} baud; open the port above (Ctrl-C to stop)");
@@ -211,8 +235,16 @@ fn with_device<R>(
         }
     };
     let link = connect(path, port.baud)?;
-    let limits = Limits { state_timeout: Some(0.025), ..Limits::linarm_prototype() };
-    let mut s = Session::new(link, Controller::linarm_prototype()?, Safety::new(limits), SessionConfig::default())?;
+    let limits = Limits {
+        state_timeout: Some(0.025),
+        ..Limits::linarm_prototype()
+    };
+    let mut s = Session::new(
+        link,
+        Controller::linarm_prototype()?,
+        Safety::new(limits),
+        SessionConfig::default(),
+    )?;
     let mut clock = MonotonicClock;
     let r = f(&mut s, &mut clock);
     drop(s);
@@ -260,7 +292,12 @@ impl Live {
         let style = ProgressStyle::with_template("{bar:30} {percent:>3}% {elapsed_precise} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar());
         bar.set_style(style);
-        Self { bar, every: 50, n: 0, reps }
+        Self {
+            bar,
+            every: 50,
+            n: 0,
+            reps,
+        }
     }
     fn tick(&mut self, r: &TickReport) {
         self.n += 1;
@@ -271,7 +308,13 @@ impl Live {
         let x = r.measured.map_or(f64::NAN, |m| m.x_m);
         self.bar.set_message(format!(
             "rep {}/{}  x {:.3} m  f {:+5.1} N  k {:5.0} N/m (k_q {:4.0}, k_c {:5.0})",
-            r.progress.rep, self.reps, x, r.telemetry.force, r.telemetry.k_d, r.telemetry.k_q, r.telemetry.k_c
+            r.progress.rep,
+            self.reps,
+            x,
+            r.telemetry.force,
+            r.telemetry.k_d,
+            r.telemetry.k_q,
+            r.telemetry.k_c
         ));
     }
 }
@@ -335,16 +378,28 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
     else {
         return Ok(ExitCode::FAILURE);
     };
-    let params = ExerciseParams { mode: *mode, k_d: *k_d, corridor: *corridor, reps: *reps, rest: 0.3, lead_in: 1.0 };
+    let params = ExerciseParams {
+        mode: *mode,
+        k_d: *k_d,
+        corridor: *corridor,
+        reps: *reps,
+        rest: 0.3,
+        lead_in: 1.0,
+    };
     let mut ex = match exercise {
         ExerciseKind::Reaching => PointToPoint::reaching(*start, *goal, *t_move, 0.3, params)?,
         ExerciseKind::HandToMouth => PointToPoint::hand_to_mouth(*start, *goal, *t_move, params)?,
     };
     let log_path = log.clone().unwrap_or_else(|| {
-        let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
         PathBuf::from(format!("linarm-{t}.csv"))
     });
-    let limits = Limits { state_timeout: Some(watchdog_ms * 1e-3), ..Limits::linarm_prototype() };
+    let limits = Limits {
+        state_timeout: Some(watchdog_ms * 1e-3),
+        ..Limits::linarm_prototype()
+    };
     let ctl = Controller::linarm_prototype()?;
     let mut meta = vec![
         ("program", format!("linarm {}", env!("CARGO_PKG_VERSION"))),
@@ -357,12 +412,26 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         ("t_move_s", t_move.to_string()),
         ("controller", format!("{:?}", ctl.config())),
         ("limits", format!("{limits:?}")),
-        ("unix_time_s", format!("{:?}", std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()))),
+        (
+            "unix_time_s",
+            format!(
+                "{:?}",
+                std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_secs())
+            ),
+        ),
     ];
     let patient_model = |t0: f64| match patient {
         PatientKind::Free => PatientModel::Free,
         PatientKind::Reaching => PatientModel::Reaching {
-            profile: ReachingProfile { start_m: *start, end_m: *goal, duration_s: *t_move, rest_s: 0.3, t0_s: t0 },
+            profile: ReachingProfile {
+                start_m: *start,
+                end_m: *goal,
+                duration_s: *t_move,
+                rest_s: 0.3,
+                t0_s: t0,
+            },
             k: 300.0,
             c: 10.0,
         },
@@ -371,10 +440,16 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
     let summary = match (&port.port, lockstep) {
         (None, true) => {
             meta.push(("device", "embedded simulator, lockstep".into()));
-            let dev = SimDevice::new(SimConfig { baud: port.baud, ..SimConfig::default() }, |p| LinkConfig {
-                baud: port.baud,
-                ..LinkConfig::new(p)
-            })?;
+            let dev = SimDevice::new(
+                SimConfig {
+                    baud: port.baud,
+                    ..SimConfig::default()
+                },
+                |p| LinkConfig {
+                    baud: port.baud,
+                    ..LinkConfig::new(p)
+                },
+            )?;
             let mut clock = SimClock::new();
             clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(0));
             let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default())?;
@@ -384,7 +459,10 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             run_session(s, &mut clock, &mut ex, log_path, meta)?
         }
         (None, false) => {
-            meta.push(("device", format!("embedded simulator, real time, {} baud", port.baud)));
+            meta.push((
+                "device",
+                format!("embedded simulator, real time, {} baud", port.baud),
+            ));
             let rt_sim = embedded_sim(port.baud, PatientModel::Free)?;
             eprintln!("embedded simulator at {}", rt_sim.port_path().display());
             let link = connect(rt_sim.port_path().to_path_buf(), port.baud)?;
@@ -409,8 +487,15 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         }
     };
     if !rt.sched_fifo {
-        eprintln!("note: running without SCHED_FIFO (errno {}); timing is best effort", rt.fifo_errno);
+        eprintln!(
+            "note: running without SCHED_FIFO (errno {}); timing is best effort",
+            rt.fifo_errno
+        );
     }
     print_summary(&summary);
-    Ok(if summary.fault().is_some() { ExitCode::from(2) } else { ExitCode::SUCCESS })
+    Ok(if summary.fault().is_some() {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
