@@ -20,6 +20,8 @@ use std::time::Duration;
 
 /// The baud rate that resets/erases an Arduino Due ("1200 bps touch"). Unit: [bit/s].
 pub const FORBIDDEN_BAUD: u32 = 1200;
+/// A state frame on the wire (5 header + 19 payload + 2 CRC + COBS + delimiter). Unit: [byte].
+const STATE_FRAME_BYTES: u64 = 28;
 /// Largest number of undelivered events kept; older ones are dropped (and counted).
 const EVENT_CAPACITY: usize = 64;
 
@@ -32,7 +34,8 @@ pub struct LinkConfig {
     pub baud: u32,
     /// Device command watchdog requested in the hello; 0 = firmware default. Unit: [ms].
     pub watchdog_ms: u16,
-    /// State period requested in the hello; 0 = firmware default. Unit: [µs].
+    /// State period requested in the hello; 0 = firmware default (1 ms), lengthened automatically when
+    /// the baud rate cannot carry it (see [`Link::requested_state_period_us`]). Unit: [µs].
     pub state_period_us: u16,
     /// The link is stale after this many state periods without a new state sequence.
     pub liveness_periods: u32,
@@ -343,11 +346,27 @@ impl Link {
         let hello = Hello {
             protocol_version: PROTOCOL_VERSION,
             watchdog_ms: self.cfg.watchdog_ms,
-            state_period_us: self.cfg.state_period_us,
+            state_period_us: self.requested_state_period_us(),
         };
         let seq = self.send(Message::Hello(hello))?;
         self.hello_sent_at = Some(now);
         Ok(seq)
+    }
+
+    /// The state period the hello asks for: the configured one, or — when it is 0 (firmware default,
+    /// 1 ms) but the wire cannot carry a 28-byte state per millisecond with 50 % margin at this baud —
+    /// the next whole millisecond that fits (4 ms = 250 Hz at 115 200 baud). Unit: [µs].
+    pub fn requested_state_period_us(&self) -> u16 {
+        if self.cfg.state_period_us != 0 {
+            return self.cfg.state_period_us;
+        }
+        let frame_us = STATE_FRAME_BYTES * 10 * 1_000_000 / u64::from(self.cfg.baud.max(1));
+        let needed = frame_us * 3 / 2;
+        if needed <= u64::from(DEFAULT_STATE_PERIOD_US) {
+            0
+        } else {
+            u16::try_from(needed.div_ceil(1000) * 1000).unwrap_or(u16::MAX)
+        }
     }
 
     /// Sends motor targets (absolute carriage positions, counts).

@@ -163,6 +163,7 @@ fn at_115200_baud_the_wire_limits_the_state_stream() {
     let mut sim = Simulator::new(cfg).unwrap();
     let mut lc = LinkConfig::new(sim.port_path());
     lc.baud = 115_200;
+    lc.state_period_us = 1000; // insist on 1 kHz
     let mut link = Link::connect(lc, sim.now()).unwrap();
     for _ in 0..20 {
         tick(&mut sim, &mut link, None);
@@ -180,6 +181,28 @@ fn at_115200_baud_the_wire_limits_the_state_stream() {
     assert!(sim.stats().frames_dropped > 1000);
     // Dropped frames show as sequence gaps at the host.
     assert!(link.stats().states_lost > 1000);
+}
+
+#[test]
+fn at_115200_baud_the_link_asks_for_a_period_the_wire_can_carry() {
+    let cfg = SimConfig {
+        baud: 115_200,
+        ..SimConfig::default()
+    };
+    let mut sim = Simulator::new(cfg).unwrap();
+    let mut lc = LinkConfig::new(sim.port_path());
+    lc.baud = 115_200;
+    let mut link = Link::connect(lc, sim.now()).unwrap();
+    assert_eq!(link.requested_state_period_us(), 4000);
+    for _ in 0..1000 {
+        sim.step(TICK).unwrap();
+        link.poll(sim.now()).unwrap();
+        link.heartbeat().unwrap();
+    }
+    assert_eq!(link.hello_ack().unwrap().state_period_us, 4000);
+    assert!(link.stats().states_rx >= 240);
+    assert_eq!(link.stats().states_lost, 0);
+    assert_eq!(sim.stats().frames_dropped, 0);
 }
 
 #[test]
