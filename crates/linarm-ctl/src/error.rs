@@ -11,17 +11,17 @@ pub enum LinarmError {
     /// 1200 baud resets (and can erase) an Arduino Due: the host refuses it.
     #[error("baud rate {baud} refused: opening an Arduino Due at 1200 baud resets/erases it")]
     ForbiddenBaud {
-        /// The requested baud rate. Unit: [bit/s].
+        /// The requested baud rate. Unit: \[bit/s\].
         baud: u32,
     },
     /// A baud rate outside what the link supports.
     #[error("baud rate {baud} outside [{min}, {max}]")]
     BaudOutOfRange {
-        /// The requested baud rate. Unit: [bit/s].
+        /// The requested baud rate. Unit: \[bit/s\].
         baud: u32,
-        /// Lowest accepted. Unit: [bit/s].
+        /// Lowest accepted. Unit: \[bit/s\].
         min: u32,
-        /// Highest accepted. Unit: [bit/s].
+        /// Highest accepted. Unit: \[bit/s\].
         max: u32,
     },
     /// The serial port could not be opened.
@@ -41,15 +41,15 @@ pub enum LinarmError {
     /// No new state for too long: the link is stale (device silent, stalled or rebooted).
     #[error("link stale: no new state for {silent_s} s (limit {limit_s} s)")]
     Stale {
-        /// Silence so far. Unit: [s].
+        /// Silence so far. Unit: \[s\].
         silent_s: f64,
-        /// The liveness limit (state periods × period). Unit: [s].
+        /// The liveness limit (state periods × period). Unit: \[s\].
         limit_s: f64,
     },
     /// The device did not answer the hello in time.
     #[error("handshake timed out after {waited_s} s")]
     HandshakeTimeout {
-        /// How long the host waited. Unit: [s].
+        /// How long the host waited. Unit: \[s\].
         waited_s: f64,
     },
     /// The device speaks another protocol version.
@@ -71,9 +71,9 @@ pub enum LinarmError {
     PayloadLength {
         /// The message type byte.
         msg_type: u8,
-        /// The received payload length. Unit: [byte].
+        /// The received payload length. Unit: \[byte\].
         len: usize,
-        /// The length this type needs. Unit: [byte].
+        /// The length this type needs. Unit: \[byte\].
         expected: usize,
     },
     /// An unknown message type byte.
@@ -85,19 +85,19 @@ pub enum LinarmError {
     /// A frame larger than the protocol's maximum.
     #[error("frame of {len} bytes exceeds the maximum of {max}")]
     FrameTooLong {
-        /// The frame length. Unit: [byte].
+        /// The frame length. Unit: \[byte\].
         len: usize,
-        /// The maximum. Unit: [byte].
+        /// The maximum. Unit: \[byte\].
         max: usize,
     },
     /// A position that does not fit the wire's encoder range, or is not finite.
     #[error("position {value_m} m cannot be encoded (range [{min_m}, {max_m}] m)")]
     PositionOutOfRange {
-        /// The requested position. Unit: [m].
+        /// The requested position. Unit: \[m\].
         value_m: f64,
-        /// Lowest encodable. Unit: [m].
+        /// Lowest encodable. Unit: \[m\].
         min_m: f64,
-        /// Highest encodable. Unit: [m].
+        /// Highest encodable. Unit: \[m\].
         max_m: f64,
     },
     /// A simulator parameter is invalid.

@@ -1,6 +1,6 @@
 //! linarm-ctl: the LINarm controller, its serial protocol, and a device simulator (issue 5).
 //!
-//! * [`protocol`]-level types ([`Message`], [`DeviceState`], [`MotorTargets`], …) are the contract with
+//! * Protocol types ([`Message`], [`DeviceState`], [`MotorTargets`], …) are the contract with
 //!   the Arduino Due firmware (`docs/protocol.md`); encoder counts exist only there, with SI accessors.
 //! * [`Link`] is the host side of the serial link over `serialport`.
 //! * [`Simulator`] is the device (firmware + physics) behind a real pseudo-terminal.

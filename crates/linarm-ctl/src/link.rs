@@ -18,9 +18,9 @@ use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-/// The baud rate that resets/erases an Arduino Due ("1200 bps touch"). Unit: [bit/s].
+/// The baud rate that resets/erases an Arduino Due ("1200 bps touch"). Unit: \[bit/s\].
 pub const FORBIDDEN_BAUD: u32 = 1200;
-/// A state frame on the wire (5 header + 19 payload + 2 CRC + COBS + delimiter). Unit: [byte].
+/// A state frame on the wire (5 header + 19 payload + 2 CRC + COBS + delimiter). Unit: \[byte\].
 const STATE_FRAME_BYTES: u64 = 28;
 /// Largest number of undelivered events kept; older ones are dropped (and counted).
 const EVENT_CAPACITY: usize = 64;
@@ -30,18 +30,18 @@ const EVENT_CAPACITY: usize = 64;
 pub struct LinkConfig {
     /// Port path; may be a symlink (re-resolved on every (re)connect, like `/dev/serial/by-id/…`).
     pub path: PathBuf,
-    /// Baud rate; 1200 is refused. Unit: [bit/s].
+    /// Baud rate; 1200 is refused. Unit: \[bit/s\].
     pub baud: u32,
-    /// Device command watchdog requested in the hello; 0 = firmware default. Unit: [ms].
+    /// Device command watchdog requested in the hello; 0 = firmware default. Unit: \[ms\].
     pub watchdog_ms: u16,
     /// State period requested in the hello; 0 = firmware default (1 ms), lengthened automatically when
-    /// the baud rate cannot carry it (see [`Link::requested_state_period_us`]). Unit: [µs].
+    /// the baud rate cannot carry it (see [`Link::requested_state_period_us`]). Unit: \[µs\].
     pub state_period_us: u16,
     /// The link is stale after this many state periods without a new state sequence.
     pub liveness_periods: u32,
-    /// First reconnect back-off. Unit: [s].
+    /// First reconnect back-off. Unit: \[s\].
     pub backoff_initial: Duration,
-    /// Longest reconnect back-off (doubling from `backoff_initial`). Unit: [s].
+    /// Longest reconnect back-off (doubling from `backoff_initial`). Unit: \[s\].
     pub backoff_max: Duration,
 }
 
@@ -86,7 +86,7 @@ pub enum LinkEvent {
     },
     /// The link went stale (no new state for `liveness_periods` periods).
     Stale {
-        /// Silence so far. Unit: [s].
+        /// Silence so far. Unit: \[s\].
         silent_s: f64,
     },
     /// The port was reopened after a disconnect (handshake pending).
@@ -96,9 +96,9 @@ pub enum LinkEvent {
 /// Counters of a [`Link`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct LinkStats {
-    /// Bytes written. Unit: [byte].
+    /// Bytes written. Unit: \[byte\].
     pub bytes_tx: u64,
-    /// Bytes read. Unit: [byte].
+    /// Bytes read. Unit: \[byte\].
     pub bytes_rx: u64,
     /// Frames written.
     pub frames_tx: u64,
@@ -275,7 +275,7 @@ impl Link {
         self.hello_ack
     }
 
-    /// State period in force (from the hello-ack, else the default). Unit: [s].
+    /// State period in force (from the hello-ack, else the default). Unit: \[s\].
     pub fn state_period(&self) -> Duration {
         let us = self
             .hello_ack
@@ -355,7 +355,7 @@ impl Link {
 
     /// The state period the hello asks for: the configured one, or — when it is 0 (firmware default,
     /// 1 ms) but the wire cannot carry a 28-byte state per millisecond with 50 % margin at this baud —
-    /// the next whole millisecond that fits (4 ms = 250 Hz at 115 200 baud). Unit: [µs].
+    /// the next whole millisecond that fits (4 ms = 250 Hz at 115 200 baud). Unit: \[µs\].
     pub fn requested_state_period_us(&self) -> u16 {
         if self.cfg.state_period_us != 0 {
             return self.cfg.state_period_us;

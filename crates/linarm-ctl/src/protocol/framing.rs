@@ -8,9 +8,9 @@ use crc::{Crc, CRC_16_XMODEM};
 /// CRC-16/XMODEM (poly 0x1021, init 0, no reflection); check value 0x31C3 for `b"123456789"`.
 pub const CRC16: Crc<u16> = Crc::<u16>::new(&CRC_16_XMODEM);
 
-/// Largest body (header + payload, without the CRC). Unit: [byte].
+/// Largest body (header + payload, without the CRC). Unit: \[byte\].
 pub const MAX_BODY: usize = 48;
-/// Largest encoded frame including the 0x00 delimiter. Unit: [byte].
+/// Largest encoded frame including the 0x00 delimiter. Unit: \[byte\].
 pub const MAX_FRAME: usize = MAX_BODY + 2 + 2;
 
 /// CRC-16/XMODEM of `bytes`.
@@ -115,7 +115,7 @@ pub struct DecoderStats {
     pub bad_frames: u64,
     /// Buffer overflows (runs of more than [`MAX_FRAME`] bytes without a delimiter).
     pub overflows: u64,
-    /// Bytes consumed in total. Unit: [byte].
+    /// Bytes consumed in total. Unit: \[byte\].
     pub bytes: u64,
 }
 

@@ -15,13 +15,13 @@ pub use framing::{FrameDecoder, FrameFault, MAX_BODY, MAX_FRAME};
 
 /// Protocol version spoken by this crate (hello / hello-ack).
 pub const PROTOCOL_VERSION: u16 = 1;
-/// Header length. Unit: [byte].
+/// Header length. Unit: \[byte\].
 pub const HEADER_LEN: usize = 5;
-/// Firmware's default command watchdog, used when the hello asks for 0. Unit: [ms].
+/// Firmware's default command watchdog, used when the hello asks for 0. Unit: \[ms\].
 pub const DEFAULT_WATCHDOG_MS: u16 = 50;
-/// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). Unit: [ms].
+/// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). Unit: \[ms\].
 pub const WATCHDOG_RANGE_MS: (u16, u16) = (5, 1000);
-/// Firmware's default state period, used when the hello asks for 0. Unit: [µs].
+/// Firmware's default state period, used when the hello asks for 0. Unit: \[µs\].
 pub const DEFAULT_STATE_PERIOD_US: u16 = 1000;
 
 /// Message type bytes.
@@ -55,9 +55,9 @@ pub mod msg_type {
 pub struct Hello {
     /// The host's protocol version.
     pub protocol_version: u16,
-    /// Requested command watchdog; 0 = firmware default, clamped to [`WATCHDOG_RANGE_MS`]. Unit: [ms].
+    /// Requested command watchdog; 0 = firmware default, clamped to [`WATCHDOG_RANGE_MS`]. Unit: \[ms\].
     pub watchdog_ms: u16,
-    /// Requested state period; 0 = firmware default. Unit: [µs].
+    /// Requested state period; 0 = firmware default. Unit: \[µs\].
     pub state_period_us: u16,
 }
 
@@ -70,34 +70,34 @@ pub struct HelloAck {
     pub firmware_version: u16,
     /// Random per boot: a change means the firmware rebooted.
     pub boot_id: u16,
-    /// Watchdog in force. Unit: [ms].
+    /// Watchdog in force. Unit: \[ms\].
     pub watchdog_ms: u16,
-    /// State period in force. Unit: [µs].
+    /// State period in force. Unit: \[µs\].
     pub state_period_us: u16,
 }
 
 /// Motor targets (host → device), 8-byte payload: absolute carriage positions in motor counts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct MotorTargets {
-    /// Carriage 1 (V1) target. Unit: [count] (0.02 mm).
+    /// Carriage 1 (V1) target. Unit: \[count\] (0.02 mm).
     pub v1: i32,
-    /// Carriage 2 (V2) target. Unit: [count] (0.02 mm).
+    /// Carriage 2 (V2) target. Unit: \[count\] (0.02 mm).
     pub v2: i32,
 }
 
 impl MotorTargets {
-    /// Targets from rail positions `x1_m`, `x2_m` [m]; `Err` outside the rail or non-finite.
+    /// Targets from rail positions `x1_m`, `x2_m` \[m\]; `Err` outside the rail or non-finite.
     pub fn from_m(x1_m: f64, x2_m: f64) -> Result<Self> {
         Ok(Self {
             v1: units::m_to_motor_counts(x1_m)?,
             v2: units::m_to_motor_counts(x2_m)?,
         })
     }
-    /// Carriage 1 target. Unit: [m].
+    /// Carriage 1 target. Unit: \[m\].
     pub fn x1_m(&self) -> f64 {
         units::motor_counts_to_m(self.v1)
     }
-    /// Carriage 2 target. Unit: [m].
+    /// Carriage 2 target. Unit: \[m\].
     pub fn x2_m(&self) -> f64 {
         units::motor_counts_to_m(self.v2)
     }
@@ -110,13 +110,13 @@ pub struct DeviceState {
     pub seq: u16,
     /// Newest command sequence the device accepted (header `ack`).
     pub ack: u16,
-    /// Device clock since boot, wraps after ~71.6 min. Unit: [µs].
+    /// Device clock since boot, wraps after ~71.6 min. Unit: \[µs\].
     pub device_time_us: u32,
-    /// Carriage 1 encoder. Unit: [count] (0.02 mm).
+    /// Carriage 1 encoder. Unit: \[count\] (0.02 mm).
     pub motor1: i32,
-    /// Carriage 2 encoder. Unit: [count] (0.02 mm).
+    /// Carriage 2 encoder. Unit: \[count\] (0.02 mm).
     pub motor2: i32,
-    /// Handle encoder, 0 at the index switch. Unit: [count] (0.95 mm).
+    /// Handle encoder, 0 at the index switch. Unit: \[count\] (0.95 mm).
     pub handle: i16,
     /// The six microswitches.
     pub switches: Switches,
@@ -127,19 +127,19 @@ pub struct DeviceState {
 }
 
 impl DeviceState {
-    /// Carriage 1 (V1) position x1. Unit: [m].
+    /// Carriage 1 (V1) position x1. Unit: \[m\].
     pub fn x1_m(&self) -> f64 {
         units::motor_counts_to_m(self.motor1)
     }
-    /// Carriage 2 (V2) position x2. Unit: [m].
+    /// Carriage 2 (V2) position x2. Unit: \[m\].
     pub fn x2_m(&self) -> f64 {
         units::motor_counts_to_m(self.motor2)
     }
-    /// Handle position x_m. Unit: [m].
+    /// Handle position x_m. Unit: \[m\].
     pub fn handle_m(&self) -> f64 {
         units::handle_counts_to_m(self.handle)
     }
-    /// Device time. Unit: [s].
+    /// Device time. Unit: \[s\].
     pub fn device_time_s(&self) -> f64 {
         f64::from(self.device_time_us) * 1e-6
     }
@@ -154,7 +154,7 @@ pub struct FaultReport {
     pub latched: Faults,
     /// The offending value (fault-specific: counts, ms; see docs/protocol.md).
     pub detail: i32,
-    /// Wrapping low 16 bits of device time when latched. Unit: [ms].
+    /// Wrapping low 16 bits of device time when latched. Unit: \[ms\].
     pub device_time_ms: u16,
 }
 
@@ -330,7 +330,7 @@ impl Message {
         }
     }
 
-    /// Payload length of a type, `None` for unknown types. Unit: [byte].
+    /// Payload length of a type, `None` for unknown types. Unit: \[byte\].
     pub fn payload_len(msg_type: u8) -> Option<usize> {
         use msg_type::*;
         Some(match msg_type {

@@ -61,13 +61,13 @@ pub enum SimFault {
     /// The USB link stalls for `duration`: nothing is read or written on the pty (bytes wait, and the
     /// device's bounded transmit buffer drops whole frames), while firmware and physics run on.
     Stall {
-        /// How long. Unit: [s].
+        /// How long. Unit: \[s\].
         duration: Duration,
     },
     /// Unplug the cable: the pty master is closed (the host's I/O fails). With `replug_after`, a new
     /// pty appears after that time and the stable symlink is re-pointed to it.
     Unplug {
-        /// When to replug, if ever. Unit: [s].
+        /// When to replug, if ever. Unit: \[s\].
         replug_after: Option<Duration>,
     },
     /// Replug now (new pty, symlink re-pointed), if unplugged.
@@ -81,20 +81,20 @@ pub enum SimFault {
         switch: Switches,
         /// The stuck reading.
         closed: bool,
-        /// For how long. Unit: [s].
+        /// For how long. Unit: \[s\].
         duration: Option<Duration>,
     },
     /// An encoder reading freezes at its current value for `duration` (forever if `None`).
     FrozenEncoder {
         /// Which encoder.
         encoder: Encoder,
-        /// For how long. Unit: [s].
+        /// For how long. Unit: \[s\].
         duration: Option<Duration>,
     },
     /// The firmware's receive thread services its queue only every `period` (models a busy firmware;
     /// bursts then overflow the 16-byte queue). `Duration::ZERO` restores the default.
     RxServicePeriod {
-        /// Service period. Unit: [s].
+        /// Service period. Unit: \[s\].
         period: Duration,
     },
 }

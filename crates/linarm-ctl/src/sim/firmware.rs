@@ -17,20 +17,20 @@ use std::collections::VecDeque;
 pub struct FirmwareParams {
     /// Firmware build version reported in the hello-ack.
     pub firmware_version: u16,
-    /// Receive queue size (ChibiOS `SERIAL_BUFFERS_SIZE` default: 16). Unit: [byte].
+    /// Receive queue size (ChibiOS `SERIAL_BUFFERS_SIZE` default: 16). Unit: \[byte\].
     pub rx_queue: usize,
-    /// Position servo gain: commanded carriage speed per metre of error. Unit: [1/s].
+    /// Position servo gain: commanded carriage speed per metre of error. Unit: \[1/s\].
     pub servo_gain: f64,
-    /// Homing speed. Unit: [m/s].
+    /// Homing speed. Unit: \[m/s\].
     pub homing_speed: f64,
-    /// Spring pretension at the park pose after homing (l_q). Unit: [m].
+    /// Spring pretension at the park pose after homing (l_q). Unit: \[m\].
     pub park_l_q: f64,
-    /// Homing must finish within this. Unit: [s].
+    /// Homing must finish within this. Unit: \[s\].
     pub homing_timeout_s: f64,
     /// Following error: a motor commanded faster than 0.02 m/s whose count does not change for this
-    /// long latches `FOLLOWING`. Unit: [s].
+    /// long latches `FOLLOWING`. Unit: \[s\].
     pub following_timeout_s: f64,
-    /// Largest spring span l_q a target may ask for (the coil springs' end strokes). Unit: [m].
+    /// Largest spring span l_q a target may ask for (the coil springs' end strokes). Unit: \[m\].
     pub l_q_max: f64,
 }
 
@@ -414,7 +414,7 @@ impl Firmware {
     }
 
     /// One control tick at `now`: watchdog, homing, servo, checks, state stream. Returns the carriage
-    /// velocity commands [m/s] (0 = braked). `switches` are the switch readings (possibly stuck).
+    /// velocity commands \[m/s\] (0 = braked). `switches` are the switch readings (possibly stuck).
     pub fn tick(&mut self, now_ns: u64, plant: &Plant, switches: Switches) -> (f64, f64) {
         // Watchdog.
         let armed = self.handshaken || self.motors_active();

@@ -42,21 +42,21 @@ use wire::Wire;
 pub struct SimConfig {
     /// Where to publish the stable symlink to the pty slave; `None` = a fresh temporary directory.
     pub link_path: Option<PathBuf>,
-    /// Baud rate used for byte-time emulation. Unit: [bit/s].
+    /// Baud rate used for byte-time emulation. Unit: \[bit/s\].
     pub baud: u32,
     /// Delay bytes by their wire time (10 bits per byte) in both directions.
     pub emulate_byte_time: bool,
-    /// Device transmit buffer (USB CDC); whole frames are dropped when full. Unit: [byte].
+    /// Device transmit buffer (USB CDC); whole frames are dropped when full. Unit: \[byte\].
     pub tx_buffer: usize,
-    /// Physics and firmware sub-step. Unit: [s].
+    /// Physics and firmware sub-step. Unit: \[s\].
     pub physics_dt: Duration,
-    /// The firmware's receive thread services its 16-byte queue this often. Unit: [s].
+    /// The firmware's receive thread services its 16-byte queue this often. Unit: \[s\].
     pub rx_service_period: Duration,
     /// Mechanics.
     pub plant: PlantParams,
     /// Firmware behaviour.
     pub firmware: FirmwareParams,
-    /// Power-on carriage positions (x1, x2) and handle position. Unit: [m].
+    /// Power-on carriage positions (x1, x2) and handle position. Unit: \[m\].
     pub power_on: (f64, f64, f64),
     /// Seed for the boot ids (deterministic).
     pub seed: u64,
@@ -87,27 +87,27 @@ impl Default for SimConfig {
 /// The simulator's true physical state (what no sensor shows exactly).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrueState {
-    /// Simulated time. Unit: [s].
+    /// Simulated time. Unit: \[s\].
     pub t_s: f64,
-    /// Carriage 1 (V1) position. Unit: [m].
+    /// Carriage 1 (V1) position. Unit: \[m\].
     pub x1: f64,
-    /// Carriage 2 (V2) position. Unit: [m].
+    /// Carriage 2 (V2) position. Unit: \[m\].
     pub x2: f64,
-    /// Handle position x_m. Unit: [m].
+    /// Handle position x_m. Unit: \[m\].
     pub x_m: f64,
-    /// Handle velocity. Unit: [m/s].
+    /// Handle velocity. Unit: \[m/s\].
     pub v_m: f64,
-    /// d_q = x_m − (x1 + x2)/2. Unit: [m].
+    /// d_q = x_m − (x1 + x2)/2. Unit: \[m\].
     pub d_q: f64,
-    /// l_q = x2 − x1. Unit: [m].
+    /// l_q = x2 − x1. Unit: \[m\].
     pub l_q: f64,
-    /// Spring force on the handle f_q (from true positions). Unit: [N].
+    /// Spring force on the handle f_q (from true positions). Unit: \[N\].
     pub f_spring: f64,
-    /// Force of the patient's hand on the handle. Unit: [N].
+    /// Force of the patient's hand on the handle. Unit: \[N\].
     pub f_patient: f64,
-    /// Force of mechanical end strokes on the handle. Unit: [N].
+    /// Force of mechanical end strokes on the handle. Unit: \[N\].
     pub f_end_stop: f64,
-    /// True restoring stiffness k_q,d at the true (d_q, l_q). Unit: [N/m].
+    /// True restoring stiffness k_q,d at the true (d_q, l_q). Unit: \[N/m\].
     pub k_q: f64,
     /// True switch states (before any stuck-switch fault).
     pub switches: Switches,
@@ -120,9 +120,9 @@ pub struct TrueState {
 /// Simulator counters.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct SimStats {
-    /// Bytes read from the host. Unit: [byte].
+    /// Bytes read from the host. Unit: \[byte\].
     pub bytes_from_host: u64,
-    /// Bytes written to the host. Unit: [byte].
+    /// Bytes written to the host. Unit: \[byte\].
     pub bytes_to_host: u64,
     /// Device frames dropped because the transmit buffer was full.
     pub frames_dropped: u64,
@@ -283,7 +283,7 @@ impl Simulator {
         &self.cfg
     }
 
-    /// Simulated time. Unit: [s].
+    /// Simulated time. Unit: \[s\].
     pub fn now(&self) -> Duration {
         Duration::from_nanos(self.now_ns)
     }

@@ -4,20 +4,20 @@
 /// `duration_s`, rest `rest_s`, back, rest, repeated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReachingProfile {
-    /// Start of each reach. Unit: [m] (rail frame).
+    /// Start of each reach. Unit: \[m\] (rail frame).
     pub start_m: f64,
-    /// End of each reach. Unit: [m] (rail frame).
+    /// End of each reach. Unit: \[m\] (rail frame).
     pub end_m: f64,
-    /// Duration of one movement. Unit: [s].
+    /// Duration of one movement. Unit: \[s\].
     pub duration_s: f64,
-    /// Rest at each end. Unit: [s].
+    /// Rest at each end. Unit: \[s\].
     pub rest_s: f64,
-    /// When the first movement starts (simulated time). Unit: [s].
+    /// When the first movement starts (simulated time). Unit: \[s\].
     pub t0_s: f64,
 }
 
 impl ReachingProfile {
-    /// Desired hand position at simulated time `t_s`. Unit: [m].
+    /// Desired hand position at simulated time `t_s`. Unit: \[m\].
     pub fn position(&self, t_s: f64) -> f64 {
         let d = self.duration_s.max(1e-6);
         let r = self.rest_s.max(0.0);
@@ -45,33 +45,33 @@ impl ReachingProfile {
 pub enum PatientModel {
     /// Hand off the handle: no force.
     Free,
-    /// A constant push. Unit: [N] (+x).
+    /// A constant push. Unit: \[N\] (+x).
     Push {
-        /// The force. Unit: [N].
+        /// The force. Unit: \[N\].
         force_n: f64,
     },
     /// The hand holds the handle at `x_m` through a spring–damper (arm impedance).
     Held {
-        /// Where the hand stays. Unit: [m].
+        /// Where the hand stays. Unit: \[m\].
         x_m: f64,
-        /// Arm stiffness. Unit: [N/m].
+        /// Arm stiffness. Unit: \[N/m\].
         k: f64,
-        /// Arm damping. Unit: [N·s/m].
+        /// Arm damping. Unit: \[N·s/m\].
         c: f64,
     },
     /// The hand follows a reaching profile through a spring–damper.
     Reaching {
         /// The profile the hand tries to follow.
         profile: ReachingProfile,
-        /// Arm stiffness. Unit: [N/m].
+        /// Arm stiffness. Unit: \[N/m\].
         k: f64,
-        /// Arm damping. Unit: [N·s/m].
+        /// Arm damping. Unit: \[N·s/m\].
         c: f64,
     },
 }
 
 impl PatientModel {
-    /// Force on the handle at time `t_s` with the handle at `x` [m] moving at `v` [m/s]. Unit: [N].
+    /// Force on the handle at time `t_s` with the handle at `x` \[m\] moving at `v` \[m/s\]. Unit: \[N\].
     pub fn force(&self, t_s: f64, x: f64, v: f64) -> f64 {
         match *self {
             Self::Free => 0.0,

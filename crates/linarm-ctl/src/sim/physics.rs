@@ -10,19 +10,19 @@ use vsm_core::QuadSpring;
 pub struct PlantParams {
     /// The quadrangular spring (Malosio et al. §II-B; `QuadSpring::linarm_prototype()`).
     pub spring: QuadSpring,
-    /// Carriage speed limit: 80 RPM × 0.18 m/rev = 0.24 m/s (Pololu 131.25:1 gearmotor). Unit: [m/s].
+    /// Carriage speed limit: 80 RPM × 0.18 m/rev = 0.24 m/s (Pololu 131.25:1 gearmotor). Unit: \[m/s\].
     pub carriage_speed_max: f64,
-    /// Carriage velocity loop time constant (first-order). Unit: [s].
+    /// Carriage velocity loop time constant (first-order). Unit: \[s\].
     pub carriage_tau: f64,
-    /// Handle (and hand-grip) mass. Unit: [kg].
+    /// Handle (and hand-grip) mass. Unit: \[kg\].
     pub handle_mass: f64,
-    /// Handle viscous friction (linear bushings). Unit: [N·s/m].
+    /// Handle viscous friction (linear bushings). Unit: \[N·s/m\].
     pub handle_viscous: f64,
-    /// Handle Coulomb friction. Unit: [N].
+    /// Handle Coulomb friction. Unit: \[N\].
     pub handle_coulomb: f64,
-    /// Stiffness of the mechanical end strokes (handle stroke, spring end strokes). Unit: [N/m].
+    /// Stiffness of the mechanical end strokes (handle stroke, spring end strokes). Unit: \[N/m\].
     pub end_stop_stiffness: f64,
-    /// Damping of the mechanical end strokes. Unit: [N·s/m].
+    /// Damping of the mechanical end strokes. Unit: \[N·s/m\].
     pub end_stop_damping: f64,
 }
 
@@ -42,13 +42,13 @@ impl PlantParams {
     }
 }
 
-/// Lowest handle position (left end of the 600 mm stroke). Unit: [m].
+/// Lowest handle position (left end of the 600 mm stroke). Unit: \[m\].
 pub(crate) const HANDLE_MIN_M: f64 = (RAIL_LENGTH_M - HANDLE_STROKE_M) / 2.0;
-/// Highest handle position. Unit: [m].
+/// Highest handle position. Unit: \[m\].
 pub(crate) const HANDLE_MAX_M: f64 = HANDLE_MIN_M + HANDLE_STROKE_M;
-/// Travel of the carriage switches before the end stop. Unit: [m].
+/// Travel of the carriage switches before the end stop. Unit: \[m\].
 const CARRIAGE_SWITCH_M: f64 = 1e-6;
-/// Width of the handle switches' closed zones. Unit: [m].
+/// Width of the handle switches' closed zones. Unit: \[m\].
 const SWITCH_ZONE_M: f64 = 0.5e-3;
 
 /// True continuous state of the plant.
@@ -67,7 +67,7 @@ pub(crate) struct Plant {
 
 impl Plant {
     /// Spring force on the handle from the true positions, with the coil springs' end strokes as a stiff
-    /// contact beyond l_t,max. Unit: [N].
+    /// contact beyond l_t,max. Unit: \[N\].
     fn spring_force(p: &PlantParams, x1: f64, x2: f64, xm: f64, vm: f64) -> (f64, f64) {
         let t = p.spring.triangular();
         let lmax = p.spring.l_t_max();
@@ -84,7 +84,7 @@ impl Plant {
         (f, stop)
     }
 
-    /// Advances by `dt` [s] with carriage velocity commands `u1`, `u2` [m/s] (0 when braked).
+    /// Advances by `dt` \[s\] with carriage velocity commands `u1`, `u2` \[m/s\] (0 when braked).
     pub fn step(
         &mut self,
         p: &PlantParams,

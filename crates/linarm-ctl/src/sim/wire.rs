@@ -29,11 +29,11 @@ impl Corruption {
 /// One direction of the wire: bytes with the simulated time at which their last bit has arrived.
 #[derive(Debug, Clone)]
 pub(crate) struct Wire {
-    /// (arrival time [ns], byte).
+    /// (arrival time \[ns\], byte).
     queue: VecDeque<(u64, u8)>,
-    /// When the wire becomes free. Unit: [ns].
+    /// When the wire becomes free. Unit: \[ns\].
     free_at: u64,
-    /// Time per byte (10 bits, 8N1); 0 disables byte-time emulation. Unit: [ns].
+    /// Time per byte (10 bits, 8N1); 0 disables byte-time emulation. Unit: \[ns\].
     pub byte_ns: u64,
     /// Bound on queued bytes (transmit buffer); 0 = unbounded.
     pub capacity: usize,
@@ -61,7 +61,7 @@ impl Wire {
         self.capacity == 0 || self.queue.len() + n <= self.capacity
     }
 
-    /// Queues bytes sent at `now` [ns], applying byte corruption.
+    /// Queues bytes sent at `now` \[ns\], applying byte corruption.
     pub fn send(&mut self, now: u64, bytes: &[u8]) {
         for &b in bytes {
             if let Some(b) = self.corruption.apply(b) {
@@ -77,7 +77,7 @@ impl Wire {
         self.queue.push_back((self.free_at, b));
     }
 
-    /// Pops every byte that has arrived by `now` [ns] into `out`.
+    /// Pops every byte that has arrived by `now` \[ns\] into `out`.
     pub fn arrived(&mut self, now: u64, out: &mut Vec<u8>) {
         while let Some(&(t, b)) = self.queue.front() {
             if t > now {
