@@ -147,7 +147,7 @@ pub fn shape_alignment(
     let mut best: Option<(f64, [f64; 4], bool)> = None;
     for s in &starts {
         let out = nelder_mead(&f, s, 0.4, 400);
-        if best.map_or(true, |(v, _, _)| out.cost < v) {
+        if best.is_none_or(|(v, _, _)| out.cost < v) {
             best = Some((out.cost, out.u, out.converged));
         }
     }
@@ -236,7 +236,7 @@ fn deflection_bound(a: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds) -> f6
     let tan_delta = (sol.dual - 1e-9).max(0.0);
     let ev = (a * a.transpose()).symmetric_eigenvalues();
     let kmax = rho * ev.max() / ev.min();
-    if !(kmax > 1.0) {
+    if kmax.is_nan() || kmax <= 1.0 {
         return 0.0;
     }
     (tan_delta / (kmax - 1.0)).min(1.0).asin()

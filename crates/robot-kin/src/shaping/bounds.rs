@@ -80,7 +80,7 @@ pub(crate) fn normalised_jacobian(j: &Matrix3x4<f64>) -> Result<Matrix3x4<f64>, 
     let lo = ev.min().max(0.0);
     let hi = ev.max();
     let ratio = (lo / hi).sqrt();
-    if !(ratio >= RANK_TOL) {
+    if ratio.is_nan() || ratio < RANK_TOL {
         return Err(ShapingError::RankDeficient {
             sigma_min: lo.sqrt() * norm,
             ratio,

@@ -121,7 +121,7 @@ pub(crate) fn dual_bound(
             }
         })
         .sum();
-    if !(slope > 0.0) {
+    if slope.is_nan() || slope <= 0.0 {
         return lo;
     }
     let root = lo + g(lo) / slope;
@@ -135,7 +135,7 @@ fn start(a: &Matrix3x4<f64>, rho: f64) -> Option<Vector6<f64>> {
     let ev = gram.symmetric_eigenvalues();
     let lo = ev.min();
     let hi = ev.max();
-    if !(lo > 0.0) || !hi.is_finite() {
+    if lo.is_nan() || lo <= 0.0 || !hi.is_finite() {
         return None;
     }
     let mid = rho.sqrt();
@@ -189,7 +189,7 @@ fn sym3_max_eig(m: &Matrix3<f64>) -> f64 {
     let q = m.trace() / 3.0;
     let p2 = (m[(0, 0)] - q).powi(2) + (m[(1, 1)] - q).powi(2) + (m[(2, 2)] - q).powi(2) + 2.0 * p1;
     let p = (p2 / 6.0).sqrt();
-    if !(p > 0.0) {
+    if p.is_nan() || p <= 0.0 {
         return q;
     }
     let bm = (m - Matrix3::identity() * q) / p;
@@ -379,9 +379,9 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
                 rhs[m] -= -cols[m].dot(&(r1 * cols[m])) + cols[m].dot(&(r2 * cols[m]));
             }
             rhs[5] -= -r2.trace();
-            for l in 0..8 {
+            for (l, r) in rl.iter().enumerate() {
                 for m in [l / 2, 4] {
-                    rhs[m] -= lin_coef(l, m, rho) * rl[l];
+                    rhs[m] -= lin_coef(l, m, rho) * r;
                 }
             }
             let dy = chol.solve(&rhs);
@@ -412,10 +412,7 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         // Predictor (σ = 0).
         let r1 = -it.x1;
         let r2 = -it.x2;
-        let mut rl = [0.0; 8];
-        for l in 0..8 {
-            rl[l] = -it.xl[l];
-        }
+        let mut rl = it.xl.map(|v| -v);
         let (_, ds1a, ds2a, dsla) = solve(&r1, &r2, &rl);
         let (dx1a, dx2a, dxla) = dx_of(&r1, &r2, &rl, &ds1a, &ds2a, &dsla);
         let ap = psd_step(&lx1, &dx1a)
@@ -458,7 +455,7 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         let (s1, s2, sl) = slacks(&y);
         if Cholesky::new(s1).is_none()
             || Cholesky::new(s2).is_none()
-            || sl.iter().any(|v| !(*v > 0.0))
+            || sl.iter().any(|v| v.is_nan() || *v <= 0.0)
         {
             break;
         }

@@ -311,7 +311,7 @@ pub fn shape_waypoint(
     for g in 0..opts.grid {
         let psi = -PI + step * g as f64;
         if let Some(s) = shape_psi(robot, p, psi, &t, objective, bounds, opts.branch) {
-            if best_grid.map_or(true, |b| s.cost < b.cost) {
+            if best_grid.is_none_or(|b| s.cost < b.cost) {
                 best_grid = Some(s);
             }
         }
@@ -328,7 +328,7 @@ pub fn shape_waypoint(
         }
     }
     if let Some(bg) = best_grid {
-        if best.map_or(true, |b| bg.cost < b.cost) {
+        if best.is_none_or(|b| bg.cost < b.cost) {
             best = Some(bg);
         }
     }

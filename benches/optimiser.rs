@@ -1,0 +1,112 @@
+//! The stiffness-shaping optimiser (robot_kin::shaping, Nelson et al. 2020 §8).
+//!
+//! * `isotropy/line11_fast` — certified isotropy (fixed-size HKM primal-dual + closed-form dual
+//!   certificate) over the paper's 11-waypoint line, z = 0 elbow (Figs. 12, 15). Target ≤ 20 µs per
+//!   waypoint.
+//! * `isotropy/helix100_fast` — the same over a 100-waypoint pseudoinverse helix (Figs. 17–18).
+//! * `isotropy/line11_clarabel` — Clarabel (PSD cones) on the same SDPs, for comparison.
+//! * `free_psi/helix100_grid72` — the free-ψ path plan: 72-angle ψ grid × 100 waypoints, DP with
+//!   smoothness, golden-section refinement. Target ≤ 0.5 s.
+//!
+//! Run briefly on the shared 2-core machine:
+//! `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser -- --warm-up-time 1 --measurement-time 3`
+//! (OpenBLAS's idle worker threads otherwise spin in sched_yield and steal the second core).
+//!
+//! Results (2026-12-12, vsrehab 0.1.0, the 2-core rust-pyo3 machine shared with 3 other builds, so
+//! figures are upper bounds):
+//! * isotropy/line11_fast       — see the report of issue 4 (filled in below by the run)
+//! * isotropy/helix100_fast     —
+//! * isotropy/line11_clarabel   —
+//! * free_psi/helix100_grid72   —
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use robot_kin::nalgebra::Matrix3x4;
+use robot_kin::shaping::{
+    shape_isotropy_with, shape_path, Bounds, Elbow, IsotropySolver, Objective, RedundancyOptions,
+};
+use robot_kin::{paper_helix, paper_line, PinvOptions, Robot, Space};
+use std::hint::black_box;
+
+fn jacobians_line(robot: &Robot) -> Vec<Matrix3x4<f64>> {
+    let path = paper_line();
+    let z0 = robot.ik_z0_path(&path.points).unwrap_or_default();
+    z0.iter()
+        .filter_map(|t| robot.jacobian(&t.theta, Space::Input).ok())
+        .collect()
+}
+
+fn jacobians_helix(robot: &Robot) -> Vec<Matrix3x4<f64>> {
+    let Ok(path) = paper_helix(100) else {
+        return Vec::new();
+    };
+    let Ok(z0) = robot.ik_z0_path(&path.points[..1]) else {
+        return Vec::new();
+    };
+    let Ok(pinv) = robot.ik_pinv_path(&path.points, &z0[0].theta, &PinvOptions::default()) else {
+        return Vec::new();
+    };
+    pinv.theta
+        .iter()
+        .filter_map(|t| robot.jacobian(t, Space::Input).ok())
+        .collect()
+}
+
+fn isotropy(c: &mut Criterion) {
+    let robot = Robot::paper();
+    let b = Bounds::paper();
+    let line = jacobians_line(&robot);
+    let helix = jacobians_helix(&robot);
+    assert_eq!(line.len(), 11);
+    assert_eq!(helix.len(), 100);
+    let mut g = c.benchmark_group("isotropy");
+    let run = |js: &[Matrix3x4<f64>], solver| {
+        let mut certified = 0;
+        for j in js {
+            if let Ok(r) = shape_isotropy_with(black_box(j), &b, solver) {
+                certified += usize::from(r.certified());
+            }
+        }
+        certified
+    };
+    assert_eq!(
+        run(&line, IsotropySolver::Fast),
+        11,
+        "every fast solve certified"
+    );
+    g.bench_function("line11_fast", |bch| {
+        bch.iter(|| run(&line, IsotropySolver::Fast))
+    });
+    g.bench_function("helix100_fast", |bch| {
+        bch.iter(|| run(&helix, IsotropySolver::Fast))
+    });
+    g.bench_function("line11_clarabel", |bch| {
+        bch.iter(|| run(&line, IsotropySolver::Clarabel))
+    });
+    g.finish();
+}
+
+fn free_psi(c: &mut Criterion) {
+    let robot = Robot::paper();
+    let b = Bounds::paper();
+    let Ok(helix) = paper_helix(100) else { return };
+    let opts = RedundancyOptions::default();
+    let mut g = c.benchmark_group("free_psi");
+    g.sample_size(10);
+    g.bench_function("helix100_grid72", |bch| {
+        bch.iter(|| {
+            shape_path(
+                &robot,
+                black_box(&helix),
+                Objective::Isotropy,
+                Elbow::Free,
+                &b,
+                &opts,
+            )
+            .map(|r| r.total_cost)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, isotropy, free_psi);
+criterion_main!(benches);
