@@ -447,6 +447,8 @@ pub struct Controller<S: SpringModel = vsm_core::QuadSpring> {
     x_e: f64,
     active: bool,
     last_mode: Mode,
+    last_ref: f64,
+    last_anchor: f64,
     cached_k_q: f64,
     cached_l_q: f64,
     last: Command,
@@ -556,6 +558,8 @@ impl<S: SpringModel> Controller<S> {
             x_e: 0.0,
             active: false,
             last_mode: Mode::Passive,
+            last_ref: 0.0,
+            last_anchor: 0.0,
             cached_k_q: cfg.k_q_min,
             cached_l_q: l_q_min,
             last: Command::default(),
@@ -649,8 +653,25 @@ impl<S: SpringModel> Controller<S> {
         } else {
             self.cfg.nominal_dt
         };
-        let sp = self.setpoint;
         let meas_x_e = m.x_e();
+        // A non-finite setpoint position holds the last valid one (the equilibrium on activation).
+        let mut sp = self.setpoint;
+        let fallback = if self.active { self.last_ref } else { meas_x_e };
+        if !sp.x_ref.is_finite() {
+            sp.x_ref = fallback;
+        }
+        if !sp.x_anchor.is_finite() {
+            sp.x_anchor = if self.active {
+                self.last_anchor
+            } else {
+                meas_x_e
+            };
+        }
+        if !sp.corridor.is_finite() {
+            sp.corridor = 0.0;
+        }
+        self.last_ref = sp.x_ref;
+        self.last_anchor = sp.x_anchor;
         let l_q_meas = m.l_q();
         let d_q = m.d_q();
 
@@ -763,9 +784,14 @@ impl<S: SpringModel> Controller<S> {
             Mode::Passive | Mode::Resistive => sp.x_anchor,
             Mode::Assistive => sp.x_ref,
             Mode::Corrective => {
-                let w = sp.corridor.abs();
-                if x_handle.is_finite() {
-                    x_handle.clamp(sp.x_ref - w, sp.x_ref + w)
+                let w = if sp.corridor.is_finite() {
+                    sp.corridor.abs()
+                } else {
+                    0.0
+                };
+                let (lo, hi) = (sp.x_ref - w, sp.x_ref + w);
+                if x_handle.is_finite() && lo <= hi {
+                    x_handle.max(lo).min(hi)
                 } else {
                     sp.x_ref
                 }

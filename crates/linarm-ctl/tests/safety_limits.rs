@@ -470,3 +470,38 @@ fn stepped_commands_never_leave_the_limits() {
         prev = Some(out.command);
     }
 }
+
+fn any_f64() -> impl proptest::strategy::Strategy<Value = f64> {
+    use proptest::prelude::*;
+    prop_oneof![
+        8 => -1.0..2.0f64,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => any::<f64>(),
+    ]
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(3000))]
+    /// Whatever the state and the proposal: no panic, and an enabling command is inside the limits.
+    #[test]
+    fn any_state_and_proposal_give_a_safe_or_limited_command(
+        x1 in any_f64(), x2 in any_f64(), xm in any_f64(), c1 in any_f64(), c2 in any_f64(),
+        f in any_f64(), v in any_f64(), dt in any_f64(), homed in proptest::bool::ANY,
+    ) {
+        let mut s = Safety::new(Limits::linarm_prototype());
+        s.enable().unwrap();
+        let m = Measured { status: DeviceStatus { homed, ..Default::default() }, ..homed_at(x1, x2, xm) };
+        let tel = Telemetry { force: f, velocity: v, ..Default::default() };
+        for _ in 0..3 {
+            let out = s.step(&m, &tel, &Command { x1: c1, x2: c2, enable: true }, dt);
+            if out.command.enable {
+                proptest::prop_assert!(s.command_within_limits(&out.command), "{:?}", out.command);
+            }
+        }
+    }
+}
+
+fn homed_at(x1: f64, x2: f64, x_m: f64) -> Measured {
+    homed(x1, x2, x_m)
+}
