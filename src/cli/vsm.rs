@@ -125,9 +125,14 @@ fn summary(p: &VsmPreset, s: &PresetSummary) {
         );
         println!("        inside the range, so max/min of K_app over the range is unbounded and the factor depends on the ends compared.");
     }
-    println!("  note: the true joint stiffness is largest near the neutral dl, where the nearly flat belt gives the idler a large lever");
-    println!("        (a small belt shortening r*Delta moves the idler far), and it falls as the carriage moves on: it changes by");
-    println!("        {joint_ratio:.1}x, in the opposite sense to K_app. K_app is a preload measure, not dtau/dDelta; the paper calls it local.");
+    println!(
+        "  note: the true joint stiffness peaks at dl = {:.2}, just right of the neutral dl, where the nearly flat belt gives",
+        s.dl_at_joint_k_max
+    );
+    println!("        the idler a large lever (a small belt shortening r*Delta moves the idler far), and falls as the carriage moves on:");
+    println!(
+        "        it changes by {joint_ratio:.1}x, mostly in the opposite sense to K_app. K_app is a preload measure, not dtau/dDelta (the paper calls it local)."
+    );
 }
 
 /// `vsrehab vsm --preset NAME`: the per-dl table and the summary beside the paper's claims.

@@ -804,14 +804,18 @@ impl BeltIdlerVsm {
         Ok(out)
     }
 
-    /// Inverse map: the carriage position in [`dl_min`, `dl_max`] whose joint stiffness dτ/dΔ equals
-    /// `k` \[N·m/rad\], by Brent's method. The stiffness is smallest near the neutral position and grows
-    /// on both sides, so when the interval contains the neutral position the search runs on the part
-    /// to its right (dl ≥ −L_b cos φ), else on the whole interval, which must then be monotone.
+    /// Inverse map: a carriage position in \[`dl_min`, `dl_max`\] whose joint stiffness dτ/dΔ equals
+    /// `k` \[N·m/rad\], by Brent's method on a monotone branch.
+    ///
+    /// dτ/dΔ is not monotone in dl: it peaks a little to the right of the neutral position (the belt is
+    /// flattest at the top of the ellipse) and falls on both sides. The interval is sampled at 33
+    /// points to locate the peak; the search runs on the branch right of the peak,
+    /// \[dl_peak, dl_max\] (the longer, falling branch in the paper's presets), when `k` lies in its
+    /// range, else on the left branch \[dl_min, dl_peak\].
     ///
     /// # Errors
-    /// Non-finite input, empty interval, no equilibrium at an end, or
-    /// [`VsmError::JointStiffnessOutOfRange`] when `k` is not between the end values.
+    /// Non-finite input, empty interval, any sampled dl without an equilibrium, or
+    /// [`VsmError::JointStiffnessOutOfRange`] when neither branch reaches `k`.
     pub fn dl_for_joint_stiffness(
         &self,
         k: f64,
@@ -828,23 +832,50 @@ impl BeltIdlerVsm {
                 max: dl_max,
             });
         }
-        let neutral = self.neutral_dl();
-        let lo = if neutral > dl_min && neutral < dl_max {
-            neutral
-        } else {
-            dl_min
-        };
-        let k_lo = self.joint_stiffness(lo)?.stiffness;
-        let k_hi = self.joint_stiffness(dl_max)?.stiffness;
-        let (min, max) = (k_lo.min(k_hi), k_lo.max(k_hi));
-        if !(min..=max).contains(&k) {
-            return Err(VsmError::JointStiffnessOutOfRange { k, min, max });
+        const SAMPLES: u32 = 33;
+        let mut peak = (dl_min, f64::NEG_INFINITY);
+        let (mut k_lo_end, mut k_hi_end) = (f64::NAN, f64::NAN);
+        let mut overall = (f64::INFINITY, f64::NEG_INFINITY);
+        for i in 0..SAMPLES {
+            let dl = dl_min + (dl_max - dl_min) * f64::from(i) / f64::from(SAMPLES - 1);
+            let kk = self.joint_stiffness(dl)?.stiffness;
+            if i == 0 {
+                k_lo_end = kk;
+            }
+            k_hi_end = kk;
+            overall = (overall.0.min(kk), overall.1.max(kk));
+            if kk > peak.1 {
+                peak = (dl, kk);
+            }
         }
         let f = |d: f64| {
             self.joint_stiffness(d)
                 .map_or(f64::NAN, |j| j.stiffness - k)
         };
-        match brent(f, lo, dl_max, 1e-12 * (1.0 + dl_max.abs()), 200) {
+        let within = |a: f64, b: f64| k >= a.min(b) && k <= a.max(b);
+        let branch = if within(peak.1, k_hi_end) {
+            Some((peak.0, dl_max))
+        } else if within(k_lo_end, peak.1) {
+            Some((dl_min, peak.0))
+        } else {
+            None
+        };
+        let Some((a, b)) = branch else {
+            return Err(VsmError::JointStiffnessOutOfRange {
+                k,
+                min: overall.0,
+                max: overall.1,
+            });
+        };
+        if a == b {
+            return Ok(DlSolution {
+                dl: a,
+                stiffness: peak.1,
+                evaluations: 0,
+                status: SolveStatus::Converged,
+            });
+        }
+        match brent(f, a, b, 1e-12 * (1.0 + dl_max.abs()), 200) {
             Some(r) => Ok(DlSolution {
                 dl: r.x,
                 stiffness: f(r.x) + k,
@@ -978,6 +1009,12 @@ mod tests {
             assert!(sol.status.is_converged());
             assert!((v.joint_stiffness(sol.dl).unwrap().stiffness - k).abs() < 1e-8 * k);
         }
+        // Values between k(neutral) and the peak (right of neutral) are reachable too.
+        let peak = v.joint_stiffness_range(-2.0, 7.0, 91).unwrap();
+        let k_neutral = v.joint_stiffness(v.neutral_dl()).unwrap().stiffness;
+        let k = 0.5 * (k_neutral + peak.k_max);
+        let sol = v.dl_for_joint_stiffness(k, -2.0, 7.0).unwrap();
+        assert!((v.joint_stiffness(sol.dl).unwrap().stiffness - k).abs() < 1e-8 * k);
         assert!(matches!(
             v.dl_for_joint_stiffness(1e6, -2.0, 7.0),
             Err(VsmError::JointStiffnessOutOfRange { .. })

@@ -66,6 +66,8 @@ pub struct PresetSummary {
     pub joint_k_min: f64,
     /// Largest true joint stiffness dτ/dΔ. Unit: \[N·m/rad\].
     pub joint_k_max: f64,
+    /// Carriage position of the largest joint stiffness. Unit: \[m\].
+    pub dl_at_joint_k_max: f64,
     /// Largest beam angle ratio.
     pub max_beam_angle_ratio: f64,
     /// Largest lead-screw load ratio.
@@ -167,6 +169,7 @@ impl VsmPreset {
             neutral_inside: (self.dl_min..=self.dl_max).contains(&self.vsm.neutral_dl()),
             joint_k_min: f64::INFINITY,
             joint_k_max: f64::NEG_INFINITY,
+            dl_at_joint_k_max: f64::NAN,
             max_beam_angle_ratio: 0.0,
             max_screw_load_ratio: 0.0,
             max_prbm_error: 0.0,
@@ -176,7 +179,10 @@ impl VsmPreset {
             s.k_app_min = s.k_app_min.min(r.prbm.k_app);
             s.k_app_max = s.k_app_max.max(r.prbm.k_app);
             s.joint_k_min = s.joint_k_min.min(r.joint.stiffness);
-            s.joint_k_max = s.joint_k_max.max(r.joint.stiffness);
+            if r.joint.stiffness > s.joint_k_max {
+                s.joint_k_max = r.joint.stiffness;
+                s.dl_at_joint_k_max = r.joint.dl;
+            }
             s.max_beam_angle_ratio = s.max_beam_angle_ratio.max(r.prbm.beam_angle_ratio);
             s.max_screw_load_ratio = s.max_screw_load_ratio.max(r.prbm.screw_load_ratio);
             s.max_prbm_error = s.max_prbm_error.max(r.exact.prbm_error.tip_force);
