@@ -16,17 +16,21 @@ mod error;
 mod exercise;
 mod link;
 mod protocol;
-mod sim;
 pub mod rt_loop;
 pub mod safety;
 mod session;
 mod session_log;
+mod sim;
 
 pub use controller::{
     coil_length, Command, Controller, ControllerConfig, DeviceStatus, Measured, Mode, Setpoint,
     SpringModel, Telemetry, VelocityFilter, SWITCH_COUNT,
 };
 pub use error::{LinarmError, Result};
+pub use exercise::{
+    bilateral_setpoints, min_jerk, min_jerk_velocity, Coupling, Exercise, ExerciseParams,
+    PointToPoint, Progress, Segment,
+};
 pub use link::{Link, LinkConfig, LinkEvent, LinkPhase, LinkStats, FORBIDDEN_BAUD};
 pub use protocol::units::{
     handle_counts_to_m, m_to_motor_counts, motor_counts_to_m, HANDLE_INDEX_M, HANDLE_M_PER_COUNT,
@@ -38,22 +42,22 @@ pub use protocol::{
     Status, Switches, DEFAULT_STATE_PERIOD_US, DEFAULT_WATCHDOG_MS, HEADER_LEN, MAX_BODY,
     MAX_FRAME, PROTOCOL_VERSION, WATCHDOG_RANGE_MS,
 };
+pub use rt_loop::{
+    setup_realtime, Clock, DeviceClocked, JitterStats, JitterSummary, MonotonicClock, Periodic,
+    RtPolicy, RtReport, SimClock, Tick,
+};
+pub use safety::{Fault, Limits, Safety, SafetyCounters, SafetyOutcome, SafetyState};
+pub use session::{
+    measured_from_state, Clocking, Device, Session, SessionConfig, SessionEnd, SessionSummary,
+    SimDevice, TickReport,
+};
+pub use session_log::{
+    read_log, LogData, LogOptions, LogRecord, LogStats, LoggedFault, SessionLog, LOG_MAGIC,
+};
 pub use sim::{
     Direction, Encoder, FirmwareParams, FirmwareStats, PatientModel, PlantParams, ReachingProfile,
     RealtimeSim, SimConfig, SimFault, SimStats, Simulator, TrueState,
 };
-pub use exercise::{
-    bilateral_setpoints, min_jerk, min_jerk_velocity, Coupling, Exercise, ExerciseParams, PointToPoint, Progress, Segment,
-};
-pub use rt_loop::{
-    setup_realtime, Clock, DeviceClocked, JitterStats, JitterSummary, MonotonicClock, Periodic, RtPolicy, RtReport,
-    SimClock, Tick,
-};
-pub use safety::{Fault, Limits, Safety, SafetyCounters, SafetyOutcome, SafetyState};
-pub use session::{
-    measured_from_state, Clocking, Device, Session, SessionConfig, SessionEnd, SessionSummary, SimDevice, TickReport,
-};
-pub use session_log::{read_log, LogData, LogOptions, LogRecord, LogStats, LoggedFault, SessionLog, LOG_MAGIC};
 /// Framing primitives (COBS, CRC-16/XMODEM), public for test vectors and fuzzing.
 pub mod framing {
     pub use crate::protocol::framing::{
