@@ -15,14 +15,8 @@ pub(crate) struct Trig {
 impl Trig {
     #[inline(always)]
     pub(crate) fn new(theta: &Vector4<f64>) -> Self {
-        let (s1, c1) = theta.x.sin_cos();
-        let (s2, c2) = theta.y.sin_cos();
-        let (s3, c3) = theta.z.sin_cos();
-        let (s4, c4) = theta.w.sin_cos();
-        Self {
-            s: [s1, s2, s3, s4],
-            c: [c1, c2, c3, c4],
-        }
+        let (s, c) = crate::trig::sin_cos4([theta.x, theta.y, theta.z, theta.w]);
+        Self { s, c }
     }
 }
 

@@ -52,6 +52,7 @@ mod pinv;
 mod robot;
 mod tracking;
 mod trajectory;
+mod trig;
 
 pub use compliance::{compliance, compliance_unchecked, ComplianceEllipsoid};
 pub use differential::{dtheta_dphi, inputs_to_joints, joints_to_inputs};
