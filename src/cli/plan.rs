@@ -159,9 +159,9 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
     let _ = writeln!(o, "\nFig. 18 — helix ({HELIX_POINTS} waypoints, pseudoinverse IK), isotropy: kappa in [{hmin:.3}, {hmax:.3}]");
     let _ = writeln!(o, "paper: \"better than with the straight-line trajectory, though still not perfect\" — ours: max {hmax:.3}:1 vs the line's {kmax:.3}:1, never 1:1.");
     // ψ free.
-    let _ = writeln!(o, "\nWith the elbow angle psi free (redundancy, the paper's open question; DP over a 72-point psi grid + refinement, smoothness w_psi = {}, w_c = {}):", opts.psi_weight, opts.c_weight);
+    let _ = writeln!(o, "\nWith the elbow angle psi free (redundancy, the paper's open question; DP over a psi grid (72 points; 24 for alignment) + refinement, smoothness w_psi = {}, w_c = {}):", opts.psi_weight, opts.c_weight);
     let iso_free = shape_path(&robot, &line, Objective::Isotropy, Elbow::Free, &b, &opts)?;
-    let al_opts = RedundancyOptions { grid: 36, ..opts };
+    let al_opts = RedundancyOptions { grid: 24, ..opts };
     let al_free = shape_path(
         &robot,
         &line,
@@ -206,4 +206,16 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
         max_by(&hel_free, |w| w.kappa)
     );
     Ok(o)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn demo_sets_ours_beside_the_paper() {
+        let t = super::demo_text().unwrap();
+        println!("{t}");
+        for s in ["\"severe\"", "4.5:1", "still not perfect", "psi free"] {
+            assert!(t.contains(s), "missing {s}");
+        }
+    }
 }
