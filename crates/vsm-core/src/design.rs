@@ -120,6 +120,19 @@ impl DesignSweep {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn arbitrary_input_never_panics(
+            c in any::<f64>(), ei in any::<f64>(), r in any::<f64>(), lo in any::<f64>(), hi in any::<f64>(),
+            n in 0u32..6, lb in any::<f64>(), ph in any::<f64>(),
+        ) {
+            let sweep = DesignSweep { c, ei, pulley_radius: r, dl_min: lo, dl_max: hi, dl_samples: n };
+            let _ = sweep.run(&[lb, 2.0], &[ph, 0.7]);
+        }
+    }
 
     #[test]
     fn sweep_covers_the_papers_ranges() {
