@@ -1,4 +1,5 @@
-//! Real-time mode: the simulator on its own thread, paced by the monotonic clock.
+//! Real-time mode: the simulator on its own thread, paced by the monotonic clock: one step per `tick`
+//! to absolute deadlines (no drift), skipping rather than catching up after a pause.
 
 use super::{SimFault, Simulator, TrueState};
 use crate::error::{LinarmError, Result};
@@ -39,18 +40,23 @@ impl RealtimeSim {
             .name("linarm-sim".into())
             .spawn(move || {
                 let start = Instant::now();
+                // Simulated time continues from where the simulator is (it may have run in lockstep).
+                let mut offset = lock(&s2).now();
                 let mut next = start + tick;
                 while !st2.load(Ordering::Relaxed) {
                     let now = Instant::now();
                     if now < next {
                         std::thread::sleep(next - now);
                     }
-                    let target = Instant::now().saturating_duration_since(start);
+                    let target = offset + Instant::now().saturating_duration_since(start);
                     {
                         let mut sim = lock(&s2);
                         let behind = target.saturating_sub(sim.now());
-                        // Skip rather than catch up after a long pause (at most 50 ms per step).
-                        let dt = behind.min(Duration::from_millis(50));
+                        // After a long pause (> 50 ms) skip the lost time instead of catching up:
+                        // simulated time then lags the wall clock by the skipped amount.
+                        let max = Duration::from_millis(50);
+                        let dt = behind.min(max);
+                        offset = offset.saturating_sub(behind.saturating_sub(max));
                         if !dt.is_zero() && sim.step(dt).is_err() {
                             break;
                         }
