@@ -6,13 +6,16 @@
 //! anything larger or non-finite takes `f64::sin_cos` instead, so the result is always as good as
 //! the standard library's.
 
+// The constants are fdlibm's, digit for digit, as published.
+#![allow(clippy::excessive_precision)]
+
 // π/2 split in three parts of 33 bits (fdlibm `__ieee754_rem_pio2`): n·PIO2_1 and n·PIO2_2 are
 // exact for |n| < 2²⁰.
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
 const PIO2_2: f64 = 6.077_100_506_303_965_976_60e-11;
 const PIO2_3: f64 = 2.022_266_248_711_166_455_80e-21;
 const PIO2_3T: f64 = 8.478_427_660_368_899_569_97e-32;
-const INV_PIO2: f64 = 6.366_197_723_675_813_824_33e-01;
+const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
 const LIMIT: f64 = 823_549.6; // 2¹⁹ · π/2
 const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²
 
