@@ -156,6 +156,7 @@ impl core::fmt::Display for SolveStatus {
 }
 
 /// `Err(NonFinite)` unless `value` is finite.
+#[inline]
 pub(crate) fn finite(name: &'static str, value: f64) -> Result<f64, VsmError> {
     if value.is_finite() {
         Ok(value)
@@ -165,6 +166,7 @@ pub(crate) fn finite(name: &'static str, value: f64) -> Result<f64, VsmError> {
 }
 
 /// `Err` unless `value` is finite and > 0.
+#[inline]
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64, VsmError> {
     finite(name, value)?;
     if value > 0.0 {
@@ -175,6 +177,7 @@ pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64, VsmError> 
 }
 
 /// `Err` unless `value` is finite and >= 0.
+#[inline]
 pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64, VsmError> {
     finite(name, value)?;
     if value >= 0.0 {
