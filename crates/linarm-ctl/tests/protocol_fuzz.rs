@@ -1,5 +1,6 @@
 //! The decoder under random and corrupted input: never panics, bounded, resynchronises within one
-//! frame after garbage. `LINARM_FUZZ_BYTES` scales the long run (default 2 000 000 bytes).
+//! frame after garbage. `LINARM_FUZZ_INPUTS` scales the long run (default 1 000 000 corrupted inputs,
+//! about 10⁸ bytes, a few seconds).
 
 #![allow(
     clippy::unwrap_used,
@@ -93,23 +94,25 @@ proptest! {
     }
 }
 
-/// A long deterministic run: valid frames interleaved with garbage, flips, drops, insertions,
+/// A long deterministic run of corrupted inputs, each one of: random garbage (with or without
+/// delimiters), a frame with a flipped bit, a dropped or inserted byte, a truncated frame, a duplicated
+/// frame, or a clean frame; each followed by two clean frames. Valid frames interleaved with garbage, flips, drops, insertions,
 /// truncations and duplicates. Every decoded packet must be one that was sent (CRC-16 false positives
 /// on garbage are possible at ~2⁻¹⁶ per bad frame, and are counted, not failed, below a bound), and
 /// the frame right after any corruption's following delimiter must decode.
 #[test]
-fn a_million_corrupted_bytes() {
-    let total: u64 = std::env::var("LINARM_FUZZ_BYTES")
+fn a_million_corrupted_inputs() {
+    let inputs: u64 = std::env::var("LINARM_FUZZ_INPUTS")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(2_000_000);
+        .unwrap_or(1_000_000);
     let mut r = Rng(0x1234_5678_9ABC_DEF1);
     let mut d = PacketDecoder::new();
     let mut fed = 0u64;
     let mut seq = 0u16;
     let (mut sent_clean, mut got_clean, mut bogus, mut resync_checks) = (0u64, 0u64, 0u64, 0u64);
     let mut stream = Vec::with_capacity(256);
-    while fed < total {
+    while resync_checks < inputs {
         stream.clear();
         let kind = r.below(10);
         // Some corruption.
@@ -178,11 +181,11 @@ fn a_million_corrupted_bytes() {
             sent_clean += if kind == 6 { 2 } else { 1 };
         }
     }
-    assert!(fed >= total);
-    assert!(resync_checks > 10_000);
+    assert!(fed >= 1_000_000 || inputs < 10_000, "only {fed} bytes");
     // Every clean frame not preceded by garbage decodes (duplicates twice).
     assert!(got_clean >= sent_clean, "clean {got_clean} < {sent_clean}");
     assert!(bogus <= 2 + fed / 1_000_000, "bogus packets {bogus}");
     let st = d.frame_stats();
+    eprintln!("{inputs} corrupted inputs, {fed} bytes, {bogus} bogus packets, {st:?}");
     assert!(st.overflows > 0 && st.bad_frames > 0);
 }
