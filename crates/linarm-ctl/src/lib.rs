@@ -48,8 +48,8 @@ pub use rt_loop::{
 };
 pub use safety::{Fault, Limits, Safety, SafetyCounters, SafetyOutcome, SafetyState};
 pub use session::{
-    measured_from_state, Clocking, Device, Session, SessionConfig, SessionEnd, SessionSummary,
-    SimDevice, TickReport,
+    measured_from_state, run_bilateral, Clocking, Device, Run, Session, SessionConfig, SessionEnd,
+    SessionSummary, SimDevice, TickReport,
 };
 pub use session_log::{
     read_log, LogData, LogOptions, LogRecord, LogStats, LoggedFault, SessionLog, LOG_MAGIC,

@@ -15,13 +15,13 @@
 //! * Logging and the observer callback run after the write, outside the time-critical part.
 
 use crate::controller::{
-    Command, Controller, DeviceStatus, Measured, SpringModel, Telemetry, SWITCH_COUNT,
+    Command, Controller, DeviceStatus, Measured, Setpoint, SpringModel, Telemetry, SWITCH_COUNT,
 };
 use crate::error::{LinarmError, Result};
-use crate::exercise::{Exercise, Progress};
+use crate::exercise::{bilateral_setpoints, Coupling, Exercise, Progress};
 use crate::link::{Link, LinkConfig};
 use crate::protocol::{DeviceState, MotorTargets, Status, Switches};
-use crate::rt_loop::{Clock, DeviceClocked, JitterSummary, Periodic};
+use crate::rt_loop::{Clock, DeviceClocked, JitterSummary, Periodic, SimClock};
 use crate::safety::{safe_command, Fault, Safety, SafetyCounters, SafetyState};
 use crate::session_log::{LogRecord, LogStats, SessionLog};
 use crate::sim::{SimConfig, Simulator};
@@ -136,6 +136,7 @@ pub struct SimDevice {
     sim: Simulator,
     link: Link,
     max_step: Duration,
+    clock: Option<SimClock>,
 }
 
 impl std::fmt::Debug for SimDevice {
@@ -159,6 +160,7 @@ impl SimDevice {
             sim,
             link,
             max_step: Duration::from_micros(500),
+            clock: None,
         };
         dev.handshake(Duration::from_millis(200))?;
         Ok(dev)
@@ -185,6 +187,12 @@ impl SimDevice {
         Err(LinarmError::HandshakeTimeout {
             waited_s: timeout.as_secs_f64(),
         })
+    }
+    /// Device-clocked lockstep: let [`Device::wait_readable`] advance `clock` (and the simulator)
+    /// in 100 µs steps until a state arrives, as time passes for a host blocked on a read.
+    pub fn attach_clock(&mut self, clock: SimClock) {
+        clock.advance_to(u64::try_from(self.sim.now().as_nanos()).unwrap_or(u64::MAX));
+        self.clock = Some(clock);
     }
     /// The simulator's time.
     pub fn now(&self) -> Duration {
@@ -231,6 +239,27 @@ impl Device for SimDevice {
     }
     fn heartbeat(&mut self) -> Result<()> {
         Device::heartbeat(&mut self.link)
+    }
+    fn wait_readable(&mut self, timeout: Duration) -> Result<bool> {
+        let Some(clock) = self.clock.clone() else {
+            return Ok(true);
+        };
+        let end = clock
+            .get()
+            .saturating_add(u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX));
+        loop {
+            clock.advance(100_000);
+            let now = Duration::from_nanos(clock.get());
+            self.sim.run_until(now, self.max_step)?;
+            match self.link.poll(now) {
+                Ok(n) if n > 0 => return Ok(true),
+                Ok(_) | Err(LinarmError::Stale { .. }) => {}
+                Err(e) => return Err(e),
+            }
+            if clock.get() >= end {
+                return Ok(false);
+            }
+        }
     }
     fn reconnect(&mut self, now: Duration) -> Result<bool> {
         self.sim.run_until(now, self.max_step)?;
@@ -514,15 +543,10 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         }
     }
 
-    /// Run `exercise` until it ends, a fault trips, the time limit passes, or the stop flag is set.
-    /// Enables the safety stage and the device first (refused while a fault is latched: call
-    /// [`Session::clear_and_enable`]). `observer` sees every tick after the write, with the device.
-    pub fn run<C: Clock, E: Exercise>(
-        &mut self,
-        exercise: &mut E,
-        clock: &mut C,
-        mut observer: impl FnMut(&TickReport, &D),
-    ) -> Result<SessionSummary> {
+    /// Start a run: enable the safety stage and the device (refused while a fault is latched:
+    /// call [`Session::clear_and_enable`]). Drive it with [`Session::tick`] and close it with
+    /// [`Session::end`]; [`Session::run`] does all three.
+    pub fn begin<C: Clock>(&mut self, clock: &mut C) -> Result<Run> {
         if let Err(fault) = self.safety.enable() {
             return Err(LinarmError::FaultLatched { fault });
         }
@@ -532,167 +556,318 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             return Err(e);
         }
         let period = self.cfg.period;
-        let mut sched = Periodic::new(period)?;
-        let mut devclk = DeviceClocked::new(period)?;
-        let mut summary = SessionSummary {
-            end: SessionEnd::Completed,
-            ticks: 0,
-            states: 0,
-            ticks_without_state: 0,
-            duration: 0.0,
-            reps: 0,
-            jitter: JitterSummary::default(),
-            safety: SafetyCounters::default(),
-            stiffness_clamped_ticks: 0,
-            reach_clamped_ticks: 0,
-            max_force: 0.0,
-            log_path: self.log.as_ref().map(|l| l.path().to_path_buf()),
-            fault_at_ns: None,
+        Ok(Run {
+            sched: Periodic::new(period)?,
+            devclk: DeviceClocked::new(period)?,
+            summary: SessionSummary {
+                end: SessionEnd::Completed,
+                ticks: 0,
+                states: 0,
+                ticks_without_state: 0,
+                duration: 0.0,
+                reps: 0,
+                jitter: JitterSummary::default(),
+                safety: SafetyCounters::default(),
+                stiffness_clamped_ticks: 0,
+                reach_clamped_ticks: 0,
+                max_force: 0.0,
+                log_path: self.log.as_ref().map(|l| l.path().to_path_buf()),
+                fault_at_ns: None,
+            },
+            last_state_ns: clock.now_ns(),
+            t: 0.0,
+            first: true,
+        })
+    }
+
+    /// Wait for the next tick of `run` (a deadline, or the next state when device-clocked).
+    /// Returns the loop clock time and the tick's dt [s], or the end if the wait failed.
+    pub fn wait<C: Clock>(
+        &mut self,
+        run: &mut Run,
+        clock: &mut C,
+    ) -> std::result::Result<(u64, f64), SessionEnd> {
+        let period = self.cfg.period;
+        let dt = match self.cfg.clocking {
+            Clocking::Deadline => run.sched.wait(clock).dt(),
+            Clocking::DeviceClocked => {
+                let timeout = self.safety.limits().state_timeout.unwrap_or(1.0);
+                let wait = Duration::from_secs_f64(timeout.clamp(period, 1.0));
+                if self.device.wait_readable(wait).is_err() {
+                    return Err(SessionEnd::Faulted(Fault::Link));
+                }
+                period
+            }
         };
-        let mut last_state_ns = clock.now_ns();
-        let mut t = 0.0f64;
-        let mut first = true;
-        let timeout = self.safety.limits().state_timeout.unwrap_or(f64::INFINITY);
-        let end = loop {
-            // ---- wait ----
-            let dt_clock = match self.cfg.clocking {
-                Clocking::Deadline => sched.wait(clock).dt(),
-                Clocking::DeviceClocked => {
-                    let wait = Duration::from_secs_f64(timeout.min(1.0).max(period));
-                    if self.device.wait_readable(wait).is_err() {
-                        break SessionEnd::Faulted(Fault::Link);
-                    }
-                    period
+        Ok((clock.now_ns(), dt))
+    }
+
+    /// One tick at loop time `now` [ns]: read → setpoint → update → safety → write, then log and
+    /// observe. `setpoint` gives the exercise's setpoint at session time t [s] for the state (and
+    /// the progress to report), or `None` when the exercise is over. Returns the end, if this tick
+    /// ended the run.
+    pub fn tick(
+        &mut self,
+        run: &mut Run,
+        now: u64,
+        dt_clock: f64,
+        setpoint: impl FnOnce(f64, &Measured) -> Option<(Setpoint, Progress)>,
+        mut observer: impl FnMut(&TickReport, &D),
+    ) -> Option<SessionEnd> {
+        let summary = &mut run.summary;
+        summary.ticks += 1;
+        if self.stop.load(Ordering::Relaxed) {
+            return Some(SessionEnd::Stopped);
+        }
+        // ---- read ----
+        let m = match self.device.poll_state(Duration::from_nanos(now)) {
+            Ok(Some(m)) => m,
+            Ok(None) => {
+                summary.ticks_without_state += 1;
+                let age = now.saturating_sub(run.last_state_ns) as f64 * 1e-9;
+                if let Some(f) = self.safety.watch_state_age(age) {
+                    return Some(SessionEnd::Faulted(f));
                 }
-            };
-            let now = clock.now_ns();
-            summary.ticks += 1;
-            if self.stop.load(Ordering::Relaxed) {
-                break SessionEnd::Stopped;
-            }
-            // ---- read ----
-            let m = match self.device.poll_state(Duration::from_nanos(now)) {
-                Ok(Some(m)) => m,
-                Ok(None) => {
-                    summary.ticks_without_state += 1;
-                    let age = now.saturating_sub(last_state_ns) as f64 * 1e-9;
-                    if let Some(f) = self.safety.watch_state_age(age) {
-                        break SessionEnd::Faulted(f);
-                    }
-                    if let Some(log) = self.log.as_mut() {
-                        let mut r = LogRecord {
-                            t,
-                            flags: 1 << 4,
-                            ..LogRecord::default()
-                        };
-                        r.target1 = self.last_command.x1;
-                        r.target2 = self.last_command.x2;
-                        r.enable = self.last_command.enable;
-                        log.record(&r);
-                    }
-                    continue;
+                if let Some(log) = self.log.as_mut() {
+                    log.record(&LogRecord {
+                        t: run.t,
+                        target1: self.last_command.x1,
+                        target2: self.last_command.x2,
+                        enable: self.last_command.enable,
+                        flags: 1 << 4,
+                        ..LogRecord::default()
+                    });
                 }
-                Err(_) => break SessionEnd::Faulted(Fault::Link),
-            };
-            summary.states += 1;
-            last_state_ns = now;
-            let dt = match self.cfg.clocking {
-                Clocking::Deadline => dt_clock,
-                Clocking::DeviceClocked => devclk.on_state(m.t, now),
-            };
-            if first {
-                first = false;
-            } else {
-                t += dt;
+                return None;
             }
-            self.last_state = Some(m);
-            // ---- exercise + update ----
-            let Some(sp) = exercise.setpoint(t, &m) else {
-                break SessionEnd::Completed;
-            };
-            self.controller.set_setpoint(sp);
-            let proposed = self.controller.update(&m, dt);
-            let tel = *self.controller.telemetry();
-            // ---- safety ----
-            let out = self.safety.step(&m, &tel, &proposed, dt);
-            // ---- write ----
-            let write_failed = self.device.send_command(&out.command).is_err();
-            self.last_command = out.command;
-            // ---- outside the time-critical part ----
-            let progress = exercise.progress();
-            summary.reps = summary.reps.max(progress.rep);
-            summary.max_force = summary.max_force.max(tel.force.abs());
-            summary.stiffness_clamped_ticks += u64::from(tel.stiffness_clamped);
-            summary.reach_clamped_ticks += u64::from(tel.reach_clamped);
-            let fault_code = out
-                .tripped
-                .or(self.safety.latched())
-                .map_or(0, |f| f.code());
-            if let Some(log) = self.log.as_mut() {
-                let flags = u8::from(tel.stiffness_clamped)
-                    | u8::from(tel.reach_clamped) << 1
-                    | u8::from(out.position_clamped) << 2
-                    | u8::from(out.rate_limited) << 3;
-                log.record(&LogRecord {
-                    t,
-                    x1: m.x1,
-                    x2: m.x2,
-                    x_m: m.x_m,
-                    target1: out.command.x1,
-                    target2: out.command.x2,
-                    enable: out.command.enable,
-                    force: tel.force,
-                    velocity: tel.velocity,
-                    k_d: tel.k_d,
-                    k_q: tel.k_q,
-                    k_c: tel.k_c,
-                    x_ref: sp.x_ref,
-                    mode: tel.mode.code(),
-                    rep: progress.rep,
-                    fault: fault_code,
-                    flags,
-                    switches: switch_bits(&m),
-                });
-            }
-            let report = TickReport {
+            Err(_) => return Some(SessionEnd::Faulted(Fault::Link)),
+        };
+        summary.states += 1;
+        run.last_state_ns = now;
+        let dt = match self.cfg.clocking {
+            Clocking::Deadline => dt_clock,
+            Clocking::DeviceClocked => run.devclk.on_state(m.t, now),
+        };
+        if run.first {
+            run.first = false;
+        } else {
+            run.t += dt;
+        }
+        let t = run.t;
+        self.last_state = Some(m);
+        // ---- exercise + update ----
+        let Some((sp, progress)) = setpoint(t, &m) else {
+            return Some(SessionEnd::Completed);
+        };
+        self.controller.set_setpoint(sp);
+        let proposed = self.controller.update(&m, dt);
+        let tel = *self.controller.telemetry();
+        // ---- safety ----
+        let out = self.safety.step(&m, &tel, &proposed, dt);
+        // ---- write ----
+        let write_failed = self.device.send_command(&out.command).is_err();
+        self.last_command = out.command;
+        // ---- outside the time-critical part ----
+        summary.reps = summary.reps.max(progress.rep);
+        summary.max_force = summary.max_force.max(tel.force.abs());
+        summary.stiffness_clamped_ticks += u64::from(tel.stiffness_clamped);
+        summary.reach_clamped_ticks += u64::from(tel.reach_clamped);
+        let fault_code = out
+            .tripped
+            .or(self.safety.latched())
+            .map_or(0, |f| f.code());
+        if let Some(log) = self.log.as_mut() {
+            let flags = u8::from(tel.stiffness_clamped)
+                | (u8::from(tel.reach_clamped) << 1)
+                | (u8::from(out.position_clamped) << 2)
+                | (u8::from(out.rate_limited) << 3);
+            log.record(&LogRecord {
                 t,
-                now_ns: now,
-                measured: Some(m),
-                command: out.command,
-                telemetry: tel,
-                progress,
+                x1: m.x1,
+                x2: m.x2,
+                x_m: m.x_m,
+                target1: out.command.x1,
+                target2: out.command.x2,
+                enable: out.command.enable,
+                force: tel.force,
+                velocity: tel.velocity,
+                k_d: tel.k_d,
+                k_q: tel.k_q,
+                k_c: tel.k_c,
                 x_ref: sp.x_ref,
-                tripped: out.tripped,
-            };
-            observer(&report, &self.device);
-            if let Some(f) = out.tripped {
-                break SessionEnd::Faulted(f);
-            }
-            if write_failed {
-                break SessionEnd::Faulted(Fault::Link);
-            }
-            if let SafetyState::Faulted(f) = self.safety.state() {
-                break SessionEnd::Faulted(f);
-            }
-            if self.cfg.max_duration.is_some_and(|d| t >= d) {
-                break SessionEnd::TimeLimit;
-            }
+                mode: tel.mode.code(),
+                rep: progress.rep,
+                fault: fault_code,
+                flags,
+                switches: switch_bits(&m),
+            });
+        }
+        let report = TickReport {
+            t,
+            now_ns: now,
+            measured: Some(m),
+            command: out.command,
+            telemetry: tel,
+            progress,
+            x_ref: sp.x_ref,
+            tripped: out.tripped,
         };
+        observer(&report, &self.device);
+        if let Some(f) = out.tripped {
+            return Some(SessionEnd::Faulted(f));
+        }
+        if write_failed {
+            return Some(SessionEnd::Faulted(Fault::Link));
+        }
+        if let SafetyState::Faulted(f) = self.safety.state() {
+            return Some(SessionEnd::Faulted(f));
+        }
+        if self.cfg.max_duration.is_some_and(|d| t >= d) {
+            return Some(SessionEnd::TimeLimit);
+        }
+        None
+    }
+
+    /// Close a run: the safe stop (safe command, disable, fault latched and logged), then the
+    /// summary.
+    pub fn end<C: Clock>(&mut self, run: Run, end: SessionEnd, clock: &mut C) -> SessionSummary {
         let fault = match end {
             SessionEnd::Faulted(f) => Some(f),
             _ => None,
         };
+        self.safe_stop(run.t, fault);
+        let mut summary = run.summary;
         if fault.is_some() {
             summary.fault_at_ns = Some(clock.now_ns());
         }
-        self.safe_stop(t, fault);
         summary.end = end;
-        summary.duration = t;
+        summary.duration = run.t;
         summary.jitter = match self.cfg.clocking {
-            Clocking::Deadline => sched.stats().summary(),
-            Clocking::DeviceClocked => devclk.stats().summary(),
+            Clocking::Deadline => run.sched.stats().summary(),
+            Clocking::DeviceClocked => run.devclk.stats().summary(),
         };
         summary.safety = self.safety.counters();
-        Ok(summary)
+        summary
     }
+
+    /// Run `exercise` until it ends, a fault trips, the time limit passes, or the stop flag is set.
+    /// Enables the safety stage and the device first (refused while a fault is latched: call
+    /// [`Session::clear_and_enable`]). `observer` sees every tick after the write, with the device.
+    /// Every exit is a safe stop.
+    pub fn run<C: Clock, E: Exercise>(
+        &mut self,
+        exercise: &mut E,
+        clock: &mut C,
+        mut observer: impl FnMut(&TickReport, &D),
+    ) -> Result<SessionSummary> {
+        let mut run = self.begin(clock)?;
+        let end = loop {
+            let (now, dt) = match self.wait(&mut run, clock) {
+                Ok(x) => x,
+                Err(end) => break end,
+            };
+            let setpoint =
+                |t: f64, m: &Measured| exercise.setpoint(t, m).map(|sp| (sp, exercise.progress()));
+            if let Some(end) = self.tick(&mut run, now, dt, setpoint, &mut observer) {
+                break end;
+            }
+        };
+        Ok(self.end(run, end, clock))
+    }
+}
+
+/// The state of a run between [`Session::begin`] and [`Session::end`].
+#[derive(Debug)]
+pub struct Run {
+    sched: Periodic,
+    devclk: DeviceClocked,
+    summary: SessionSummary,
+    last_state_ns: u64,
+    t: f64,
+    first: bool,
+}
+
+impl Run {
+    /// Session time so far. Unit: [s].
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    /// The summary so far.
+    pub fn summary(&self) -> &SessionSummary {
+        &self.summary
+    }
+}
+
+/// Run a bilateral exercise on two devices (Malosio §IV: "the coordinate motion of two distinct
+/// devices … to perform assisted bilateral exercises using both upper limbs"). Device `a` leads:
+/// it gets the exercise's setpoint; device `b` gets the coupled one ([`bilateral_setpoints`]: the
+/// same target, the mirror of `a`'s handle, or `a`'s handle itself). Both run on one schedule
+/// (`a`'s period, on `clock`); a fault on either safe-stops both (the other one with
+/// [`Fault::Aborted`]).
+pub fn run_bilateral<
+    DA: Device,
+    DB: Device,
+    SA: SpringModel,
+    SB: SpringModel,
+    C: Clock,
+    E: Exercise,
+>(
+    a: &mut Session<DA, SA>,
+    b: &mut Session<DB, SB>,
+    coupling: Coupling,
+    exercise: &mut E,
+    clock: &mut C,
+    mut observer: impl FnMut(&TickReport, Option<&TickReport>),
+) -> Result<(SessionSummary, SessionSummary)> {
+    let mut ra = a.begin(clock)?;
+    let mut rb = match b.begin(clock) {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = a.end(ra, SessionEnd::Faulted(Fault::Aborted), clock);
+            return Err(e);
+        }
+    };
+    let (ea, eb) = loop {
+        let (now, dt) = match a.wait(&mut ra, clock) {
+            Ok(x) => x,
+            Err(end) => break (end, SessionEnd::Faulted(Fault::Aborted)),
+        };
+        let mut sp_a: Option<(Setpoint, Progress)> = None;
+        let mut rep_a: Option<TickReport> = None;
+        let end_a = a.tick(
+            &mut ra,
+            now,
+            dt,
+            |t, m| {
+                let r = exercise.setpoint(t, m).map(|sp| (sp, exercise.progress()));
+                sp_a = r;
+                r
+            },
+            |r, _| rep_a = Some(*r),
+        );
+        if let Some(end) = end_a {
+            let partner = match end {
+                SessionEnd::Faulted(_) => SessionEnd::Faulted(Fault::Aborted),
+                other => other,
+            };
+            break (end, partner);
+        }
+        let leader_x = a.controller().telemetry().position;
+        let coupled = sp_a.map(|(sp, p)| (bilateral_setpoints(coupling, &sp, leader_x).1, p));
+        let mut rep_b: Option<TickReport> = None;
+        let end_b = b.tick(&mut rb, now, dt, |_, _| coupled, |r, _| rep_b = Some(*r));
+        if let Some(r) = rep_a.as_ref() {
+            observer(r, rep_b.as_ref());
+        }
+        if let Some(end) = end_b {
+            let partner = match end {
+                SessionEnd::Faulted(_) => SessionEnd::Faulted(Fault::Aborted),
+                other => other,
+            };
+            break (partner, end);
+        }
+    };
+    let sa = a.end(ra, ea, clock);
+    let sb = b.end(rb, eb, clock);
+    Ok((sa, sb))
 }

@@ -237,3 +237,123 @@ fn session_log_has_every_tick_and_reads_back() {
     assert!(d.records.iter().all(|r| r.k_d == 200.0));
     let _ = std::fs::remove_file(&path);
 }
+
+#[test]
+fn device_clocked_reaching_over_the_pty() {
+    use linarm_ctl::Clocking;
+    let mut dev = SimDevice::new(SimConfig::default(), linarm_ctl::LinkConfig::new).unwrap();
+    let clock = SimClock::new();
+    dev.attach_clock(clock.clone());
+    let cfg = SessionConfig {
+        clocking: Clocking::DeviceClocked,
+        ..SessionConfig::default()
+    };
+    let safety = Safety::new(Limits::linarm_prototype());
+    let mut s = Session::new(dev, Controller::linarm_prototype().unwrap(), safety, cfg).unwrap();
+    let mut c = clock.clone();
+    s.home(&mut c, 60.0).unwrap();
+    let params = ExerciseParams {
+        mode: Mode::Assistive,
+        reps: 2,
+        ..ExerciseParams::default()
+    };
+    let mut ex = PointToPoint::reaching(START, GOAL, T_MOVE, T_HOLD, params).unwrap();
+    let mut max_err: f64 = 0.0;
+    let summary = s
+        .run(&mut ex, &mut c, |r, _| {
+            if let Some(m) = r.measured {
+                max_err = max_err.max((m.x_m - r.x_ref).abs());
+            }
+        })
+        .unwrap();
+    assert_eq!(summary.end, SessionEnd::Completed, "{summary:?}");
+    assert_eq!(summary.reps, 2);
+    // The state stream is the clock: one tick per state, none missed.
+    assert_eq!(summary.ticks_without_state, 0);
+    assert_eq!(summary.jitter.missed, 0);
+    assert!(max_err < 0.1, "{max_err}");
+}
+
+#[test]
+fn bilateral_mirror_and_shared_target_over_two_ptys() {
+    use linarm_ctl::{run_bilateral, Coupling};
+    for coupling in [Coupling::SharedTarget, Coupling::Mirror { axis: 0.4 }] {
+        let clock = SimClock::new();
+        let mk = || {
+            let dev = SimDevice::new(SimConfig::default(), linarm_ctl::LinkConfig::new).unwrap();
+            clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap());
+            Session::new(
+                dev,
+                Controller::linarm_prototype().unwrap(),
+                Safety::new(Limits::linarm_prototype()),
+                SessionConfig::default(),
+            )
+            .unwrap()
+        };
+        let mut a = mk();
+        let mut b = mk();
+        let mut c = clock.clone();
+        // Home both together (each device's watchdog needs feeding while the other homes).
+        use linarm_ctl::Device;
+        a.device_mut().home().unwrap();
+        b.device_mut().home().unwrap();
+        let (mut ha, mut hb) = (false, false);
+        for _ in 0..60_000 {
+            c.advance(1_000_000);
+            let now = std::time::Duration::from_nanos(c.get());
+            if let Some(m) = a.device_mut().poll_state(now).unwrap() {
+                ha = m.status.homed && !m.status.fault;
+            }
+            if let Some(m) = b.device_mut().poll_state(now).unwrap() {
+                hb = m.status.homed && !m.status.fault;
+            }
+            a.device_mut().heartbeat().unwrap();
+            b.device_mut().heartbeat().unwrap();
+            if ha && hb {
+                break;
+            }
+        }
+        assert!(ha && hb, "homing");
+        // The leader's patient reaches; the follower's hand is passive (free).
+        let t0 = a.device().now().as_secs_f64() + LEAD_IN;
+        let profile = ReachingProfile {
+            start_m: START,
+            end_m: GOAL,
+            duration_s: T_MOVE,
+            rest_s: T_HOLD,
+            t0_s: t0,
+        };
+        a.device_mut()
+            .sim_mut()
+            .set_patient(PatientModel::Reaching {
+                profile,
+                k: 300.0,
+                c: 10.0,
+            });
+        let params = ExerciseParams {
+            mode: Mode::Assistive,
+            reps: 2,
+            lead_in: LEAD_IN,
+            rest: T_HOLD,
+            ..ExerciseParams::default()
+        };
+        let mut ex = PointToPoint::reaching(START, GOAL, T_MOVE, T_HOLD, params).unwrap();
+        let mut max_err: f64 = 0.0;
+        let (sa, sb) = run_bilateral(&mut a, &mut b, coupling, &mut ex, &mut c, |ra, rb| {
+            if let (Some(ma), Some(mb)) = (ra.measured, rb.and_then(|r| r.measured)) {
+                if ra.t > LEAD_IN + 0.5 {
+                    let want = match coupling {
+                        Coupling::Mirror { axis } => 2.0 * axis - ma.x_m,
+                        _ => ra.x_ref,
+                    };
+                    max_err = max_err.max((mb.x_m - want).abs());
+                }
+            }
+        })
+        .unwrap();
+        assert_eq!(sa.end, SessionEnd::Completed, "{coupling:?}");
+        assert_eq!(sb.end, SessionEnd::Completed, "{coupling:?}");
+        eprintln!("{coupling:?}: follower max error {:.1} mm", max_err * 1e3);
+        assert!(max_err < 0.03, "{coupling:?}: follower off by {max_err}");
+    }
+}
