@@ -150,6 +150,30 @@ struct Stuck {
 static SIM_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// A simulated LINarm behind a pseudo-terminal.
+///
+/// Lockstep use (what tests do): the device runs for one host period, then the host reads and answers.
+///
+/// ```
+/// use linarm_ctl::{Link, LinkConfig, SimConfig, SimFault, Simulator, Status};
+/// use std::time::Duration;
+///
+/// # fn main() -> linarm_ctl::Result<()> {
+/// let mut sim = Simulator::new(SimConfig::default())?;
+/// let mut link = Link::connect(LinkConfig::new(sim.port_path()), sim.now())?;
+/// for _ in 0..5 {
+///     sim.step(Duration::from_millis(1))?; // device: 1 ms of firmware + physics + wire
+///     let _ = link.latest_state(sim.now())?; // host: newest state, if any
+///     link.heartbeat()?; // host: feed the device watchdog
+/// }
+/// assert!(link.is_handshaken());
+/// assert!(link.last_state().is_some_and(|s| s.status.contains(Status::HANDSHAKEN)));
+/// // Scripted faults, at a simulated time or now:
+/// sim.schedule(Duration::from_millis(10), SimFault::Unplug { replug_after: Some(Duration::from_millis(100)) });
+/// let truth = sim.truth(); // true positions and forces, for checking estimates
+/// assert!(truth.l_q > 0.0);
+/// # Ok(())
+/// # }
+/// ```
 pub struct Simulator {
     cfg: SimConfig,
     now_ns: u64,
