@@ -2,7 +2,7 @@
 //! condition number along the paper's straight line, elbow in z = 0 vs pseudoinverse.
 
 use super::CliResult;
-use robot_kin::{condition_number, paper_line, PinvOptions, Robot, Space};
+use robot_kin::{arm_with_lowest_elbow, condition_number, paper_line, PinvOptions, Robot, Space};
 use std::fmt::Write as _;
 
 /// Rounds away the sign of a printed zero (−0.0000).
@@ -68,8 +68,62 @@ pub fn line_tracking_tables() -> Result<String, robot_kin::KinError> {
     Ok(out)
 }
 
+/// Shoulder of the synthetic human arm used for the Fig. 16 check (robot units, L1 = L2 = 1).
+pub const SYNTHETIC_SHOULDER: [f64; 3] = [0.1, 0.8, 0.9];
+/// Upper-arm and forearm lengths of the synthetic arm (robot units).
+pub const SYNTHETIC_ARM: (f64, f64) = (0.55, 0.5);
+/// Radius about the end effector where robot and hand are meant to touch (the handle).
+pub const CONTACT_RADIUS: f64 = 0.1;
+
+/// The Fig. 16 interference check as text: clearance between the robot's links and a synthetic
+/// human arm whose hand follows the line, for both elbow strategies.
+pub fn interference_table() -> Result<String, robot_kin::KinError> {
+    let robot = Robot::paper();
+    let path = paper_line();
+    let z0 = robot.ik_z0_path(&path.points)?;
+    let pinv = robot.ik_pinv_path(&path.points, &z0[0].theta, &PinvOptions::default())?;
+    let shoulder = nalgebra::Vector3::from(SYNTHETIC_SHOULDER);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Nelson et al. 2020, Fig. 16 — clearance between the robot's links and a human arm (SYNTHETIC: the paper's Vicon data is not published;\n\
+         shoulder at ({:.2}, {:.2}, {:.2}), upper arm {:.2}, forearm {:.2}, elbow hanging lowest, hand on the end effector; contact ball {CONTACT_RADIUS} ignored)",
+        shoulder.x, shoulder.y, shoulder.z, SYNTHETIC_ARM.0, SYNTHETIC_ARM.1
+    );
+    let _ = writeln!(
+        out,
+        " k   human elbow            clearance z = 0 elbow   clearance pseudoinverse"
+    );
+    let (mut min_z0, mut min_pinv) = (f64::INFINITY, f64::INFINITY);
+    for (k, p) in path.points.iter().enumerate() {
+        let arm = arm_with_lowest_elbow(&shoulder, SYNTHETIC_ARM.0, SYNTHETIC_ARM.1, p)?;
+        let dist = |theta: &nalgebra::Vector4<f64>| -> Result<f64, robot_kin::KinError> {
+            Ok(robot
+                .clearance_beyond_contact(theta, &arm, CONTACT_RADIUS)?
+                .map_or(f64::INFINITY, |c| c.distance))
+        };
+        let (a, b) = (dist(&z0[k].theta)?, dist(&pinv.theta[k])?);
+        min_z0 = min_z0.min(a);
+        min_pinv = min_pinv.min(b);
+        let e = arm[1];
+        let _ = writeln!(
+            out,
+            "{k:>2}   ({:+.3}, {:+.3}, {:+.3})   {a:>10.3}              {b:>10.3}",
+            e.x, e.y, e.z
+        );
+    }
+    let _ = writeln!(
+        out,
+        "Minimum clearance: z = 0 elbow {min_z0:.3}, pseudoinverse {min_pinv:.3} (paper: \"in both cases collisions ... are avoided\"): {}",
+        if min_z0 > 0.0 && min_pinv > 0.0 { "no collision with this arm" } else { "COLLISION" }
+    );
+    let _ = writeln!(out, "The smallest clearances are where the two forearms converge on the handle, just outside the contact ball.");
+    Ok(out)
+}
+
 /// Prints the section for `vsrehab demo`.
 pub fn demo_section() -> CliResult {
     println!("{}", line_tracking_tables()?);
+    println!("{}", interference_table()?);
     Ok(())
 }

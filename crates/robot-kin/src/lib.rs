@@ -59,7 +59,7 @@ pub use differential::{dtheta_dphi, inputs_to_joints, joints_to_inputs};
 pub use elbow_circle::ElbowCircle;
 pub use error::KinError;
 pub use ik::{IkBranch, Sign};
-pub use interference::{segment_closest_points, Clearance};
+pub use interference::{arm_with_lowest_elbow, segment_closest_points, Clearance};
 pub use jacobian::{condition_number, null_space, Space};
 pub use pinv::{pseudoinverse, PinvOptions, PinvPath, TrackStatus};
 pub use robot::Robot;

@@ -331,3 +331,81 @@ fn trajectories_have_unit_tangents_and_min_jerk_boundary_conditions() {
     assert!((s - 0.5).abs() < 1e-15 && (v - 1.875 / 2.0).abs() < 1e-14);
     assert!(min_jerk(0.5, 0.0).is_err());
 }
+
+#[test]
+fn synthetic_arm_has_its_segment_lengths_and_the_lowest_elbow() {
+    let s = Vector3::new(0.2, 0.9, 0.9);
+    let hand = Vector3::new(0.5, 0.5, 0.5);
+    let [sh, el, wr] = arm_with_lowest_elbow(&s, 0.6, 0.55, &hand).unwrap();
+    assert_eq!((sh, wr), (s, hand));
+    assert!(((el - sh).norm() - 0.6).abs() < 1e-12);
+    assert!(((wr - el).norm() - 0.55).abs() < 1e-12);
+    // No other elbow on the circle is lower.
+    let circle = Robot::new(0.6, 0.55)
+        .unwrap()
+        .elbow_circle(&(hand - s))
+        .unwrap();
+    for k in 0..72 {
+        assert!((s + circle.point(k as f64 * 0.0873)).z >= el.z - 1e-12);
+    }
+    assert!(matches!(
+        arm_with_lowest_elbow(&s, 0.1, 0.1, &hand),
+        Err(KinError::Unreachable { .. })
+    ));
+}
+
+#[test]
+fn clearance_beyond_contact_ignores_the_handle_but_sees_the_links() {
+    let robot = Robot::paper();
+    let theta = Vector4::zeros(); // O → (0,1,0) → (1,1,0)
+    let p = robot.fk(&theta).unwrap();
+    // An arm whose wrist is at the end effector and whose elbow is 0.4 above the robot's elbow.
+    let arm = [Vector3::new(0.0, 1.0, 1.0), Vector3::new(0.0, 1.0, 0.4), p];
+    assert!(
+        robot.clearance(&theta, &arm).unwrap().distance < 1e-15,
+        "touches at the hand"
+    );
+    let c = robot
+        .clearance_beyond_contact(&theta, &arm, 0.2)
+        .unwrap()
+        .unwrap();
+    assert!(
+        c.distance > 0.05,
+        "the arms converge only towards the handle: {c:?}"
+    );
+    // The closest pair is outside the contact ball.
+    assert!((c.on_robot - p).norm() >= 0.2 - 1e-12 && (c.on_arm - p).norm() >= 0.2 - 1e-12);
+    // Brute force over the clipped geometry agrees.
+    let mut best = f64::INFINITY;
+    let segs = [(arm[0], arm[1]), (arm[1], arm[2])];
+    for i in 0..=400 {
+        let s = i as f64 / 400.0;
+        let a = if s < 0.5 {
+            Vector3::new(0.0, 2.0 * s, 0.0)
+        } else {
+            Vector3::new(2.0 * s - 1.0, 1.0, 0.0)
+        };
+        if (a - p).norm() < 0.2 {
+            continue;
+        }
+        for (q0, q1) in segs {
+            for k in 0..=400 {
+                let b = q0 + (q1 - q0) * (k as f64 / 400.0);
+                if (b - p).norm() < 0.2 {
+                    continue;
+                }
+                best = best.min((a - b).norm());
+            }
+        }
+    }
+    assert!(
+        c.distance <= best + 1e-9 && best - c.distance < 0.01,
+        "{} vs {best}",
+        c.distance
+    );
+    assert!(robot.clearance_beyond_contact(&theta, &arm, -1.0).is_err());
+    assert!(robot
+        .clearance_beyond_contact(&theta, &arm, 10.0)
+        .unwrap()
+        .is_none());
+}
