@@ -488,3 +488,34 @@ fn a_slow_receive_thread_overflows_the_16_byte_queue_and_says_so() {
     assert!(saw);
     assert!(r.sim.stats().firmware.rx_overflow_bytes > 0);
 }
+
+#[test]
+fn targets_computed_from_old_states_are_refused() {
+    let mut r = Rig::new();
+    r.home_and_enable();
+    let x1 = r.sim.truth().x1;
+    let moved = MotorTargets::from_m(0.30, 0.45).unwrap();
+    // The host stops reading (its acknowledged state freezes) but keeps commanding.
+    for k in 0..100 {
+        r.sim.step(TICK).unwrap();
+        r.link
+            .send_targets(if k < 60 { r.target } else { moved })
+            .unwrap();
+    }
+    let _ = r.link.poll(r.sim.now());
+    assert!(r
+        .events()
+        .iter()
+        .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::StaleState)));
+    // The last 40 commands lag by more than 50 frames: refused, the carriage holds.
+    let moved_by = (r.sim.truth().x1 - x1).abs();
+    assert!(moved_by < 1e-4, "{moved_by}");
+    assert_eq!(
+        r.sim.faults(),
+        Faults::EMPTY,
+        "not a fault: the previous targets are held"
+    );
+    // Reading again, the host's commands are accepted.
+    r.target = moved;
+    r.run_until(|r| (r.sim.truth().x1 - 0.30).abs() < 1e-4, 2000);
+}

@@ -180,6 +180,9 @@ pub enum NackReason {
     BadLength = 8,
     /// Busy (homing in progress).
     Busy = 9,
+    /// Targets computed from a state too old: the command's `ack` lags the device's frame sequence by
+    /// more than the firmware's limit (the host is behind; the previous targets are held).
+    StaleState = 10,
 }
 
 impl NackReason {
@@ -194,6 +197,7 @@ impl NackReason {
             7 => Self::UnknownType,
             8 => Self::BadLength,
             9 => Self::Busy,
+            10 => Self::StaleState,
             _ => return None,
         })
     }

@@ -32,6 +32,9 @@ pub struct FirmwareParams {
     pub following_timeout_s: f64,
     /// Largest spring span l_q a target may ask for (the coil springs' end strokes). Unit: \[m\].
     pub l_q_max: f64,
+    /// Targets whose header `ack` lags the device's frame sequence by more than this are refused
+    /// (`NACK StaleState`, previous targets held): the host computed them from old states.
+    pub max_ack_lag: u16,
 }
 
 impl FirmwareParams {
@@ -46,6 +49,7 @@ impl FirmwareParams {
             homing_timeout_s: 20.0,
             following_timeout_s: 0.1,
             l_q_max,
+            max_ack_lag: 50,
         }
     }
 }
@@ -392,6 +396,8 @@ impl Firmware {
                         self.nack(t, NackReason::OutOfRange);
                         let detail = if in_rail(tg.v1) { tg.v2 } else { tg.v1 };
                         self.latch(Faults::TARGET_RANGE, detail, now_ns);
+                    } else if self.tx_seq.wrapping_sub(p.ack) > self.p.max_ack_lag {
+                        self.nack(t, NackReason::StaleState);
                     } else {
                         self.targets = tg;
                     }

@@ -657,8 +657,11 @@ impl Simulator {
 impl Drop for Simulator {
     fn drop(&mut self) {
         self.pty = None;
-        if let Some(dir) = &self.tmp_dir {
+        // Remove the symlink we published (only if it is still a symlink), and our temporary dir.
+        if std::fs::symlink_metadata(&self.link_path).is_ok_and(|m| m.file_type().is_symlink()) {
             let _ = std::fs::remove_file(&self.link_path);
+        }
+        if let Some(dir) = &self.tmp_dir {
             let _ = std::fs::remove_dir(dir);
         }
     }
