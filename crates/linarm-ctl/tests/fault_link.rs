@@ -519,3 +519,20 @@ fn targets_computed_from_old_states_are_refused() {
     r.target = moved;
     r.run_until(|r| (r.sim.truth().x1 - 0.30).abs() < 1e-4, 2000);
 }
+
+#[test]
+fn opening_a_missing_port_or_a_port_in_use_is_a_typed_error() {
+    match Link::open(LinkConfig::new("/nonexistent/ttyLINARM")) {
+        Err(LinarmError::Open { .. }) => {}
+        other => panic!("expected Open, got {other:?}"),
+    }
+    let sim = Simulator::new(SimConfig::default()).unwrap();
+    let first = Link::open(LinkConfig::new(sim.port_path())).unwrap();
+    // Exclusive open (TIOCEXCL + flock): a second opener is refused while the first holds the port.
+    match Link::open(LinkConfig::new(sim.port_path())) {
+        Err(LinarmError::Open { .. }) => {}
+        other => panic!("expected Open (port in use), got {other:?}"),
+    }
+    drop(first);
+    assert!(Link::open(LinkConfig::new(sim.port_path())).is_ok());
+}
