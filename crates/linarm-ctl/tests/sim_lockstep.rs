@@ -153,3 +153,65 @@ fn carriage_speed_is_limited_by_the_gearmotor() {
     }
     assert!(vmax <= 0.24 + 1e-9 && vmax > 0.2, "vmax {vmax}");
 }
+
+#[test]
+fn hello_negotiates_watchdog_and_period_and_rejects_other_versions() {
+    use linarm_ctl::{Hello, Message, NackReason};
+    let mut sim = Simulator::new(SimConfig::default()).unwrap();
+    let mut cfg = LinkConfig::new(sim.port_path());
+    cfg.watchdog_ms = 1; // below the minimum: clamped to 5 ms
+    cfg.state_period_us = 2000;
+    let mut link = Link::open(cfg).unwrap();
+    link.send(Message::Hello(Hello {
+        protocol_version: 99,
+        watchdog_ms: 0,
+        state_period_us: 0,
+    }))
+    .unwrap();
+    for _ in 0..5 {
+        tick(&mut sim, &mut link);
+    }
+    assert!(!link.is_handshaken());
+    assert!(link
+        .take_events()
+        .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::BadVersion)));
+    link.send_hello(sim.now()).unwrap();
+    for _ in 0..5 {
+        tick(&mut sim, &mut link);
+    }
+    let ack = link.hello_ack().unwrap();
+    assert_eq!((ack.watchdog_ms, ack.state_period_us), (5, 2000));
+    let before = link.stats().states_rx;
+    for _ in 0..100 {
+        tick(&mut sim, &mut link);
+        link.heartbeat().unwrap();
+    }
+    assert_eq!(link.stats().states_rx - before, 50);
+}
+
+#[test]
+fn a_home_switch_stuck_open_stalls_homing_into_a_latched_fault() {
+    use linarm_ctl::SimFault;
+    let mut sim = Simulator::new(SimConfig::default()).unwrap();
+    let mut link = connect(&mut sim);
+    sim.inject(SimFault::StuckSwitch {
+        switch: Switches::V1_HOME,
+        closed: false,
+        duration: None,
+    });
+    link.home().unwrap();
+    let mut faults = Faults::EMPTY;
+    for _ in 0..5000 {
+        if let Some(s) = tick(&mut sim, &mut link) {
+            faults = s.faults;
+        }
+        link.heartbeat().unwrap();
+        if !faults.is_empty() {
+            break;
+        }
+    }
+    // Carriage 1 reaches the mechanical end without its switch: the stall is a following error.
+    assert!(faults.contains(Faults::FOLLOWING), "{faults}");
+    let t = sim.truth();
+    assert!(t.x1 < 1e-3 && !t.status.contains(Status::HOMING) && !t.status.contains(Status::HOMED));
+}
