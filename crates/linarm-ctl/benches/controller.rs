@@ -4,17 +4,24 @@
 //!   admittance) on the prototype's `QuadSpring`; target ≤ 2 µs. Also `safety_step` and the two
 //!   together.
 //! * The real-time run (set `LINARM_RT_SECONDS`, e.g. `LINARM_RT_SECONDS=30 cargo bench -p linarm-ctl
-//!   --bench controller`): a 1 kHz session with absolute deadlines (`clock_nanosleep`, TIMER_ABSTIME)
+//!   --bench controller -- realtime-only`; the filter matches no criterion bench, so only this runs):
+//!   a 1 kHz session with absolute deadlines (`clock_nanosleep`, TIMER_ABSTIME)
 //!   over a real pty to the simulator running in real time on its own thread, at `LINARM_RT_BAUD`
 //!   (default 460 800) with byte-time emulation; prints p50/p99/max period error and missed deadlines.
 //!   Never a test: wall-clock timing depends on the machine.
 //!
 //! # Results log (newest first)
-//! * 2026-12-12, v0.1.0, shared 2-core VM (4 engineers building at once), unprivileged (no SCHED_FIFO,
-//!   no mlockall), release profile with debug info:
-//!   - controller_tick: see the numbers printed by criterion in the report below
-//!     (CONTROLLER_TICK_RESULT).
-//!   - real time, 30 s at 460 800 baud: (RT_RESULT).
+//! * 2026-12-12, v0.1.0 (commit after 670e955), shared 2-core VM with 4 engineers compiling at the
+//!   same time, rustc 1.95, `bench` profile; the process ran as root in its container, so
+//!   `setup_realtime(BestEffort)` obtained SCHED_FIFO (priority 80) and mlockall:
+//!   - `controller_tick`: 145–165 ns (median 154 ns): 13× under the 2 µs target.
+//!     `safety_step` 141–159 ns; `controller_tick_plus_safety` 352–381 ns.
+//!   - real time, 30 s, 1 kHz, 460 800 baud with byte-time emulation, `Clocking::Deadline`, simulator on
+//!     its own (non-RT) thread: 30 237 ticks, 29 677 states, 560 ticks without a new state, completed
+//!     (50 ms host watchdog). Period error p50 7 µs, p99 147 µs, max 13.0 ms; wake-up lateness p50
+//!     31 µs, p99 76 µs, max 6.2 ms; 338 missed (skipped) deadlines (1.1 %). The tail is the shared
+//!     VM (see `linarm-link.md`: a standard kernel on a loaded VM is late by whole periods now and
+//!     then); it is why the tests never assert wall-clock timing.
 
 // A bench that cannot build its controller has nothing to measure: panicking is fine here.
 #![allow(clippy::panic)]
