@@ -1,0 +1,274 @@
+//! Python ⇄ Rust conversions. Every argument goes through one of these extractors, which accept
+//! numpy arrays or (nested) sequences of numbers and raise `InputError` naming the expected shape,
+//! never a bare `TypeError`. Values are not range-checked here: NaN and ∞ pass through to the core
+//! crates, which refuse them with their own typed errors.
+
+use crate::errors::input;
+use nalgebra::{Matrix3x4, Vector3, Vector4};
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
+
+static ASCONTIGUOUS: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+
+fn type_name(obj: &Bound<'_, PyAny>) -> String {
+    obj.get_type()
+        .name()
+        .map(|n| n.to_string())
+        .unwrap_or_else(|_| "?".to_owned())
+}
+
+/// A float64 C-contiguous array from any array-like, with its shape and data.
+fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
+    let py = obj.py();
+    if obj.is_instance_of::<PyString>() {
+        return Err(input(format!("{what}: expected numbers, got a str")));
+    }
+    let arr = if let Ok(a) = obj.cast::<PyArrayDyn<f64>>() {
+        a.clone()
+    } else {
+        let f = ASCONTIGUOUS.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
+            Ok(py.import("numpy")?.getattr("ascontiguousarray")?.unbind())
+        })?;
+        let kw = pyo3::types::PyDict::new(py);
+        kw.set_item("dtype", "float64")?;
+        let a = f.bind(py).call((obj,), Some(&kw)).map_err(|e| {
+            input(format!(
+                "{what}: expected an array of real numbers, got {} ({})",
+                type_name(obj),
+                e.value(py)
+            ))
+        })?;
+        a.cast_into::<PyArrayDyn<f64>>()
+            .map_err(|_| input(format!("{what}: could not convert {} to float64", type_name(obj))))?
+    };
+    let ro = arr
+        .try_readonly()
+        .map_err(|e| input(format!("{what}: array is not readable ({e})")))?;
+    let view = ro.as_array();
+    let shape = view.shape().to_vec();
+    let data: Vec<f64> = view.iter().copied().collect();
+    Ok((shape, data))
+}
+
+fn shape_str(s: &[usize]) -> String {
+    match s.len() {
+        0 => "() (a scalar)".to_owned(),
+        1 => format!("({},)", s[0]),
+        _ => format!(
+            "({})",
+            s.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
+fn expect_shape(what: &str, want: &str, got: &[usize]) -> PyErr {
+    input(format!("{what}: expected shape {want}, got shape {}", shape_str(got)))
+}
+
+/// A real number (float, int, bool or a 0-d array / numpy scalar).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Real(pub f64);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Real {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if let Ok(f) = obj.cast::<PyFloat>() {
+            return Ok(Real(f.value()));
+        }
+        if obj.is_instance_of::<PyInt>() {
+            // Arbitrary-size ints: go through float (may be ±inf for huge ints, refused downstream).
+            return obj
+                .call_method0("__float__")
+                .and_then(|f| f.extract::<f64>())
+                .map(Real)
+                .map_err(|_| input(format!("expected a real number, got an int out of float range")));
+        }
+        let (shape, data) = float_array(&obj, "value")?;
+        match data.as_slice() {
+            [x] if shape.iter().all(|&d| d == 1) => Ok(Real(*x)),
+            _ => Err(input(format!(
+                "expected a real number, got {} of shape {}",
+                type_name(&obj),
+                shape_str(&shape)
+            ))),
+        }
+    }
+}
+
+/// A non-negative count (an int, not a bool or a float).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Count(pub usize);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Count {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        if obj.is_instance_of::<PyBool>() || !obj.hasattr("__index__").unwrap_or(false) {
+            return Err(input(format!("expected a non-negative int, got {}", type_name(&obj))));
+        }
+        let i: i128 = obj
+            .call_method0("__index__")
+            .and_then(|v| v.extract())
+            .map_err(|_| input("expected a non-negative int that fits in 64 bits"))?;
+        usize::try_from(i)
+            .map(Count)
+            .map_err(|_| input(format!("expected a non-negative int, got {i}")))
+    }
+}
+
+/// An option name (a str).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Name(pub String);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Name {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        obj.cast::<PyString>()
+            .map_err(|_| input(format!("expected a str, got {}", type_name(&obj))))
+            .and_then(|s| Ok(Name(s.to_str().map_err(|_| input("invalid str"))?.to_owned())))
+    }
+}
+
+macro_rules! fixed {
+    ($name:ident, $t:ty, $n:expr, $shape:expr, $what:expr, $build:expr) => {
+        #[doc = concat!("An array of shape ", $shape, ": ", $what, ".")]
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        pub struct $name(pub $t);
+
+        impl<'a, 'py> FromPyObject<'a, 'py> for $name {
+            type Error = PyErr;
+            fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+                let (shape, data) = float_array(&obj, $what)?;
+                let want: &[usize] = &$n;
+                if shape.as_slice() != want {
+                    return Err(expect_shape($what, $shape, &shape));
+                }
+                #[allow(clippy::redundant_closure_call)]
+                Ok($name(($build)(&data)))
+            }
+        }
+    };
+}
+
+fixed!(V3, Vector3<f64>, [3], "(3,)", "a 3-vector", |d: &[f64]| Vector3::from_column_slice(d));
+fixed!(V4, Vector4<f64>, [4], "(4,)", "a 4-vector (θ, ϕ or c)", |d: &[f64]| Vector4::from_column_slice(d));
+fixed!(M34, Matrix3x4<f64>, [3, 4], "(3, 4)", "a 3×4 Jacobian", |d: &[f64]| Matrix3x4::from_row_slice(d));
+
+macro_rules! batch {
+    ($name:ident, $t:ty, $k:expr, $shape:expr, $what:expr, $build:expr) => {
+        #[doc = concat!("An array of shape ", $shape, ": ", $what, ".")]
+        #[derive(Debug, Clone, PartialEq)]
+        pub struct $name(pub Vec<$t>);
+
+        impl<'a, 'py> FromPyObject<'a, 'py> for $name {
+            type Error = PyErr;
+            fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+                let (shape, data) = float_array(&obj, $what)?;
+                let k: &[usize] = &$k;
+                if shape.len() != k.len() + 1 || &shape[1..] != k {
+                    return Err(expect_shape($what, $shape, &shape));
+                }
+                let stride: usize = k.iter().product();
+                #[allow(clippy::redundant_closure_call)]
+                Ok($name(data.chunks_exact(stride.max(1)).map($build).collect()))
+            }
+        }
+    };
+}
+
+batch!(N3, Vector3<f64>, [3], "(N, 3)", "N points", |d: &[f64]| Vector3::from_column_slice(d));
+batch!(N4, Vector4<f64>, [4], "(N, 4)", "N configurations", |d: &[f64]| Vector4::from_column_slice(d));
+
+/// A 1-D float array of any length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Floats(pub Vec<f64>);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Floats {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let (shape, data) = float_array(&obj, "a 1-D array")?;
+        match shape.len() {
+            0 | 1 => Ok(Floats(data)),
+            _ => Err(expect_shape("a 1-D array", "(N,)", &shape)),
+        }
+    }
+}
+
+/// (3,) numpy array.
+pub fn v3<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v.as_slice())
+}
+
+/// (4,) numpy array.
+pub fn v4<'py>(py: Python<'py>, v: &Vector4<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v.as_slice())
+}
+
+/// 1-D numpy array.
+pub fn arr1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
+    Array1::from(v).into_pyarray(py)
+}
+
+/// (R, C) numpy array from a column-major nalgebra matrix.
+pub fn mat<'py, const R: usize, const C: usize>(
+    py: Python<'py>,
+    m: &nalgebra::SMatrix<f64, R, C>,
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py)
+}
+
+/// (N, K) numpy array from N K-vectors.
+pub fn rows<'py, const K: usize>(
+    py: Python<'py>,
+    v: &[nalgebra::SVector<f64, K>],
+) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((v.len(), K), |(i, j)| v[i][j]).into_pyarray(py)
+}
+
+/// (N, R, C) numpy array from N matrices.
+pub fn stack<'py, const R: usize, const C: usize>(
+    py: Python<'py>,
+    v: &[nalgebra::SMatrix<f64, R, C>],
+) -> Bound<'py, PyArray3<f64>> {
+    Array3::from_shape_fn((v.len(), R, C), |(n, i, j)| v[n][(i, j)]).into_pyarray(py)
+}
+
+static BROADCAST: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
+
+/// Broadcasts array-likes against each other (numpy rules): the common shape and each one's
+/// values in row-major order.
+pub fn broadcast(py: Python<'_>, objs: &[&Bound<'_, PyAny>]) -> PyResult<(Vec<usize>, Vec<Vec<f64>>)> {
+    let mut arrays = Vec::with_capacity(objs.len());
+    for o in objs {
+        let (shape, data) = float_array(o, "array argument")?;
+        arrays.push(Array1::from(data).into_pyarray(py).reshape(shape).map_err(|e| input(e.to_string()))?);
+    }
+    let f = BROADCAST.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
+        Ok(py.import("numpy")?.getattr("broadcast_arrays")?.unbind())
+    })?;
+    let out = f
+        .bind(py)
+        .call1(pyo3::types::PyTuple::new(py, arrays)?)
+        .map_err(|e| input(format!("arguments do not broadcast together: {}", e.value(py))))?;
+    let mut shape = Vec::new();
+    let mut vals = Vec::with_capacity(objs.len());
+    for a in out.try_iter()? {
+        let (s, d) = float_array(&a?, "array argument")?;
+        shape = s;
+        vals.push(d);
+    }
+    Ok((shape, vals))
+}
+
+/// A float (for shape ()) or an array of `shape`.
+pub fn shaped(py: Python<'_>, shape: &[usize], data: Vec<f64>) -> PyResult<Py<PyAny>> {
+    if shape.is_empty() {
+        let x = data.first().copied().unwrap_or(f64::NAN);
+        return Ok(x.into_pyobject(py)?.into_any().unbind());
+    }
+    let a = numpy::ndarray::ArrayD::from_shape_vec(numpy::ndarray::IxDyn(shape), data)
+        .map_err(|e| input(e.to_string()))?;
+    Ok(a.into_pyarray(py).into_any().unbind())
+}

@@ -1,0 +1,42 @@
+//! pyvsrehab: the Python bindings of vsrehab (`import pyvsrehab`).
+//!
+//! Thin wrappers only (STYLE.md, Bindings): each class holds its core value (`PyRobot { inner:
+//! robot_kin::Robot }`), conversions live in [`conv`], the exception tree in [`errors`], result
+//! objects in [`record`]. Long calls (batches, solves, sweeps, control runs) release the GIL.
+//! The public Python names are those of `python-api.md`.
+
+mod conv;
+mod errors;
+mod linarm;
+mod record;
+mod robot;
+mod shaping;
+mod vsm;
+
+use pyo3::prelude::*;
+
+/// The compiled part of pyvsrehab; import `pyvsrehab` instead.
+#[pymodule]
+fn _pyvsrehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    errors::register(m)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<robot::PyRobot>()?;
+    m.add_function(wrap_pyfunction!(robot::joints_to_inputs, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::inputs_to_joints, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::line, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::helix, m)?)?;
+    m.add_class::<shaping::PyIsotropyResult>()?;
+    m.add_class::<shaping::PyAlignmentResult>()?;
+    m.add_class::<shaping::PyModeResult>()?;
+    m.add_class::<shaping::PyPathShape>()?;
+    m.add_function(wrap_pyfunction!(shaping::shape_isotropy, m)?)?;
+    m.add_function(wrap_pyfunction!(shaping::shape_alignment, m)?)?;
+    m.add_function(wrap_pyfunction!(shaping::shape_mode, m)?)?;
+    m.add_function(wrap_pyfunction!(shaping::shape_path, m)?)?;
+    m.add_class::<vsm::PyBeltIdlerVsm>()?;
+    m.add_class::<vsm::PyVsmState>()?;
+    m.add_class::<vsm::PyExactState>()?;
+    m.add_class::<vsm::PyQuadSpring>()?;
+    linarm::register(m)?;
+    Ok(())
+}

@@ -1,0 +1,567 @@
+//! Variable-stiffness mechanisms: Nelson's belt–idler–beam VSM and LINarm's quadrangular spring.
+
+use crate::conv::{self, Floats, Name, Real};
+use crate::errors::{detached, guarded, input, ToPyErr};
+use crate::record::{Record, Val};
+use crate::record_class;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use vsm_core::{BeltIdlerVsm, EncoderResolution, QuadSpring, VsmError, VsmPreset};
+
+record_class!(
+    PyVsmState,
+    "VsmState",
+    "The PRBM equilibrium of the belt–idler–beam VSM at one carriage position (Nelson eqs 24–39).",
+    [dl, theta, n, gamma, k_theta, k, moment, alpha, k_app, phi_f, idler, tip_force, belt_tension, beam_angle_ratio, screw_load_ratio, prbm_valid, iterations, status]
+);
+record_class!(
+    PyExactState,
+    "ExactState",
+    "The equilibrium with the exact elastica instead of the PRBM, and the PRBM's error against it.",
+    [dl, theta0, n, phi_f, idler, tip_force, moment, belt_tension, screw_load_ratio, prbm_error, prbm_idler_error, prbm_tip_force, prbm_idler, prbm_moment, iterations, status]
+);
+
+const STATE_KEYS: [&str; 18] = [
+    "dl", "theta", "n", "gamma", "k_theta", "k", "moment", "alpha", "k_app", "phi_f", "idler", "tip_force",
+    "belt_tension", "beam_angle_ratio", "screw_load_ratio", "prbm_valid", "iterations", "status",
+];
+
+fn state_rec(s: &vsm_core::VsmState) -> Record {
+    Record::default()
+        .with("dl", Val::F(s.dl))
+        .with("theta", Val::F(s.theta))
+        .with("n", Val::F(s.n))
+        .with("gamma", Val::F(s.gamma))
+        .with("k_theta", Val::F(s.k_theta))
+        .with("k", Val::F(s.k))
+        .with("moment", Val::F(s.moment))
+        .with("alpha", Val::F(s.alpha))
+        .with("k_app", Val::F(s.k_app))
+        .with("phi_f", Val::F(s.phi_f))
+        .with("idler", Val::a1(s.idler.to_vec()))
+        .with("tip_force", Val::F(s.tip_force))
+        .with("belt_tension", Val::F(s.belt_tension))
+        .with("beam_angle_ratio", Val::F(s.beam_angle_ratio))
+        .with("screw_load_ratio", Val::F(s.screw_load_ratio))
+        .with("prbm_valid", Val::B(s.prbm_valid))
+        .with("iterations", Val::I(i64::from(s.iterations)))
+        .with("status", Val::S(s.status.to_string()))
+}
+
+/// The belt–idler–beam variable-stiffness mechanism of Nelson et al. (2020), §6: a beam on a
+/// lead-screw carriage pushes an idler against the belt between two pulleys; the carriage position
+/// dl sets the stiffness. Any consistent unit system (the paper's examples are unitless).
+///
+/// Args:
+///     c: half spacing of the pulley centres.
+///     l_b: beam length L_b.
+///     phi: undeflected beam angle φ [rad], in (0, π).
+///     ei: flexural rigidity EI.
+///     pulley_radius: pulley radius r.
+///
+/// Raises:
+///     VsmError: non-finite or non-positive parameters, φ outside (0, π).
+#[pyclass(name = "BeltIdlerVsm", module = "pyvsrehab", frozen)]
+#[derive(Debug, Clone, Copy)]
+pub struct PyBeltIdlerVsm {
+    /// The core model.
+    pub inner: BeltIdlerVsm,
+}
+
+#[pymethods]
+impl PyBeltIdlerVsm {
+    #[new]
+    #[pyo3(
+        signature = (c = Real(10.0), l_b = Real(4.0), phi = Real(std::f64::consts::FRAC_PI_6), ei = Real(3.0), pulley_radius = Real(1.0)),
+        text_signature = "(c=10.0, l_b=4.0, phi=0.5235987755982988, ei=3.0, pulley_radius=1.0)"
+    )]
+    fn new(c: Real, l_b: Real, phi: Real, ei: Real, pulley_radius: Real) -> PyResult<Self> {
+        guarded(|| BeltIdlerVsm::new(c.0, l_b.0, phi.0, ei.0, pulley_radius.0)).map(|inner| Self { inner })
+    }
+
+    /// The paper's example VSM of Fig 8 ("fig8") or Fig 9 ("fig9"), with its carriage range.
+    ///
+    /// Args:
+    ///     name: "fig8" or "fig9".
+    ///
+    /// Returns:
+    ///     tuple: (BeltIdlerVsm, dl_min, dl_max).
+    ///
+    /// Raises:
+    ///     InputError: unknown name.
+    #[staticmethod]
+    fn preset(name: Name) -> PyResult<(Self, f64, f64)> {
+        let p = VsmPreset::by_name(&name.0).ok_or_else(|| input(format!("preset must be \"fig8\" or \"fig9\", got {:?}", name.0)))?;
+        Ok((Self { inner: p.vsm }, p.dl_min, p.dl_max))
+    }
+
+    fn __repr__(&self) -> String {
+        let v = &self.inner;
+        format!(
+            "BeltIdlerVsm(c={:?}, l_b={:?}, phi={:?}, ei={:?}, pulley_radius={:?})",
+            v.c(),
+            v.l_b(),
+            v.phi(),
+            v.ei(),
+            v.pulley_radius()
+        )
+    }
+
+    fn __getnewargs__(&self) -> (f64, f64, f64, f64, f64) {
+        let v = &self.inner;
+        (v.c(), v.l_b(), v.phi(), v.ei(), v.pulley_radius())
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyBeltIdlerVsm>().map(|o| o.get().inner == self.inner).unwrap_or(false)
+    }
+
+    /// Half spacing of the pulleys c.
+    #[getter]
+    fn c(&self) -> f64 {
+        self.inner.c()
+    }
+    /// Beam length L_b.
+    #[getter]
+    fn l_b(&self) -> f64 {
+        self.inner.l_b()
+    }
+    /// Undeflected beam angle φ [rad].
+    #[getter]
+    fn phi(&self) -> f64 {
+        self.inner.phi()
+    }
+    /// Flexural rigidity EI.
+    #[getter]
+    fn ei(&self) -> f64 {
+        self.inner.ei()
+    }
+    /// Pulley radius r.
+    #[getter]
+    fn pulley_radius(&self) -> f64 {
+        self.inner.pulley_radius()
+    }
+    /// Belt ellipse semi-axes (a_e, b_e) (eqs 24–25).
+    #[getter]
+    fn ellipse(&self) -> (f64, f64) {
+        self.inner.ellipse()
+    }
+    /// Carriage position without beam preload, dl = −L_b cos φ.
+    #[getter]
+    fn neutral_dl(&self) -> f64 {
+        self.inner.neutral_dl()
+    }
+
+    /// The PRBM equilibrium at carriage position dl (the γ ↔ n fixed point, eqs 26–39).
+    ///
+    /// Args:
+    ///     dl: carriage position.
+    ///
+    /// Returns:
+    ///     VsmState: `.theta` (PRB angle Θ), `.n`, `.gamma`, `.k_theta`, `.k` (eq 36), `.moment`
+    ///     (eq 37), `.alpha` (eq 38), `.k_app` (eq 39), `.phi_f`, `.idler` (2,), `.tip_force`, ….
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite dl, or the beam tip cannot reach the belt ellipse.
+    fn state(&self, dl: Real) -> PyResult<PyVsmState> {
+        guarded(|| self.inner.state(dl.0)).map(|s| PyVsmState { rec: state_rec(&s) })
+    }
+
+    /// `state` at every carriage position (GIL released); positions without an equilibrium give NaN
+    /// and their error message in "status".
+    ///
+    /// Args:
+    ///     dl: carriage positions, shape (N,).
+    ///
+    /// Returns:
+    ///     dict: the keys of `VsmState`, each an array of shape (N,) ("idler": (N, 2);
+    ///     "status": list of str; "prbm_valid": bool array), plus "ok" (bool array).
+    ///
+    /// Raises:
+    ///     InputError: wrong shape or type.
+    fn sweep<'py>(&self, py: Python<'py>, dl: Floats) -> PyResult<Bound<'py, PyDict>> {
+        let v = self.inner;
+        let dls = dl.0;
+        let rows = detached(py, move || Ok::<_, VsmError>(v.sweep(&dls).into_iter().zip(dls.iter().copied()).collect::<Vec<_>>()))?;
+        let out = PyDict::new(py);
+        let n = rows.len();
+        for key in STATE_KEYS {
+            match key {
+                "status" => {
+                    let l: Vec<String> = rows
+                        .iter()
+                        .map(|(r, _)| match r {
+                            Ok(s) => s.status.to_string(),
+                            Err(e) => format!("error: {e}"),
+                        })
+                        .collect();
+                    out.set_item(key, PyList::new(py, l)?)?;
+                }
+                "prbm_valid" => {
+                    let l: Vec<bool> = rows.iter().map(|(r, _)| r.as_ref().map(|s| s.prbm_valid).unwrap_or(false)).collect();
+                    out.set_item(key, numpy::PyArray1::from_vec(py, l))?;
+                }
+                "idler" => {
+                    let mut d = Vec::with_capacity(2 * n);
+                    for (r, _) in &rows {
+                        d.extend_from_slice(&r.as_ref().map(|s| s.idler).unwrap_or([f64::NAN; 2]));
+                    }
+                    out.set_item(key, conv::shaped(py, &[n, 2], d)?)?;
+                }
+                _ => {
+                    let d: Vec<f64> = rows
+                        .iter()
+                        .map(|(r, dl)| match r {
+                            Ok(s) => match state_rec(s).items.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone()) {
+                                Some(Val::F(x)) => x,
+                                Some(Val::I(x)) => x as f64,
+                                _ => f64::NAN,
+                            },
+                            Err(_) if key == "dl" => *dl,
+                            Err(_) => f64::NAN,
+                        })
+                        .collect();
+                    out.set_item(key, conv::arr1(py, d))?;
+                }
+            }
+        }
+        let ok: Vec<bool> = rows.iter().map(|(r, _)| r.is_ok()).collect();
+        out.set_item("ok", numpy::PyArray1::from_vec(py, ok))?;
+        Ok(out)
+    }
+
+    /// The equilibrium with the exact elastica instead of the PRBM (GIL released).
+    ///
+    /// Args:
+    ///     dl: carriage position.
+    ///
+    /// Returns:
+    ///     ExactState: `.theta0` (tip slope change), `.n`, `.phi_f`, `.idler` (2,), `.tip_force`,
+    ///     `.moment`, …, `.prbm_error` (relative tip-force error of the PRBM), `.prbm_idler_error`,
+    ///     and the PRBM's own `.prbm_tip_force`, `.prbm_idler`, `.prbm_moment`.
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite dl, or no equilibrium.
+    fn state_exact(&self, py: Python<'_>, dl: Real) -> PyResult<PyExactState> {
+        let v = self.inner;
+        let s = detached(py, move || v.state_exact(dl.0))?;
+        let rec = Record::default()
+            .with("dl", Val::F(s.dl))
+            .with("theta0", Val::F(s.theta0))
+            .with("n", Val::F(s.n))
+            .with("phi_f", Val::F(s.phi_f))
+            .with("idler", Val::a1(s.idler.to_vec()))
+            .with("tip_force", Val::F(s.tip_force))
+            .with("moment", Val::F(s.moment))
+            .with("belt_tension", Val::F(s.belt_tension))
+            .with("screw_load_ratio", Val::F(s.screw_load_ratio))
+            .with("prbm_error", Val::F(s.prbm_error.tip_force))
+            .with("prbm_idler_error", Val::F(s.prbm_error.idler))
+            .with("prbm_tip_force", Val::F(s.prbm.tip_force))
+            .with("prbm_idler", Val::a1(s.prbm.idler.to_vec()))
+            .with("prbm_moment", Val::F(s.prbm.moment))
+            .with("iterations", Val::I(i64::from(s.iterations)))
+            .with("status", Val::S(s.status.to_string()));
+        Ok(PyExactState { rec })
+    }
+
+    /// Joint torque τ(Δ) = T r for a relative rotation Δ of the output vs the input pulley.
+    ///
+    /// Args:
+    ///     dl: carriage position.
+    ///     delta: relative rotation Δ [rad].
+    ///
+    /// Returns:
+    ///     float: τ [N·m].
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input, Δ too large, no equilibrium.
+    fn joint_torque(&self, dl: Real, delta: Real) -> PyResult<f64> {
+        guarded(|| self.inner.joint_torque(dl.0, delta.0))
+    }
+
+    /// Joint stiffness dτ/dΔ at Δ = 0 (implicit derivative of the PRBM equilibrium).
+    ///
+    /// Args:
+    ///     dl: carriage position.
+    ///
+    /// Returns:
+    ///     float: dτ/dΔ [N·m/rad].
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite dl, or no equilibrium.
+    fn joint_stiffness(&self, dl: Real) -> PyResult<f64> {
+        guarded(|| self.inner.joint_stiffness(dl.0)).map(|j| j.stiffness)
+    }
+
+    /// The carriage position in [dl_min, dl_max] whose joint stiffness is k (GIL released).
+    ///
+    /// Args:
+    ///     k: joint stiffness dτ/dΔ [N·m/rad].
+    ///     dl_min: lower end of the carriage range.
+    ///     dl_max: upper end of the carriage range.
+    ///
+    /// Returns:
+    ///     float: dl.
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input, empty interval, k out of reach.
+    fn dl_for_joint_stiffness(&self, py: Python<'_>, k: Real, dl_min: Real, dl_max: Real) -> PyResult<f64> {
+        let v = self.inner;
+        detached(py, move || v.dl_for_joint_stiffness(k.0, dl_min.0, dl_max.0)).map(|s| s.dl)
+    }
+}
+
+/// LINarm's quadrangular spring: two triangular springs of coil springs in opposition (Malosio
+/// et al., §II-B, eqs 5–6). SI units.
+///
+/// Args:
+///     k_s: coil spring stiffness [N/m].
+///     l_s0: coil spring free length [m].
+///     b: hinge half distance [m].
+///     l_s_max: maximum coil spring length [m].
+///
+/// Raises:
+///     VsmError: non-finite or non-positive parameters, l_s_max not above b and l_s0.
+#[pyclass(name = "QuadSpring", module = "pyvsrehab", frozen)]
+#[derive(Debug, Clone, Copy)]
+pub struct PyQuadSpring {
+    /// The core model.
+    pub inner: QuadSpring,
+}
+
+impl PyQuadSpring {
+    fn map2(
+        &self,
+        py: Python<'_>,
+        d_q: &Bound<'_, PyAny>,
+        l_q: &Bound<'_, PyAny>,
+        f: impl Fn(&QuadSpring, f64, f64) -> Result<f64, VsmError>,
+    ) -> PyResult<Py<PyAny>> {
+        let (shape, v) = conv::broadcast(py, &[d_q, l_q])?;
+        let (d, l) = match v.as_slice() {
+            [d, l] => (d, l),
+            _ => return Err(input("internal: broadcast")),
+        };
+        let out = guarded(|| d.iter().zip(l).map(|(&d, &l)| f(&self.inner, d, l)).collect::<Result<Vec<f64>, VsmError>>())?;
+        conv::shaped(py, &shape, out)
+    }
+}
+
+#[pymethods]
+impl PyQuadSpring {
+    #[new]
+    fn new(k_s: Real, l_s0: Real, b: Real, l_s_max: Real) -> PyResult<Self> {
+        guarded(|| QuadSpring::new(k_s.0, l_s0.0, b.0, l_s_max.0)).map(|inner| Self { inner })
+    }
+
+    /// The LINarm prototype (Malosio et al. §IV): k_s = 250 N/m, l_s0 = b = 44.4 mm, l_s,max = 150.4 mm.
+    ///
+    /// Returns:
+    ///     QuadSpring: the prototype's spring pair.
+    #[staticmethod]
+    fn linarm_prototype() -> Self {
+        Self { inner: QuadSpring::linarm_prototype() }
+    }
+
+    fn __repr__(&self) -> String {
+        let s = &self.inner;
+        format!("QuadSpring(k_s={:?}, l_s0={:?}, b={:?}, l_s_max={:?})", s.k_s(), s.l_s0(), s.b(), s.l_s_max())
+    }
+
+    fn __getnewargs__(&self) -> (f64, f64, f64, f64) {
+        let s = &self.inner;
+        (s.k_s(), s.l_s0(), s.b(), s.l_s_max())
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other.cast::<PyQuadSpring>().map(|o| o.get().inner == self.inner).unwrap_or(false)
+    }
+
+    /// Coil spring stiffness k_s [N/m].
+    #[getter]
+    fn k_s(&self) -> f64 {
+        self.inner.k_s()
+    }
+    /// Coil spring free length l_s0 [m].
+    #[getter]
+    fn l_s0(&self) -> f64 {
+        self.inner.l_s0()
+    }
+    /// Hinge half distance b [m].
+    #[getter]
+    fn b(&self) -> f64 {
+        self.inner.b()
+    }
+    /// Maximum coil spring length l_s,max [m].
+    #[getter]
+    fn l_s_max(&self) -> f64 {
+        self.inner.l_s_max()
+    }
+    /// Largest vertex distance l_q,max [m].
+    #[getter]
+    fn l_q_max(&self) -> f64 {
+        self.inner.l_q_max()
+    }
+    /// Largest triangular-spring span l_t,max [m].
+    #[getter]
+    fn l_t_max(&self) -> f64 {
+        self.inner.l_t_max()
+    }
+    /// Reachable stiffness at d_q = 0, (k_min, k_max) [N/m].
+    #[getter]
+    fn stiffness_range(&self) -> (f64, f64) {
+        self.inner.stiffness_range()
+    }
+
+    /// Spring force on the handle f_q(d_q, l_q) (eq 5); broadcasts like numpy.
+    ///
+    /// Args:
+    ///     d_q: handle displacement from the carriages' midpoint [m] (float or array).
+    ///     l_q: carriage distance [m], ≥ 0 (float or array).
+    ///
+    /// Returns:
+    ///     float | numpy.ndarray: f_q [N].
+    ///
+    /// Raises:
+    ///     InputError: wrong type, shapes that do not broadcast.
+    ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
+    fn force(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.map2(py, d_q, l_q, |s, d, l| s.force(d, l))
+    }
+
+    /// Restoring stiffness k_q,d = −∂f_q/∂d_q (eq 6); broadcasts like numpy.
+    ///
+    /// Args:
+    ///     d_q: handle displacement [m].
+    ///     l_q: carriage distance [m], ≥ 0.
+    ///
+    /// Returns:
+    ///     float | numpy.ndarray: k_q,d [N/m].
+    ///
+    /// Raises:
+    ///     InputError: wrong type, shapes that do not broadcast.
+    ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
+    fn stiffness(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.map2(py, d_q, l_q, |s, d, l| s.stiffness(d, l))
+    }
+
+    /// Set-point sensitivity k_q,l = ∂f_q/∂l_q (eq 6); broadcasts like numpy.
+    ///
+    /// Args:
+    ///     d_q: handle displacement [m].
+    ///     l_q: carriage distance [m], ≥ 0.
+    ///
+    /// Returns:
+    ///     float | numpy.ndarray: k_q,l [N/m].
+    ///
+    /// Raises:
+    ///     InputError: wrong type, shapes that do not broadcast.
+    ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
+    fn stiffness_l(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.map2(py, d_q, l_q, |s, d, l| s.stiffness_l(d, l))
+    }
+
+    /// Force estimate from positions only, f_m = −f_q(d_q, l_q) (Malosio §III); broadcasts.
+    ///
+    /// Args:
+    ///     d_q: handle displacement [m].
+    ///     l_q: carriage distance [m], ≥ 0.
+    ///
+    /// Returns:
+    ///     float | numpy.ndarray: f_m [N].
+    ///
+    /// Raises:
+    ///     InputError: wrong type, shapes that do not broadcast.
+    ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
+    fn estimate_force(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        self.map2(py, d_q, l_q, |s, d, l| s.estimate_force(d, l))
+    }
+
+    /// Worst-case first-order errors of the force estimate and of k_q,d from the encoder
+    /// resolutions (Malosio Fig 15); broadcasts.
+    ///
+    /// Args:
+    ///     d_q: handle displacement [m].
+    ///     l_q: carriage distance [m], ≥ 0.
+    ///     motor_resolution: carriage encoder resolution [m] (default: the prototype's 0.02 mm).
+    ///     handle_resolution: handle encoder resolution [m] (default: the prototype's 0.95 mm).
+    ///
+    /// Returns:
+    ///     dict: "force", "force_bound" [N], "stiffness", "stiffness_bound" [N/m].
+    ///
+    /// Raises:
+    ///     InputError: wrong type, shapes that do not broadcast.
+    ///     VsmError: non-finite, negative resolution, or a coil spring beyond l_s,max.
+    #[pyo3(signature = (d_q, l_q, motor_resolution = None, handle_resolution = None))]
+    fn estimate_error<'py>(
+        &self,
+        py: Python<'py>,
+        d_q: &Bound<'_, PyAny>,
+        l_q: &Bound<'_, PyAny>,
+        motor_resolution: Option<Real>,
+        handle_resolution: Option<Real>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let proto = EncoderResolution::linarm_prototype();
+        let res = EncoderResolution {
+            motor: motor_resolution.map_or(proto.motor, |r| r.0),
+            handle: handle_resolution.map_or(proto.handle, |r| r.0),
+        };
+        let (shape, v) = conv::broadcast(py, &[d_q, l_q])?;
+        let (d, l) = match v.as_slice() {
+            [d, l] => (d, l),
+            _ => return Err(input("internal: broadcast")),
+        };
+        let e = guarded(|| d.iter().zip(l).map(|(&d, &l)| self.inner.estimate_error(d, l, res)).collect::<Result<Vec<_>, VsmError>>())?;
+        let out = PyDict::new(py);
+        out.set_item("force", conv::shaped(py, &shape, e.iter().map(|x| x.force).collect())?)?;
+        out.set_item("force_bound", conv::shaped(py, &shape, e.iter().map(|x| x.force_bound).collect())?)?;
+        out.set_item("stiffness", conv::shaped(py, &shape, e.iter().map(|x| x.stiffness).collect())?)?;
+        out.set_item("stiffness_bound", conv::shaped(py, &shape, e.iter().map(|x| x.stiffness_bound).collect())?)?;
+        Ok(out)
+    }
+
+    /// Carriage set-points that put the unloaded equilibrium at x_e with stiffness k_q at d_q = 0.
+    ///
+    /// Args:
+    ///     x_e: equilibrium position [m].
+    ///     k_q: stiffness [N/m], within `stiffness_range`.
+    ///
+    /// Returns:
+    ///     tuple: (x1, x2) [m].
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input or k_q out of range.
+    fn setpoints(&self, x_e: Real, k_q: Real) -> PyResult<(f64, f64)> {
+        guarded(|| self.inner.setpoints(x_e.0, k_q.0))
+    }
+
+    /// Handle position under an external force with the carriages at x1 ≤ x2.
+    ///
+    /// Args:
+    ///     x1: carriage 1 position [m].
+    ///     x2: carriage 2 position [m].
+    ///     f_ext: external force on the handle [N], positive towards +x.
+    ///
+    /// Returns:
+    ///     tuple: (x_m [m], d_q [m], stiffness k_q,d [N/m]).
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input, x2 < x1, a force beyond the stroke.
+    fn equilibrium(&self, x1: Real, x2: Real, f_ext: Real) -> PyResult<(f64, f64, f64)> {
+        guarded(|| self.inner.equilibrium(x1.0, x2.0, f_ext.0)).map(|e| (e.x_m, e.d_q, e.stiffness))
+    }
+}
+
+impl ToPyErr for std::convert::Infallible {
+    fn to_py(self) -> PyErr {
+        match self {}
+    }
+}
