@@ -3,7 +3,12 @@
 //! Optional `LINARM_BAUD` (default 1 000 000).
 
 #![cfg(feature = "hardware-tests")]
-#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic, clippy::indexing_slicing)]
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
 
 use linarm_ctl::{Link, LinkConfig, Status};
 use std::time::{Duration, Instant};
@@ -12,7 +17,10 @@ use std::time::{Duration, Instant};
 fn real_device_handshakes_and_streams_states() {
     let port = std::env::var("LINARM_PORT").expect("set LINARM_PORT to the device path");
     let mut cfg = LinkConfig::new(port);
-    if let Some(b) = std::env::var("LINARM_BAUD").ok().and_then(|b| b.parse().ok()) {
+    if let Some(b) = std::env::var("LINARM_BAUD")
+        .ok()
+        .and_then(|b| b.parse().ok())
+    {
         cfg.baud = b;
     }
     let start = Instant::now();
@@ -22,7 +30,10 @@ fn real_device_handshakes_and_streams_states() {
         let _ = link.wait_readable(Duration::from_millis(10));
         if let Ok(Some(s)) = link.latest_state(start.elapsed()) {
             assert!(s.status.contains(Status::HANDSHAKEN));
-            assert!(!s.status.contains(Status::ENABLED), "a new session starts disabled");
+            assert!(
+                !s.status.contains(Status::ENABLED),
+                "a new session starts disabled"
+            );
             states += 1;
         }
         let _ = link.heartbeat();
