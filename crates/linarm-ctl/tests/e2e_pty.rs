@@ -357,3 +357,101 @@ fn bilateral_mirror_and_shared_target_over_two_ptys() {
         assert!(max_err < 0.03, "{coupling:?}: follower off by {max_err}");
     }
 }
+
+#[test]
+fn hand_to_mouth_in_each_mode() {
+    for mode in Mode::ALL {
+        let (mut s, mut clock) = homed_session(PatientModel::Free);
+        let params = ExerciseParams {
+            mode,
+            k_d: 250.0,
+            reps: 2,
+            ..ExerciseParams::default()
+        };
+        let mut ex = PointToPoint::hand_to_mouth(0.45, 0.32, T_MOVE, params).unwrap();
+        let summary = s.run(&mut ex, &mut clock, |_, _| {}).unwrap();
+        assert_eq!(summary.end, SessionEnd::Completed, "{mode:?}");
+        assert_eq!(summary.reps, 2);
+        assert_eq!(summary.safety.trips, 0);
+    }
+}
+
+#[test]
+fn motion_before_homing_trips_not_homed_and_stays_safe() {
+    let (mut s, mut clock) = session(PatientModel::Free);
+    let mut ex = HoldFor {
+        x: 0.4,
+        k_d: 200.0,
+        duration: 1.0,
+    };
+    let summary = s.run(&mut ex, &mut clock, |_, _| {}).unwrap();
+    assert_eq!(
+        summary.end,
+        SessionEnd::Faulted(linarm_ctl::Fault::NotHomed)
+    );
+    assert_eq!(summary.states, 1, "tripped on the first state");
+    // The disable reaches the device at its next step.
+    let t = s.device().now() + std::time::Duration::from_millis(5);
+    s.device_mut().advance(t).unwrap();
+    assert!(!s
+        .device()
+        .sim()
+        .status()
+        .contains(linarm_ctl::Status::ENABLED));
+}
+
+#[test]
+fn force_estimate_during_reaching_stays_within_the_fig15_bound() {
+    let spring = QuadSpring::linarm_prototype();
+    let res = EncoderResolution::linarm_prototype();
+    let (mut s, mut clock) = homed_session(PatientModel::Free);
+    let t0 = s.device().now().as_secs_f64() + LEAD_IN;
+    let profile = ReachingProfile {
+        start_m: START,
+        end_m: GOAL,
+        duration_s: T_MOVE,
+        rest_s: T_HOLD,
+        t0_s: t0,
+    };
+    s.device_mut()
+        .sim_mut()
+        .set_patient(PatientModel::Reaching {
+            profile,
+            k: 300.0,
+            c: 10.0,
+        });
+    let params = ExerciseParams {
+        mode: Mode::Assistive,
+        k_d: 300.0,
+        reps: 3,
+        rest: T_HOLD,
+        lead_in: LEAD_IN,
+        ..ExerciseParams::default()
+    };
+    let mut ex = PointToPoint::reaching(START, GOAL, T_MOVE, T_HOLD, params).unwrap();
+    let (mut n, mut within) = (0u64, 0u64);
+    let mut worst: f64 = 0.0;
+    let mut prev_truth: Option<linarm_ctl::TrueState> = None;
+    s.run(&mut ex, &mut clock, |r, dev| {
+        let truth = dev.sim().truth();
+        let (Some(m), Some(prev)) = (r.measured, prev_truth) else {
+            prev_truth = Some(truth);
+            return;
+        };
+        prev_truth = Some(truth);
+        // The state read at this tick was sampled one period earlier (wire latency): compare with
+        // the true spring force then, and with the bound of Fig. 15 at the measured point.
+        let bound = spring
+            .estimate_error(m.d_q(), m.l_q(), res)
+            .unwrap()
+            .force_bound;
+        let err = (r.telemetry.force - (-prev.f_spring)).abs();
+        n += 1;
+        within += u64::from(err <= bound);
+        worst = worst.max(err - bound);
+    })
+    .unwrap();
+    let frac = within as f64 / n as f64;
+    eprintln!("force estimate within the Fig. 15 bound on {:.2} % of {n} ticks; worst excess {worst:.3} N", frac * 100.0);
+    assert!(frac > 0.99, "{frac}");
+}
