@@ -68,14 +68,17 @@ pub(crate) fn normalised_jacobian(j: &Matrix3x4<f64>) -> Result<Matrix3x4<f64>, 
             }
         }
     }
-    let norm = j.norm();
-    if !(norm > 0.0 && norm.is_finite()) {
+    // Scale by the largest entry first, so huge finite entries do not overflow the norm.
+    let amax = j.amax();
+    if amax <= 0.0 {
         return Err(ShapingError::RankDeficient {
             sigma_min: 0.0,
             ratio: 0.0,
         });
     }
-    let a = j / norm;
+    let scaled = j / amax;
+    let norm = amax * scaled.norm();
+    let a = scaled / scaled.norm();
     let ev = (a * a.transpose()).symmetric_eigenvalues();
     let lo = ev.min().max(0.0);
     let hi = ev.max();

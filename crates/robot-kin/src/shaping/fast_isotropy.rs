@@ -54,9 +54,11 @@ pub(crate) fn weighted_gram(a: &Matrix3x4<f64>, x: &Vector4<f64>) -> Matrix3<f64
 /// κ = λmax/λmin of a symmetric positive definite matrix (∞ when not positive definite).
 #[inline]
 pub(crate) fn kappa_of(m: &Matrix3<f64>) -> f64 {
-    let ev = m.symmetric_eigenvalues();
-    let lo = ev.min();
-    let hi = ev.max();
+    // Closed-form extreme eigenvalues (absolute error ~ ε‖M‖, ample for the 1e-7 gap test; the
+    // reported κ is recomputed by a full eigen-decomposition).
+    let sym = sym(m);
+    let hi = sym3_max_eig(&sym);
+    let lo = -sym3_max_eig(&(-sym));
     if lo > 0.0 && lo.is_finite() && hi.is_finite() {
         hi / lo
     } else {
