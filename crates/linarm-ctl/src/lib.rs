@@ -4,6 +4,22 @@
 //!   the Arduino Due firmware (`docs/protocol.md`); encoder counts exist only there, with SI accessors.
 //! * [`Link`] is the host side of the serial link over `serialport`.
 //! * [`Simulator`] is the device (firmware + physics) behind a real pseudo-terminal.
+//! * [`Controller`] is the pure per-tick control law (setpoints (x_e, k_d) → carriage targets through
+//!   the quadrangular spring, force estimate, eq 7 admittance, the four modes); [`Safety`] the latching
+//!   safety stage of pure checks ([`safety`]); [`rt_loop`] the absolute-deadline loop timing and the
+//!   injectable [`Clock`]; [`Session`] runs read → update → safety → write on any [`Device`] (a
+//!   [`Link`], or the lockstep [`SimDevice`]) with a crash-safe [`SessionLog`]; [`PointToPoint`]
+//!   gives the reaching and hand-to-mouth exercises, [`run_bilateral`] couples two devices.
+//!
+//! ```
+//! use linarm_ctl::{Controller, Measured, Setpoint};
+//! let mut ctl = Controller::linarm_prototype()?;
+//! ctl.set_setpoint(Setpoint::hold(0.40, 300.0)); // equilibrium 0.40 m, k_d = 300 N/m
+//! let m = Measured { x1: 0.35, x2: 0.45, x_m: 0.41, ..Default::default() };
+//! let cmd = ctl.update(&m, 1e-3); // carriage targets [m]
+//! assert!(cmd.is_finite() && ctl.telemetry().k_q > 300.0);
+//! # Ok::<(), linarm_ctl::LinarmError>(())
+//! ```
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

@@ -592,7 +592,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             Clocking::Deadline => run.sched.wait(clock).dt(),
             Clocking::DeviceClocked => {
                 let timeout = self.safety.limits().state_timeout.unwrap_or(1.0);
-                let wait = Duration::from_secs_f64(timeout.clamp(period, 1.0));
+                let wait = Duration::from_secs_f64(timeout.min(1.0).max(period));
                 if self.device.wait_readable(wait).is_err() {
                     return Err(SessionEnd::Faulted(Fault::Link));
                 }
