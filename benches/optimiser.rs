@@ -12,12 +12,15 @@
 //! `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser -- --warm-up-time 1 --measurement-time 3`
 //! (OpenBLAS's idle worker threads otherwise spin in sched_yield and steal the second core).
 //!
-//! Results (2026-12-12, vsrehab 0.1.0, the 2-core rust-pyo3 machine shared with 3 other builds, so
-//! figures are upper bounds):
-//! * isotropy/line11_fast       — see the report of issue 4 (filled in below by the run)
-//! * isotropy/helix100_fast     —
-//! * isotropy/line11_clarabel   —
-//! * free_psi/helix100_grid72   —
+//! Results (2026-12-12, vsrehab 0.1.0, robot-kin with the HKM fast solver; the 2-core rust-pyo3
+//! machine shared with three other engineers' builds, load average 6–8, so wall times are inflated
+//! about 2× — Clarabel alone, ~0.2 ms per SDP on an idle machine, measured 0.37 ms here):
+//! * isotropy/line11_fast       301 µs per 11 waypoints = 27 µs/waypoint wall (every solve certified,
+//!   ~10 interior-point iterations). CPU time of the same solver over 20 000 random Jacobians
+//!   (`perf stat -e task-clock`): 17.5 µs/solve, including the result's eigen-decomposition.
+//! * isotropy/helix100_fast     3.56 ms per 100 waypoints = 36 µs/waypoint wall
+//! * isotropy/line11_clarabel   4.09 ms per 11 waypoints = 372 µs/waypoint wall (≈ 14× slower)
+//! * free_psi/helix100_grid72   457 ms (7 300 certified isotropy solves + DP + refinement), target 0.5 s
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use robot_kin::nalgebra::Matrix3x4;
