@@ -49,9 +49,13 @@ fn main() -> ExitCode {
     let result = match args.command {
         Command::Demo => cli::demo::run(),
         Command::Vsm { preset } => cli::vsm::run(&preset),
-        Command::Plan { path, objective, elbow, preset, csv } => {
-            cli::plan::run(&path, &objective, &elbow, &preset, csv.as_deref())
-        }
+        Command::Plan {
+            path,
+            objective,
+            elbow,
+            preset,
+            csv,
+        } => cli::plan::run(&path, &objective, &elbow, &preset, csv.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -433,7 +433,13 @@ pub fn shape_path(
     let mut reference = Vec::with_capacity(n);
     for (k, (theta, psi)) in fixed.iter().enumerate() {
         let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
-        reference.push(shape_at(robot, theta, *psi, &t, objective, bounds)?);
+        let shaped = shape_at(robot, theta, *psi, &t, objective, bounds).map_err(|e| match e {
+            ShapingError::Kinematics { source, .. } => {
+                ShapingError::Kinematics { index: k, source }
+            }
+            other => other,
+        })?;
+        reference.push(shaped);
     }
     let reference_cost = total_cost(&reference, opts);
     if elbow != Elbow::Free {
