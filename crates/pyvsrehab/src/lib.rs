@@ -25,6 +25,7 @@ fn _pyvsrehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(robot::inputs_to_joints, m)?)?;
     m.add_function(wrap_pyfunction!(robot::line, m)?)?;
     m.add_function(wrap_pyfunction!(robot::helix, m)?)?;
+    m.add_function(wrap_pyfunction!(robot::arm_with_lowest_elbow, m)?)?;
     m.add_class::<shaping::PyIsotropyResult>()?;
     m.add_class::<shaping::PyAlignmentResult>()?;
     m.add_class::<shaping::PyModeResult>()?;

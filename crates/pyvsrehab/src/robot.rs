@@ -313,6 +313,24 @@ impl PyRobot {
     fn clearance(&self, theta: V4, arm: N3) -> PyResult<f64> {
         guarded(|| self.inner.clearance(&theta.0, &arm.0)).map(|c| c.distance)
     }
+
+    /// As `clearance`, ignoring everything within `contact_radius` of the end effector, where robot
+    /// and hand touch (the handle): the paper's Fig 16 check.
+    ///
+    /// Args:
+    ///     theta: joint angles θ, shape (4,) [rad].
+    ///     arm: arm polyline, shape (M, 3) [m], M ≥ 2.
+    ///     contact_radius: radius of the ignored ball about the end effector [m], ≥ 0.
+    ///
+    /// Returns:
+    ///     float | None: the clearance [m], or None when nothing is left to compare.
+    ///
+    /// Raises:
+    ///     InputError: wrong shape or type.
+    ///     KinematicsError: non-finite input, a negative radius, fewer than 2 arm points.
+    fn clearance_beyond_contact(&self, theta: V4, arm: N3, contact_radius: Real) -> PyResult<Option<f64>> {
+        guarded(|| self.inner.clearance_beyond_contact(&theta.0, &arm.0, contact_radius.0)).map(|c| c.map(|c| c.distance))
+    }
 }
 
 /// Joint angles θ → differential inputs ϕ = (θ1+θ2, θ2−θ1, θ3+θ4, θ4−θ3) (eq 17).
@@ -389,6 +407,32 @@ pub fn helix<'py>(
     n: Count,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     guarded(|| robot_kin::helix(&center.0, radius.0, pitch.0, turns.0, n.0)).map(|p| conv::rows(py, &p.points))
+}
+
+/// A synthetic human arm (shoulder, elbow, wrist) with the wrist at `hand` and the elbow hanging
+/// at its lowest point (a plausible stand-in for the paper's unpublished Fig 16 arm data).
+///
+/// Args:
+///     shoulder: shoulder position, shape (3,) [m].
+///     upper_arm: upper-arm length [m], > 0.
+///     forearm: forearm length [m], > 0.
+///     hand: wrist position, shape (3,) [m].
+///
+/// Returns:
+///     numpy.ndarray: the polyline (shoulder, elbow, wrist), shape (3, 3) [m].
+///
+/// Raises:
+///     InputError: wrong shape or type.
+///     KinematicsError: non-positive lengths, a hand out of reach, non-finite input.
+#[pyfunction]
+pub fn arm_with_lowest_elbow<'py>(
+    py: Python<'py>,
+    shoulder: V3,
+    upper_arm: Real,
+    forearm: Real,
+    hand: V3,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    guarded(|| robot_kin::arm_with_lowest_elbow(&shoulder.0, upper_arm.0, forearm.0, &hand.0)).map(|a| conv::rows(py, &a))
 }
 
 /// Unit tangents of a polyline of waypoints by central differences (one-sided at the ends).

@@ -1,0 +1,176 @@
+"""Peer benchmark of pyvsrehab (issue 6): batch FK + Jacobian against Pinocchio called per
+configuration, and isotropy shaping along the paper's line against scipy SLSQP (the fmincon
+analogue) and cvxpy + Clarabel, on the same inputs; prints the time ratios and the objectives.
+
+The peers are installed only for this script, in the project's venv:
+
+    .venv/bin/pip install pin scipy cvxpy clarabel
+    .venv/bin/python benches/python/peers.py [--n 10000] [--repeat 5]
+
+Targets (issue 6): ≥ 10× Pinocchio per configuration, ≥ 50× cvxpy and scipy per waypoint, at an
+objective (aspect ratio κ = λmax/λmin of C_g) at least as good.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from typing import Callable, Dict, List, Tuple
+
+import numpy as np
+
+import pyvsrehab as vs
+
+L1 = L2 = 1.0
+C_MIN, C_MAX = 0.01, 10.0
+
+
+def best_time(f: Callable[[], object], repeat: int) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+# ------------------------------------------------------------------ kinematics vs Pinocchio
+
+
+def pinocchio_model():  # type: ignore[no-untyped-def]
+    import pinocchio as pin
+
+    model = pin.Model()
+    eye = pin.SE3.Identity()
+    j1 = model.addJoint(0, pin.JointModelRZ(), eye, "theta1")
+    j2 = model.addJoint(j1, pin.JointModelRX(), eye, "theta2")
+    j3 = model.addJoint(j2, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([0.0, L1, 0.0])), "theta3")
+    j4 = model.addJoint(j3, pin.JointModelRY(), eye, "theta4")
+    return pin, model, model.createData(), j4
+
+
+def bench_kinematics(n: int, repeat: int) -> Dict[str, float]:
+    rng = np.random.default_rng(1)
+    thetas = rng.uniform(-np.pi, np.pi, (n, 4))
+    robot = vs.Robot(L1, L2)
+
+    def ours() -> Tuple[np.ndarray, np.ndarray]:
+        return robot.fk_batch(thetas), robot.jacobian_batch(thetas, space="joint")
+
+    t_ours = best_time(ours, repeat)
+    P, J = ours()
+    out = {"n": float(n), "ours_per_config_us": t_ours / n * 1e6}
+    try:
+        pin, model, data, j4 = pinocchio_model()
+    except ImportError:
+        print("pinocchio not installed (pip install pin): skipped")
+        return out
+    tip = np.array([L2, 0.0, 0.0])
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def theirs() -> Tuple[np.ndarray, np.ndarray]:
+        Ps = np.empty((n, 3))
+        Js = np.empty((n, 3, 4))
+        for k in range(n):
+            q = thetas[k]
+            pin.forwardKinematics(model, data, q)
+            pin.computeJointJacobians(model, data, q)
+            M = data.oMi[j4]
+            p = M.act(tip)
+            Jj = pin.getJointJacobian(model, data, j4, lwa)
+            r = p - M.translation
+            skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+            Ps[k] = p
+            Js[k] = Jj[:3] - skew @ Jj[3:]
+        return Ps, Js
+
+    t_pin = best_time(theirs, max(1, repeat // 2))
+    Pp, Jp = theirs()
+    out.update(
+        pin_per_config_us=t_pin / n * 1e6,
+        ratio=t_pin / t_ours,
+        max_fk_diff=float(np.max(np.abs(P - Pp))),
+        max_jac_diff=float(np.max(np.abs(J - Jp))),
+    )
+    return out
+
+
+# ------------------------------------------------------------------ isotropy vs scipy and cvxpy
+
+
+def kappa(Jm: np.ndarray, c: np.ndarray) -> float:
+    ev = np.linalg.eigvalsh(Jm @ np.diag(c) @ Jm.T)
+    return float(ev[-1] / ev[0]) if ev[0] > 0 else math.inf
+
+
+def line_jacobians() -> List[np.ndarray]:
+    robot = vs.Robot(L1, L2)
+    pts = vs.line([0.2, 0.2, 0.2], [0.7, 0.7, 0.7], 11)
+    ths = vs.shape_path(robot, pts, "isotropy", "z0").theta
+    return [robot.jacobian(t) for t in ths]
+
+
+def scipy_isotropy(Jm: np.ndarray) -> np.ndarray:
+    from scipy.optimize import minimize
+
+    # optimise log c (the fmincon set-up of the paper: a smooth local method on the bounded box)
+    f = lambda u: math.log(kappa(Jm, np.exp(u)))  # noqa: E731
+    res = minimize(f, np.zeros(4), method="SLSQP", bounds=[(math.log(C_MIN), math.log(C_MAX))] * 4)
+    return np.exp(res.x)
+
+
+def cvxpy_isotropy(Jm: np.ndarray) -> np.ndarray:
+    import cvxpy as cp
+
+    x = cp.Variable(4)
+    s = cp.Variable(nonneg=True)
+    t = cp.Variable()
+    A = sum(x[i] * np.outer(Jm[:, i], Jm[:, i]) for i in range(4))
+    eye = np.eye(3)
+    cons = [A >> eye, t * eye - A >> 0, x >= C_MIN * s, x <= C_MAX * s]
+    cp.Problem(cp.Minimize(t), cons).solve(solver=cp.CLARABEL)
+    c = np.asarray(x.value) / float(s.value)
+    return np.clip(c * (C_MAX / c.max()), C_MIN, C_MAX)
+
+
+def bench_isotropy(repeat: int) -> Dict[str, float]:
+    Js = line_jacobians()
+    n = len(Js)
+    t_ours = best_time(lambda: [vs.shape_isotropy(J, C_MIN, C_MAX) for J in Js], repeat)
+    k_ours = [vs.shape_isotropy(J, C_MIN, C_MAX).kappa for J in Js]
+    out: Dict[str, float] = {"waypoints": n, "ours_per_waypoint_us": t_ours / n * 1e6, "ours_mean_kappa": float(np.mean(k_ours))}
+    for name, fn in (("scipy", scipy_isotropy), ("cvxpy", cvxpy_isotropy)):
+        try:
+            t = best_time(lambda: [fn(J) for J in Js], max(1, repeat // 2))
+            ks = [kappa(J, fn(J)) for J in Js]
+        except ImportError as e:
+            print(f"{name} not installed ({e}): skipped")
+            continue
+        out[f"{name}_per_waypoint_us"] = t / n * 1e6
+        out[f"{name}_ratio"] = t / t_ours
+        out[f"{name}_mean_kappa"] = float(np.mean(ks))
+        out[f"{name}_worst_kappa_excess"] = float(max(kp / ko - 1 for kp, ko in zip(ks, k_ours)))
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--n", type=int, default=10000, help="configurations for the kinematics batch")
+    ap.add_argument("--repeat", type=int, default=5)
+    a = ap.parse_args()
+    print(f"pyvsrehab {vs.__version__}, python {sys.version.split()[0]}, numpy {np.__version__}")
+    k = bench_kinematics(a.n, a.repeat)
+    print("FK + Jacobian (joint space) per configuration:")
+    for key, v in k.items():
+        print(f"  {key:24s} {v:.4g}")
+    s = bench_isotropy(a.repeat)
+    print("isotropy shaping along the paper's line (11 waypoints), per waypoint:")
+    for key, v in s.items():
+        print(f"  {key:28s} {v:.4g}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
