@@ -37,7 +37,7 @@ fn header(p: &VsmPreset) {
 
 fn table(rows: &[VsmRow]) {
     println!(
-        "{:>6} {:>9} {:>7} {:>7} {:>7} {:>9} {:>8} {:>8} {:>6} {:>6} {:>8} {:>10} {:>5}",
+        "{:>6} {:>9} {:>7} {:>7} {:>7} {:>9} {:>8} {:>8} {:>6} {:>6} {:>8} {:>10} {:>10} {:>8} {:>5}",
         "dl",
         "Theta",
         "n",
@@ -50,12 +50,14 @@ fn table(rows: &[VsmRow]) {
         "screw",
         "PRBMerr",
         "dtau/dD",
+        "exact",
+        "k err",
         "iter"
     );
     for r in rows {
         let s = &r.prbm;
         println!(
-            "{:>6.2} {:>9.5} {:>7.4} {:>7.5} {:>7.4} {:>9.5} {:>8.5} {:>8.5} {:>6.3} {:>6.3} {:>7.2}% {:>10.5} {:>5}",
+            "{:>6.2} {:>9.5} {:>7.4} {:>7.5} {:>7.4} {:>9.5} {:>8.5} {:>8.5} {:>6.3} {:>6.3} {:>7.2}% {:>10.5} {:>10.5} {:>7.2}% {:>5}",
             s.dl,
             s.theta,
             s.n,
@@ -68,10 +70,12 @@ fn table(rows: &[VsmRow]) {
             s.screw_load_ratio,
             100.0 * r.exact.prbm_error.tip_force,
             r.joint.stiffness,
+            r.joint_exact.stiffness,
+            100.0 * r.joint_stiffness_error(),
             s.iterations
         );
     }
-    println!("(beam = |Theta|/Theta_max(n); screw = |F_x|/|F|; PRBMerr = |F_prbm - F_elastica|/F_elastica; dtau/dD = true joint stiffness)");
+    println!("(beam = |Theta|/Theta_max(n); screw = |F_x|/|F|; PRBMerr = |F_prbm - F_elastica|/F_elastica; dtau/dD = true joint stiffness, PRBM and exact; k err = their relative difference)");
 }
 
 fn verdict(ok: bool) -> &'static str {
@@ -117,6 +121,13 @@ fn summary(p: &VsmPreset, s: &PresetSummary) {
         "  PRBM vs exact elastica      (prbm.md §4: 1-6 % for a given load) model max tip-force error {:.2} %; all solves converged: {}",
         100.0 * s.max_prbm_error,
         s.all_converged
+    );
+    println!(
+        "  exact joint stiffness       dtau/dDelta {:.4} .. {:.4} N.m/rad = {:.1}x; PRBM joint-stiffness error up to {:.2} %",
+        s.joint_k_exact_min,
+        s.joint_k_exact_max,
+        s.joint_k_exact_max / s.joint_k_exact_min,
+        100.0 * s.max_joint_stiffness_error
     );
     if s.neutral_inside {
         println!(

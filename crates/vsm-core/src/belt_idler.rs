@@ -542,8 +542,59 @@ impl BeltIdlerVsm {
     /// As [`Self::state`].
     pub fn state_exact(&self, dl: f64) -> Result<ExactState, VsmError> {
         let s = self.setup(dl, 0.0)?;
-        let (p, it, st) = self.solve_point(&s)?;
-        let prbm = self.state_from(&s, &p, it, st);
+        self.solve_exact(&s)
+    }
+
+    /// Joint torque τ(Δ) as [`Self::joint_torque`] but with the exact elastica. Unit: \[N·m\].
+    ///
+    /// # Errors
+    /// As [`Self::joint_torque`].
+    pub fn joint_torque_exact(&self, dl: f64, delta: f64) -> Result<f64, VsmError> {
+        let s = self.setup(dl, delta)?;
+        Ok(self.solve_exact(&s)?.belt_tension * self.pulley_radius)
+    }
+
+    /// The joint stiffness dτ/dΔ at Δ = 0 with the exact elastica, by a central difference of
+    /// [`Self::joint_torque_exact`] with step 1e-4 rad (one-sided at the neutral position, where the
+    /// belt is slack for Δ < 0). The reference for the PRBM's [`Self::joint_stiffness`]. Unit: \[N·m/rad\].
+    ///
+    /// # Errors
+    /// As [`Self::state`].
+    pub fn joint_stiffness_exact(&self, dl: f64) -> Result<JointStiffness, VsmError> {
+        const H: f64 = 1e-4;
+        let s0 = self.setup(dl, 0.0)?;
+        let e0 = self.solve_exact(&s0)?;
+        let sp = self.setup(dl, H)?;
+        let ep = self.solve_exact(&sp)?;
+        let sm = self.setup(dl, -H)?;
+        let em = self.solve_exact(&sm)?;
+        let r = self.pulley_radius;
+        let (t0, tp, tm) = (
+            e0.belt_tension * r,
+            ep.belt_tension * r,
+            em.belt_tension * r,
+        );
+        let stiffness = if tm > 0.0 {
+            (tp - tm) / (2.0 * H)
+        } else {
+            (tp - t0) / H
+        };
+        let status = [e0.status, ep.status, em.status]
+            .into_iter()
+            .find(|st| !st.is_converged())
+            .unwrap_or(SolveStatus::Converged);
+        Ok(JointStiffness {
+            dl,
+            torque: t0,
+            stiffness,
+            status,
+        })
+    }
+
+    fn solve_exact(&self, s: &Setup) -> Result<ExactState, VsmError> {
+        let dl = s.dl;
+        let (p, it, st) = self.solve_point(s)?;
+        let prbm = self.state_from(s, &p, it, st);
         let (sp, cp) = self.phi.sin_cos();
         let base_tip = (dl + self.l_b * cp, self.l_b * sp);
         if p.theta == 0.0 {
@@ -587,7 +638,7 @@ impl BeltIdlerVsm {
             };
             let hh = |t: f64| {
                 let (x, y, _, _) = world(t);
-                Self::h(&s, x, y)
+                Self::h(s, x, y)
             };
             let Some(t) = self.bracket_theta0(&hh, theta0, phi_h) else {
                 status = SolveStatus::NumericalFailure;
@@ -979,6 +1030,23 @@ mod tests {
     }
 
     #[test]
+    fn exact_joint_stiffness_close_to_prbm() {
+        let v = fig8();
+        for dl in [-2.0, v.neutral_dl(), 0.0, 4.0, 7.0] {
+            let e = v.joint_stiffness_exact(dl).unwrap();
+            let p = v.joint_stiffness(dl).unwrap();
+            assert!(e.status.is_converged());
+            // prbm.md §4: a K_Θ error of a few per cent feeds directly into the stiffness.
+            assert!(
+                (p.stiffness - e.stiffness).abs() / e.stiffness < 0.06,
+                "dl {dl}: {p:?} vs {e:?}"
+            );
+            let t = v.joint_torque_exact(dl, 0.0).unwrap();
+            assert!((t - e.torque).abs() < 1e-12);
+        }
+    }
+
+    #[test]
     fn out_of_reach_carriage_is_an_error() {
         let v = fig8();
         assert!(matches!(
@@ -1057,9 +1125,11 @@ mod tests {
             let _ = v.joint_torque(dl, delta);
             let _ = v.dl_for_joint_stiffness(k, dl, delta);
             let _ = v.joint_stiffness_range(dl, delta, 3);
+            let _ = v.joint_torque_exact(dl, delta);
             if let Ok(w) = BeltIdlerVsm::new(c, l_b, phi, ei, 1.0) {
                 let _ = w.state(dl);
                 let _ = w.state_exact(dl);
+                let _ = w.joint_stiffness_exact(dl);
             }
         }
 

@@ -46,8 +46,18 @@ pub struct VsmRow {
     pub prbm: VsmState,
     /// The exact (elastica) equilibrium with the PRBM's error.
     pub exact: ExactState,
-    /// The joint torque and true joint stiffness dτ/dΔ.
+    /// The joint torque and true joint stiffness dτ/dΔ (PRBM, implicit derivative).
     pub joint: JointStiffness,
+    /// The same with the exact elastica (central difference).
+    pub joint_exact: JointStiffness,
+}
+
+impl VsmRow {
+    /// Relative error of the PRBM joint stiffness against the elastica's.
+    #[must_use]
+    pub fn joint_stiffness_error(&self) -> f64 {
+        (self.joint.stiffness - self.joint_exact.stiffness).abs() / self.joint_exact.stiffness.abs()
+    }
 }
 
 /// The model's answers to the paper's claims over a table.
@@ -74,6 +84,12 @@ pub struct PresetSummary {
     pub max_screw_load_ratio: f64,
     /// Largest PRBM tip-force error against the elastica.
     pub max_prbm_error: f64,
+    /// Largest PRBM joint-stiffness error against the elastica.
+    pub max_joint_stiffness_error: f64,
+    /// Smallest exact joint stiffness. Unit: \[N·m/rad\].
+    pub joint_k_exact_min: f64,
+    /// Largest exact joint stiffness. Unit: \[N·m/rad\].
+    pub joint_k_exact_max: f64,
     /// `true` when every PRBM and exact solve converged.
     pub all_converged: bool,
 }
@@ -154,6 +170,7 @@ impl VsmPreset {
                     prbm: exact.prbm,
                     exact,
                     joint: self.vsm.joint_stiffness(dl)?,
+                    joint_exact: self.vsm.joint_stiffness_exact(dl)?,
                 })
             })
             .collect()
@@ -173,6 +190,9 @@ impl VsmPreset {
             max_beam_angle_ratio: 0.0,
             max_screw_load_ratio: 0.0,
             max_prbm_error: 0.0,
+            max_joint_stiffness_error: 0.0,
+            joint_k_exact_min: f64::INFINITY,
+            joint_k_exact_max: f64::NEG_INFINITY,
             all_converged: true,
         };
         for r in rows {
@@ -186,7 +206,13 @@ impl VsmPreset {
             s.max_beam_angle_ratio = s.max_beam_angle_ratio.max(r.prbm.beam_angle_ratio);
             s.max_screw_load_ratio = s.max_screw_load_ratio.max(r.prbm.screw_load_ratio);
             s.max_prbm_error = s.max_prbm_error.max(r.exact.prbm_error.tip_force);
-            s.all_converged &= r.prbm.status.is_converged() && r.exact.status.is_converged();
+            s.max_joint_stiffness_error =
+                s.max_joint_stiffness_error.max(r.joint_stiffness_error());
+            s.joint_k_exact_min = s.joint_k_exact_min.min(r.joint_exact.stiffness);
+            s.joint_k_exact_max = s.joint_k_exact_max.max(r.joint_exact.stiffness);
+            s.all_converged &= r.prbm.status.is_converged()
+                && r.exact.status.is_converged()
+                && r.joint_exact.status.is_converged();
         }
         if let (Some(first), Some(last)) = (rows.first(), rows.last()) {
             s.k_app_end_ratio = last.prbm.k_app / first.prbm.k_app;
