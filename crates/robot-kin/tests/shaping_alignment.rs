@@ -151,6 +151,6 @@ fn bad_tangent_is_a_typed_error() {
     ));
     assert!(matches!(
         "sideways".parse::<Mode>(),
-        Err(ShapingError::InvalidOption { .. })
+        Err(ShapingError::UnknownName { .. })
     ));
 }

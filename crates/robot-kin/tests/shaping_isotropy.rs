@@ -121,3 +121,18 @@ fn bad_input_is_a_typed_error() {
         Err(ShapingError::NonFiniteJacobian { row: 0, col: 1, .. })
     ));
 }
+
+#[test]
+fn paper_jacobians_fast_matches_clarabel() {
+    // The paper's line with the elbow in z = 0 (Figs. 12, 15, Nelson et al. 2020).
+    let robot = robot_kin::Robot::paper();
+    let path = robot_kin::paper_line();
+    let b = Bounds::paper();
+    for tp in robot.ik_z0_path(&path.points).unwrap() {
+        let j = robot.jacobian(&tp.theta, robot_kin::Space::Input).unwrap();
+        let f = shape_isotropy_with(&j, &b, IsotropySolver::Fast).unwrap();
+        let c = shape_isotropy_with(&j, &b, IsotropySolver::Clarabel).unwrap();
+        assert!(f.certified() && c.certified());
+        assert!((f.kappa - c.kappa).abs() / c.kappa < 1e-6);
+    }
+}

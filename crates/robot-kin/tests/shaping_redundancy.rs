@@ -114,3 +114,27 @@ fn pinv_helix_and_bad_paths() {
         Ok(Objective::Mode(_))
     ));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..Default::default() })]
+
+    /// Hostile waypoints and tangents give a typed error or a result, never a panic.
+    #[test]
+    fn hostile_paths_never_panic(
+        p in proptest::collection::vec(proptest::prelude::any::<f64>(), 3),
+        t in proptest::collection::vec(proptest::prelude::any::<f64>(), 3),
+        psi in proptest::prelude::any::<f64>(),
+    ) {
+        let robot = Robot::paper();
+        let b = Bounds::paper();
+        let opts = RedundancyOptions { grid: 8, refine: false, ..RedundancyOptions::default() };
+        let p = Vector3::new(p[0], p[1], p[2]);
+        let t = Vector3::new(t[0], t[1], t[2]);
+        let path = Path { points: vec![p], tangents: vec![t] };
+        let _ = shape_path(&robot, &path, Objective::Isotropy, Elbow::Free, &b, &opts);
+        let _ = shape_waypoint(&robot, &p, &t, Objective::Isotropy, &b, None, &opts);
+        if let Ok(th) = robot.ik(&Vector3::new(0.3, 0.4, 0.5), psi.rem_euclid(6.0), robot_kin::IkBranch::PRIMARY) {
+            let _ = shape_waypoint(&robot, &p, &t, Objective::Isotropy, &b, Some((th, psi)), &opts);
+        }
+    }
+}

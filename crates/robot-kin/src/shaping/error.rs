@@ -54,6 +54,16 @@ pub enum ShapingError {
         /// What it must satisfy.
         reason: &'static str,
     },
+    /// A name (objective, mode, elbow placement) that is not one of the known ones.
+    #[error("unknown {what} '{name}' (expected {expected})")]
+    UnknownName {
+        /// What was being named.
+        what: &'static str,
+        /// The name received.
+        name: String,
+        /// The names accepted.
+        expected: &'static str,
+    },
     /// The kinematics refused a waypoint (unreachable, non-finite, singular).
     #[error("waypoint {index}: {source}")]
     Kinematics {

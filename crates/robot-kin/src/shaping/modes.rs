@@ -40,10 +40,10 @@ impl std::str::FromStr for Mode {
             "resistive" => Ok(Mode::Resistive),
             "corrective" => Ok(Mode::Corrective),
             "passive" => Ok(Mode::Passive),
-            _ => Err(ShapingError::InvalidOption {
-                name: "mode",
-                value: f64::NAN,
-                reason: "must be assistive, resistive, corrective or passive",
+            _ => Err(ShapingError::UnknownName {
+                what: "mode",
+                name: s.to_owned(),
+                expected: "assistive, resistive, corrective or passive",
             }),
         }
     }

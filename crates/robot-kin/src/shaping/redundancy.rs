@@ -52,7 +52,14 @@ impl std::str::FromStr for Objective {
         match s {
             "isotropy" => Ok(Objective::Isotropy),
             "alignment" => Ok(Objective::Alignment),
-            other => other.parse().map(Objective::Mode),
+            other => other
+                .parse()
+                .map(Objective::Mode)
+                .map_err(|_| ShapingError::UnknownName {
+                    what: "objective",
+                    name: other.to_owned(),
+                    expected: "isotropy, alignment, assistive, resistive, corrective or passive",
+                }),
         }
     }
 }
@@ -76,10 +83,10 @@ impl std::str::FromStr for Elbow {
             "z0" => Ok(Elbow::Z0),
             "pinv" => Ok(Elbow::Pinv),
             "free" => Ok(Elbow::Free),
-            _ => Err(ShapingError::InvalidOption {
-                name: "elbow",
-                value: f64::NAN,
-                reason: "must be z0, pinv or free",
+            _ => Err(ShapingError::UnknownName {
+                what: "elbow placement",
+                name: s.to_owned(),
+                expected: "z0, pinv or free",
             }),
         }
     }
