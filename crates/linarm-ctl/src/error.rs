@@ -164,6 +164,12 @@ pub enum LinarmError {
         /// Why.
         reason: String,
     },
+    /// Homing did not finish in time (session.rs).
+    #[error("homing did not finish within {waited_s} s")]
+    HomingTimeout {
+        /// How long the host waited. Unit: [s].
+        waited_s: f64,
+    },
     /// Real-time set-up (SCHED_FIFO, mlockall) failed under an enforcing policy.
     #[error("real-time set-up: {what} failed (errno {errno})")]
     Realtime {

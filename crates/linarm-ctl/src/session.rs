@@ -498,29 +498,40 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     /// Home the device: send the home command and tick until it reports homed, for at most
     /// `timeout` [s] on `clock`. Returns the state once homed.
     pub fn home<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<Measured> {
+        let r = self.home_inner(clock, timeout);
+        if r.is_err() {
+            // Whatever went wrong, leave the motors off (errors ignored: the link may be down).
+            let _ = self.device.disable();
+        }
+        r
+    }
+
+    fn home_inner<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<Measured> {
         let mut sched = Periodic::new(self.cfg.period)?;
         self.device.home()?;
         let n = (timeout / self.cfg.period).ceil().max(1.0) as u64;
-        let mut last = None;
         for _ in 0..n {
             let tick = sched.wait(clock);
             if let Some(m) = self.device.poll_state(Duration::from_nanos(tick.woke_ns))? {
                 self.last_state = Some(m);
-                last = Some(m);
-                if m.status.homed && !m.status.fault {
+                if m.status.fault || m.status.estop {
+                    return Err(LinarmError::SafetyTrip {
+                        fault: if m.status.estop {
+                            Fault::EStop
+                        } else {
+                            Fault::DeviceFault {
+                                code: m.status.fault_code,
+                            }
+                        },
+                    });
+                }
+                if m.status.homed {
                     return Ok(m);
                 }
             }
             self.device.heartbeat()?;
         }
-        match last {
-            Some(m) if m.status.fault => Err(LinarmError::SafetyTrip {
-                fault: Fault::DeviceFault {
-                    code: m.status.fault_code,
-                },
-            }),
-            _ => Err(LinarmError::HandshakeTimeout { waited_s: timeout }),
-        }
+        Err(LinarmError::HomingTimeout { waited_s: timeout })
     }
 
     /// The safe stop every exit path takes: safe command, disable (errors ignored: the link may be

@@ -155,6 +155,7 @@ fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
     };
     let mut link = Link::connect(cfg, now(&mut clock))?;
     let start = clock.now_ns();
+    let mut next_hello = start + 200_000_000;
     while clock.now_ns() - start < 2_000_000_000 {
         let t = clock.now_ns() + 1_000_000;
         clock.sleep_until(t);
@@ -162,7 +163,9 @@ fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
         if link.is_handshaken() {
             return Ok(link);
         }
-        if clock.now_ns() - start > 500_000_000 && !link.is_handshaken() {
+        // No answer yet: say hello again every 200 ms.
+        if clock.now_ns() >= next_hello {
+            next_hello = clock.now_ns() + 200_000_000;
             let _ = link.send_hello(now(&mut clock));
         }
     }
