@@ -328,7 +328,7 @@ impl Default for ControllerConfig {
             k_q_min: 150.0,
             max_deflection: 0.04,
             admittance_tau: 0.03,
-            min_damping: 20.0,
+            min_damping: 10.0,
             velocity_bandwidth: 5.0,
             force_filter_tau: 0.0,
             handle_friction: 0.0,

@@ -185,7 +185,7 @@ fn passive_mode_yields_to_a_push() {
     plant.push = 4.0;
     let x_before = plant.x_m;
     settle(&mut ctl, &mut plant, 1.0);
-    // Pushed with 4 N through a 20 N·s/m damper: it moves at ~0.2 m/s.
+    // Pushed with 4 N through the 10 N·s/m damper: it moves (at the carriages' 0.24 m/s limit).
     assert!(plant.x_m - x_before > 0.1, "moved {}", plant.x_m - x_before);
     assert_eq!(ctl.telemetry().k_d, 0.0);
     assert_eq!(ctl.telemetry().k_c, 0.0);
