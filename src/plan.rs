@@ -39,9 +39,9 @@ pub enum PlanError {
     NoStiffnessRange {
         /// Preset name.
         preset: &'static str,
-        /// Smallest positive stiffness found. Unit: [N·m/rad].
+        /// Smallest positive stiffness found. Unit: \[N·m/rad\].
         k_min: f64,
-        /// Largest stiffness found. Unit: [N·m/rad].
+        /// Largest stiffness found. Unit: \[N·m/rad\].
         k_max: f64,
     },
 }
@@ -49,13 +49,13 @@ pub enum PlanError {
 /// The joint stiffness a VSM can reach, and the monotone carriage branch that reaches it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VsmRange {
-    /// Smallest usable joint stiffness (> 0). Unit: [N·m/rad].
+    /// Smallest usable joint stiffness (> 0). Unit: \[N·m/rad\].
     pub k_min: f64,
-    /// Largest joint stiffness. Unit: [N·m/rad].
+    /// Largest joint stiffness. Unit: \[N·m/rad\].
     pub k_max: f64,
-    /// Lower end of the monotone carriage branch between the two extremes. Unit: [m].
+    /// Lower end of the monotone carriage branch between the two extremes. Unit: \[m\].
     pub dl_min: f64,
-    /// Upper end of that branch. Unit: [m].
+    /// Upper end of that branch. Unit: \[m\].
     pub dl_max: f64,
 }
 
@@ -106,21 +106,21 @@ pub fn vsm_range(preset: &VsmPreset) -> Result<VsmRange, PlanError> {
 /// One waypoint of the plan.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanRow {
-    /// Waypoint. Unit: [m].
+    /// Waypoint. Unit: \[m\].
     pub point: Vector3<f64>,
-    /// Joint angles. Unit: [rad].
+    /// Joint angles. Unit: \[rad\].
     pub theta: Vector4<f64>,
-    /// Elbow angle on the elbow circle. Unit: [rad].
+    /// Elbow angle on the elbow circle. Unit: \[rad\].
     pub psi: f64,
-    /// Actuator compliances. Unit: [rad/(N·m)].
+    /// Actuator compliances. Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
-    /// Joint stiffnesses kᵢ = 1/cᵢ. Unit: [N·m/rad].
+    /// Joint stiffnesses kᵢ = 1/cᵢ. Unit: \[N·m/rad\].
     pub k: Vector4<f64>,
-    /// VSM carriage positions (NaN where the root search failed). Unit: [m].
+    /// VSM carriage positions (NaN where the root search failed). Unit: \[m\].
     pub dl: Vector4<f64>,
     /// κ = λmax/λmin of C_g.
     pub kappa: f64,
-    /// The paper's misalignment (Fig. 14). Unit: [rad].
+    /// The paper's misalignment (Fig. 14). Unit: \[rad\].
     pub misalignment: f64,
     /// Mode ratio (NaN unless the objective is a mode).
     pub ratio: f64,

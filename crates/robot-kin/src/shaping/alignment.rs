@@ -28,9 +28,9 @@ use nalgebra::{Matrix3x4, Vector3, Vector4};
 /// The local (paper, fmincon-like) answer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocalAlignment {
-    /// Compliances. Unit: [rad/(N·m)].
+    /// Compliances. Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
-    /// The paper's objective at `c`. Unit: [rad].
+    /// The paper's objective at `c`. Unit: \[rad\].
     pub misalignment: f64,
     /// Number of starts run.
     pub starts: usize,
@@ -41,11 +41,11 @@ pub struct LocalAlignment {
 /// The convex answer: the tangent made the most compliant principal axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PrincipalAxisAlignment {
-    /// Compliances (NaN when infeasible). Unit: [rad/(N·m)].
+    /// Compliances (NaN when infeasible). Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
     /// Optimal λ_τ/λmax(N) (0 when τ cannot be made an eigenvector in the box).
     pub ratio: f64,
-    /// The paper's objective at `c` (NaN when infeasible). Unit: [rad].
+    /// The paper's objective at `c` (NaN when infeasible). Unit: \[rad\].
     pub misalignment: f64,
     /// Clarabel's certificate of the ratio.
     pub certificate: Certificate,
@@ -58,13 +58,13 @@ pub struct PrincipalAxisAlignment {
 pub struct AlignmentResult {
     /// The best compliances found (the smaller misalignment of the two answers).
     pub c: Vector4<f64>,
-    /// The paper's objective at `c`. Unit: [rad].
+    /// The paper's objective at `c`. Unit: \[rad\].
     pub misalignment: f64,
     /// The compliance ellipsoid at `c`.
     pub eigen: EigenStructure,
     /// True when `misalignment` is proven globally optimal (the convex answer reached 0).
     pub certified: bool,
-    /// A proven lower bound on the paper's objective over the box. Unit: [rad].
+    /// A proven lower bound on the paper's objective over the box. Unit: \[rad\].
     pub lower_bound: f64,
     /// Status of the answer `c` came from.
     pub status: Status,

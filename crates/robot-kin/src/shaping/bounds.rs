@@ -3,7 +3,7 @@
 use super::error::ShapingError;
 use nalgebra::{Matrix3x4, Vector3};
 
-/// Bounds on the four actuator compliances: c_min ≤ cᵢ ≤ c_max. Unit: [rad/(N·m)].
+/// Bounds on the four actuator compliances: c_min ≤ cᵢ ≤ c_max. Unit: \[rad/(N·m)\].
 ///
 /// The paper optimises in [0.01, 10] ([`Bounds::paper`], §8, Nelson et al. 2020); the plan uses
 /// the range a variable-stiffness mechanism can reach.
@@ -33,12 +33,12 @@ impl Bounds {
         }
     }
 
-    /// Lower bound. Unit: [rad/(N·m)].
+    /// Lower bound. Unit: \[rad/(N·m)\].
     pub fn c_min(&self) -> f64 {
         self.c_min
     }
 
-    /// Upper bound. Unit: [rad/(N·m)].
+    /// Upper bound. Unit: \[rad/(N·m)\].
     pub fn c_max(&self) -> f64 {
         self.c_max
     }

@@ -33,9 +33,9 @@ pub enum ShapingError {
     /// The compliance bounds are not 0 < c_min ≤ c_max < ∞.
     #[error("compliance bounds must satisfy 0 < c_min ≤ c_max < ∞, got c_min = {c_min}, c_max = {c_max}")]
     InvalidBounds {
-        /// Lower bound received. Unit: [rad/(N·m)].
+        /// Lower bound received. Unit: \[rad/(N·m)\].
         c_min: f64,
-        /// Upper bound received. Unit: [rad/(N·m)].
+        /// Upper bound received. Unit: \[rad/(N·m)\].
         c_max: f64,
     },
     /// The path tangent is zero or not finite.

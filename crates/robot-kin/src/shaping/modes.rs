@@ -54,12 +54,12 @@ impl std::str::FromStr for Mode {
 pub struct ModeResult {
     /// The mode solved.
     pub mode: Mode,
-    /// Compliances. Unit: [rad/(N·m)].
+    /// Compliances. Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
     /// Tangent to normal compliance: λ_τ/λmin(N) for assistive/resistive, λ_τ/λmax(N) for
     /// corrective and passive (λ_τ = τᵀC_gτ, N the 2×2 block of C_g across τ).
     pub ratio: f64,
-    /// Angle between τ and C_gτ: 0 when τ is a principal axis. Unit: [rad].
+    /// Angle between τ and C_gτ: 0 when τ is a principal axis. Unit: \[rad\].
     pub deflection: f64,
     /// The compliance ellipsoid at `c`.
     pub eigen: EigenStructure,

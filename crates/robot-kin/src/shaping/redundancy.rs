@@ -97,7 +97,7 @@ impl std::str::FromStr for Elbow {
 pub struct RedundancyOptions {
     /// Number of ψ grid points on the circle (≥ 4).
     pub grid: usize,
-    /// Weight w_ψ of the smoothness cost on ψ. Unit: [1/rad²].
+    /// Weight w_ψ of the smoothness cost on ψ. Unit: \[1/rad²\].
     pub psi_weight: f64,
     /// Weight w_c of the smoothness cost on ln c.
     pub c_weight: f64,
@@ -144,17 +144,17 @@ impl RedundancyOptions {
 /// The shaping of one waypoint at one elbow placement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WaypointShape {
-    /// Joint angles θ. Unit: [rad].
+    /// Joint angles θ. Unit: \[rad\].
     pub theta: Vector4<f64>,
-    /// Elbow angle ψ on the elbow circle. Unit: [rad].
+    /// Elbow angle ψ on the elbow circle. Unit: \[rad\].
     pub psi: f64,
-    /// Actuator compliances. Unit: [rad/(N·m)].
+    /// Actuator compliances. Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
     /// Node cost f(ψ) of the objective (module docs).
     pub cost: f64,
     /// κ = λmax/λmin of C_g(c).
     pub kappa: f64,
-    /// The paper's alignment objective at c (Fig. 14). Unit: [rad].
+    /// The paper's alignment objective at c (Fig. 14). Unit: \[rad\].
     pub misalignment: f64,
     /// Mode ratio (tangent to normal compliance) when the objective is a mode, else NaN.
     pub ratio: f64,

@@ -68,7 +68,7 @@ pub enum Method {
 /// The compliance ellipsoid of C_g = J diag(c) Jᵀ: eigenvalues ascending and their unit axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EigenStructure {
-    /// C_g itself. Unit: [m/N] for c in [rad/(N·m)].
+    /// C_g itself. Unit: \[m/N\] for c in [rad/(N·m)].
     pub c_g: Matrix3<f64>,
     /// λ1 ≤ λ2 ≤ λ3 of C_g.
     pub eigenvalues: Vector3<f64>,
@@ -88,7 +88,7 @@ impl EigenStructure {
     }
 
     /// The paper's alignment objective (Fig. 14): the angle in [0, π/2] between the unit `tangent`
-    /// and the nearer of the two most compliant axes. Unit: [rad].
+    /// and the nearer of the two most compliant axes. Unit: \[rad\].
     pub fn misalignment(&self, tangent: &Vector3<f64>) -> f64 {
         let a1 = self.axes.column(1).dot(tangent).abs().min(1.0);
         let a2 = self.axes.column(2).dot(tangent).abs().min(1.0);
@@ -136,7 +136,7 @@ pub const CERTIFIED_GAP: f64 = 1e-7;
 /// Result of [`shape_isotropy`](super::shape_isotropy): maximise λmin/λmax of C_g (Figs. 15, 18).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IsotropyResult {
-    /// Actuator compliances, each in [c_min, c_max]. Unit: [rad/(N·m)].
+    /// Actuator compliances, each in [c_min, c_max]. Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
     /// κ = λmax/λmin of C_g(c) (the paper plots this "aspect ratio"; 1 is a sphere).
     pub kappa: f64,
