@@ -629,7 +629,8 @@ impl<S: SpringModel> Controller<S> {
                 .spring
                 .pretension_for(k_q)
                 .filter(|l| l.is_finite())
-                .unwrap_or(if k_q >= self.cached_k_q {
+                // Not expected for k_q in [k_q_min, k_q_max]; fall back to the nearer end.
+                .unwrap_or(if k_q >= 0.5 * (self.k_q_min + self.k_q_max) {
                     self.l_q_max
                 } else {
                     self.l_q_min

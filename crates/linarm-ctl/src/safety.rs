@@ -73,6 +73,17 @@ impl Limits {
         }
     }
 
+    /// The same, with the spring geometry (b, l_s,max and the largest pretension 2√(l_s,max² − b²))
+    /// taken from `spring` (e.g. a calibrated model).
+    pub fn with_spring(mut self, spring: &impl crate::controller::SpringModel) -> Self {
+        let b = spring.hinge_half_distance();
+        let l_s_max = spring.max_coil_length();
+        self.hinge_half_distance = b;
+        self.max_coil_length = Some(l_s_max);
+        self.max_pretension = Some(2.0 * (l_s_max * l_s_max - b * b).max(0.0).sqrt());
+        self
+    }
+
     /// The same, with the watchdog set to `periods` state periods of `period` [s].
     pub fn with_state_period(mut self, period: f64, periods: f64) -> Self {
         self.state_timeout = Some(period * periods);
@@ -766,6 +777,15 @@ mod tests {
             },
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn prototype_limits_agree_with_the_prototype_spring() {
+        let a = Limits::linarm_prototype();
+        let b = Limits::linarm_prototype().with_spring(&vsm_core::QuadSpring::linarm_prototype());
+        assert_eq!(a.hinge_half_distance, b.hinge_half_distance);
+        assert_eq!(a.max_coil_length, b.max_coil_length);
+        assert!((a.max_pretension.unwrap() - b.max_pretension.unwrap()).abs() < 1e-12);
     }
 
     #[test]
