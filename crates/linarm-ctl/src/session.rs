@@ -495,6 +495,24 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         Err(LinarmError::HandshakeTimeout { waited_s: timeout })
     }
 
+    /// After a link loss: step the device's reconnect (re-resolving the port path, backing off,
+    /// handshaking) every period on `clock` for at most `timeout` [s]. The device stays disabled and
+    /// a latched fault stays latched: re-enabling is [`Session::clear_and_enable`], the operator's call.
+    pub fn reconnect<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<()> {
+        let mut sched = Periodic::new(self.cfg.period)?;
+        let n = (timeout / self.cfg.period).ceil().max(1.0) as u64;
+        for _ in 0..n {
+            let tick = sched.wait(clock);
+            match self.device.reconnect(Duration::from_nanos(tick.woke_ns)) {
+                Ok(true) => return Ok(()),
+                Ok(false) => {}
+                Err(LinarmError::Open { .. }) | Err(LinarmError::Disconnected { .. }) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Err(LinarmError::HandshakeTimeout { waited_s: timeout })
+    }
+
     /// Home the device: send the home command and tick until it reports homed, for at most
     /// `timeout` [s] on `clock`. Returns the state once homed.
     pub fn home<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<Measured> {

@@ -274,16 +274,7 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
         );
         assert!(s.safety().latched().is_some());
         // Reconnect if needed (re-resolving the replugged port), then the operator re-enables.
-        let t_end = clock.get() + 500 * PERIOD_NS;
-        while clock.get() < t_end {
-            clock.advance(PERIOD_NS);
-            if s.device_mut()
-                .reconnect(Duration::from_nanos(clock.get()))
-                .unwrap_or(false)
-            {
-                break;
-            }
-        }
+        s.reconnect(&mut clock, 0.5).unwrap();
         assert!(s.device().link().is_handshaken(), "{name}: no reconnect");
         let st = s.device().sim().status();
         assert!(
