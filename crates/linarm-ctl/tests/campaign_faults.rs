@@ -12,7 +12,7 @@
 )]
 
 use linarm_ctl::{
-    read_log, Controller, Device, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
+    read_log, Controller, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
     LogOptions, Mode, PatientModel, PointToPoint, ReachingProfile, Safety, Session, SessionConfig,
     SessionEnd, SessionLog, SimClock, SimConfig, SimDevice, SimFault, Status, Switches,
 };
