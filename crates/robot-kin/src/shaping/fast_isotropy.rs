@@ -520,6 +520,26 @@ mod tests {
     }
 
     #[test]
+    fn closed_form_max_eigenvalue_matches_the_iterative_one() {
+        let ms = [
+            Matrix3::new(2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 3.0),
+            Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+            Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+            Matrix3::new(4.0, -2.0, 1.0, -2.0, 3.0, 0.5, 1.0, 0.5, -1.0),
+            Matrix3::new(1e-8, 0.0, 0.0, 0.0, 1.0, 1e-3, 0.0, 1e-3, 1.0),
+        ];
+        for m in ms {
+            let exact = m.symmetric_eigenvalues().max();
+            let ours = sym3_max_eig(&m);
+            // acos near ±1 (a double eigenvalue) loses half the digits: ~√ε relative.
+            assert!(
+                (ours - exact).abs() <= 1e-7 * exact.abs().max(1.0),
+                "{ours} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
     fn dual_bound_never_exceeds_any_primal_value() {
         let a = Matrix3x4::new(1.0, 0.2, 0.3, -0.5, 0.1, 1.0, -0.4, 0.2, 0.0, 0.3, 1.0, 0.7);
         let w = Matrix3::new(0.5, 0.1, 0.0, 0.1, 0.3, 0.0, 0.0, 0.0, 0.2);
