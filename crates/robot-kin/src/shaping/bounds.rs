@@ -102,3 +102,39 @@ pub(crate) fn unit_tangent(t: &Vector3<f64>) -> Result<Vector3<f64>, ShapingErro
     }
     Ok(t / n)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounds_check_their_order_and_sign() {
+        assert_eq!(Bounds::paper().ratio(), 1000.0);
+        assert!(Bounds::new(1.0, 1.0).is_ok());
+        for (lo, hi) in [
+            (0.0, 1.0),
+            (-1.0, 1.0),
+            (2.0, 1.0),
+            (f64::NAN, 1.0),
+            (1.0, f64::INFINITY),
+        ] {
+            assert!(matches!(
+                Bounds::new(lo, hi),
+                Err(ShapingError::InvalidBounds { .. })
+            ));
+        }
+    }
+
+    #[test]
+    fn huge_finite_jacobians_normalise_without_overflow() {
+        let j = Matrix3x4::new(
+            1e300, 0.0, 0.0, 1e300, 0.0, 1e300, 0.0, 0.0, 0.0, 0.0, 1e300, 0.0,
+        );
+        let a = normalised_jacobian(&j).unwrap();
+        assert!((a.norm() - 1.0).abs() < 1e-12);
+        assert!(matches!(
+            unit_tangent(&Vector3::zeros()),
+            Err(ShapingError::InvalidTangent { .. })
+        ));
+    }
+}

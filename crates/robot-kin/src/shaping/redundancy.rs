@@ -587,3 +587,29 @@ pub fn shape_path(
         reference_cost,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_maps_into_the_half_open_circle() {
+        for (a, w) in [
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI, PI),
+            (3.0 * PI, PI),
+            (TAU + 0.5, 0.5),
+            (-0.5 - TAU, -0.5),
+        ] {
+            assert!((wrap(a) - w).abs() < 1e-12, "{a} → {} ≠ {w}", wrap(a));
+        }
+    }
+
+    #[test]
+    fn golden_section_finds_a_parabola_minimum() {
+        let mut f = |x: f64| (x - 0.3).powi(2);
+        let (x, v) = golden(&mut f, -1.0, 1.0, 60);
+        assert!((x - 0.3).abs() < 1e-6 && v < 1e-12);
+    }
+}
