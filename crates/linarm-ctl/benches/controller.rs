@@ -8,6 +8,8 @@
 //!   a 1 kHz session with absolute deadlines (`clock_nanosleep`, TIMER_ABSTIME)
 //!   over a real pty to the simulator running in real time on its own thread, at `LINARM_RT_BAUD`
 //!   (default 460 800) with byte-time emulation; prints p50/p99/max period error and missed deadlines.
+//!   `LINARM_RT_CLOCKING=device` runs it device-clocked instead (one tick per state; the period
+//!   error is then that of the device time stamps, the lateness that of the arrivals).
 //!   Never a test: wall-clock timing depends on the machine.
 //!
 //! # Results log (newest first)
@@ -22,13 +24,19 @@
 //!     31 µs, p99 76 µs, max 6.2 ms; 338 missed (skipped) deadlines (1.1 %). The tail is the shared
 //!     VM (see `linarm-link.md`: a standard kernel on a loaded VM is late by whole periods now and
 //!     then); it is why the tests never assert wall-clock timing.
+//!   - real time, device-clocked (`LINARM_RT_CLOCKING=device`), 5 s at 460 800 baud, load average ≈ 6.5
+//!     on the 2 cores: 4 864 ticks = 4 864 states; device-time period error p50 4 µs, p99 99 µs, max
+//!     8.0 ms; arrival lateness p50 8 µs, p99 851 µs, max 8.7 ms; 137 states missed (2.8 %). One
+//!     earlier run on the same load ended `Faulted(DeviceFault { code: 1 })`: a 55 ms stall of the
+//!     whole VM starved the simulated firmware of commands, its 50 ms watchdog tripped and the session
+//!     stopped safely, as designed.
 
 // A bench that cannot build its controller has nothing to measure: panicking is fine here.
 #![allow(clippy::panic)]
 
 use criterion::Criterion;
 use linarm_ctl::{
-    Command, Controller, DeviceStatus, Exercise, Limits, Link, LinkConfig, Measured,
+    Clocking, Command, Controller, DeviceStatus, Exercise, Limits, Link, LinkConfig, Measured,
     MonotonicClock, PatientModel, Progress, Safety, Session, SessionConfig, Setpoint, SimConfig,
     Simulator, Telemetry,
 };
@@ -103,7 +111,7 @@ impl Exercise for HoldFor {
     }
 }
 
-fn rt_run(seconds: f64, baud: u32) -> Result<(), linarm_ctl::LinarmError> {
+fn rt_run(seconds: f64, baud: u32, clocking: Clocking) -> Result<(), linarm_ctl::LinarmError> {
     let rt = linarm_ctl::setup_realtime(linarm_ctl::RtPolicy::BestEffort, 80)?;
     let patient = PatientModel::Held {
         x_m: 0.42,
@@ -141,12 +149,15 @@ fn rt_run(seconds: f64, baud: u32) -> Result<(), linarm_ctl::LinarmError> {
         link,
         Controller::linarm_prototype()?,
         Safety::new(limits),
-        SessionConfig::default(),
+        SessionConfig {
+            clocking,
+            ..SessionConfig::default()
+        },
     )?;
     s.home(&mut clock, 60.0)?;
     let summary = s.run(&mut HoldFor(seconds), &mut clock, |_, _| {})?;
     println!(
-        "real-time run: {seconds} s at {baud} baud, SCHED_FIFO {}, mlockall {}",
+        "real-time run: {seconds} s at {baud} baud, {clocking:?}, SCHED_FIFO {}, mlockall {}",
         rt.sched_fifo, rt.mlockall
     );
     println!(
@@ -183,7 +194,11 @@ fn main() {
             .ok()
             .and_then(|s| s.parse().ok())
             .unwrap_or(460_800);
-        if let Err(e) = rt_run(secs, baud) {
+        let clocking = match std::env::var("LINARM_RT_CLOCKING").as_deref() {
+            Ok("device") => Clocking::DeviceClocked,
+            _ => Clocking::Deadline,
+        };
+        if let Err(e) = rt_run(secs, baud, clocking) {
             eprintln!("real-time run failed: {e}");
         }
     }

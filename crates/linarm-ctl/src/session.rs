@@ -652,10 +652,19 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         let m = match self.device.poll_state(Duration::from_nanos(now)) {
             Ok(Some(m)) => m,
             Ok(None) => {
-                summary.ticks_without_state += 1;
+                let device_clocked = self.cfg.clocking == Clocking::DeviceClocked;
+                if device_clocked {
+                    // Woken by part of a frame: not a tick (the state stream is the clock).
+                    summary.ticks -= 1;
+                } else {
+                    summary.ticks_without_state += 1;
+                }
                 let age = now.saturating_sub(run.last_state_ns) as f64 * 1e-9;
                 if let Some(f) = self.safety.watch_state_age(age) {
                     return Some(SessionEnd::Faulted(f));
+                }
+                if device_clocked {
+                    return None;
                 }
                 if let Some(log) = self.log.as_mut() {
                     log.record(&LogRecord {
