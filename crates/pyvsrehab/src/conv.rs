@@ -272,3 +272,16 @@ pub fn shaped(py: Python<'_>, shape: &[usize], data: Vec<f64>) -> PyResult<Py<Py
         .map_err(|e| input(e.to_string()))?;
     Ok(a.into_pyarray(py).into_any().unbind())
 }
+
+/// A truth value (anything with `__bool__`; numpy bools included).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Flag(pub bool);
+
+impl<'a, 'py> FromPyObject<'a, 'py> for Flag {
+    type Error = PyErr;
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        obj.is_truthy()
+            .map(Flag)
+            .map_err(|_| input(format!("expected a bool, got {}", type_name(&obj))))
+    }
+}

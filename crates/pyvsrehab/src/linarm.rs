@@ -4,7 +4,7 @@
 //! The real-time handshake loop below mirrors the `linarm` CLI's `connect` (linarm-ctl has no
 //! library function for it yet): open, hello, poll for the ack for up to 2 s, resend after 0.5 s.
 
-use crate::conv::{Count, Name, Real};
+use crate::conv::{Count, Flag, Name, Real};
 use crate::errors::{detached, input};
 use crate::record::{Record, Val};
 use crate::record_class;
@@ -122,13 +122,14 @@ fn lockstep_device(baud: u32, seed: u64) -> Result<SimDevice, LinarmError> {
 impl PySimulator {
     #[new]
     #[pyo3(
-        signature = (baud = Count(1_000_000), patient = Name("reaching".into()), realtime = true, seed = Count(0x5EED)),
+        signature = (baud = Count(1_000_000), patient = Name("reaching".into()), realtime = Flag(true), seed = Count(0x5EED)),
         text_signature = "(baud=1000000, patient='reaching', realtime=True, seed=24301)"
     )]
-    fn new(py: Python<'_>, baud: Count, patient: Name, realtime: bool, seed: Count) -> PyResult<Self> {
+    fn new(py: Python<'_>, baud: Count, patient: Name, realtime: Flag, seed: Count) -> PyResult<Self> {
         let b = check_baud(baud.0)?;
         let p = self::patient(&patient.0)?;
         let seed = seed.0 as u64;
+        let realtime = realtime.0;
         let inner = detached(py, move || -> Result<SimInner, LinarmError> {
             if realtime {
                 let sim = Simulator::new(sim_config(b, seed))?;
@@ -458,22 +459,23 @@ pub fn run_exercise(
         t_move: t_move.0,
         log,
     };
+    // The device is taken out of its mutex for the run (so no lock is held while detached) and put
+    // back afterwards, unless the object was closed meanwhile.
     let (summary, cols) = if let Ok(sim) = device.cast::<PySimulator>() {
         let sim = sim.get();
         let (b, seed, who) = (sim.baud, sim.seed, sim.patient);
-        let mut guard = lock(&sim.inner);
-        match std::mem::replace(&mut *guard, SimInner::Closed) {
+        let taken = std::mem::replace(&mut *lock(&sim.inner), SimInner::Closed);
+        match taken {
             SimInner::Closed => return Err(input("the Simulator is closed")),
             SimInner::Lockstep(dev) => {
                 let (out, fresh) = py.detach(|| {
                     let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_lockstep(*dev, &plan, who)));
+                    // The session consumed the device: a fresh one (new pty) takes its place.
                     (out, lockstep_device(b, seed))
                 });
-                // The session consumed the device: a fresh one (new pty) takes its place.
-                *guard = match fresh {
-                    Ok(d) => SimInner::Lockstep(Box::new(d)),
-                    Err(_) => SimInner::Closed,
-                };
+                if let Ok(d) = fresh {
+                    *lock(&sim.inner) = SimInner::Lockstep(Box::new(d));
+                }
                 crate::errors::finish_pub(out)?
             }
             SimInner::Realtime(rt) => {
@@ -482,18 +484,18 @@ pub fn run_exercise(
                     let link = connect(port.clone(), b)?;
                     run_link(link, &plan, Some((&rt, who)), format!("simulator at {}, real time", port.display()))
                 });
-                *guard = SimInner::Realtime(rt);
+                *lock(&sim.inner) = SimInner::Realtime(rt);
                 r?
             }
         }
     } else if let Ok(dev) = device.cast::<PyLinarm>() {
         let dev = dev.get();
-        let mut guard = lock(&dev.link);
-        let link = guard.take().ok_or_else(|| input("the Linarm connection is closed"))?;
+        let link = lock(&dev.link).take().ok_or_else(|| input("the Linarm connection is closed"))?;
         let (port, b) = (PathBuf::from(&dev.port), dev.baud);
         let r = detached(py, || run_link(link, &plan, None, format!("{} at {} baud", port.display(), b)));
         // The session consumed the link: reconnect for the next run (best effort).
-        *guard = py.detach(|| connect(port.clone(), b).ok());
+        let again = py.detach(|| connect(port.clone(), b).ok());
+        *lock(&dev.link) = again;
         r?
     } else {
         return Err(input(format!(

@@ -200,8 +200,8 @@ def test_shape_path(robot, elbow):
         J = robot.jacobian(r.theta[k])
         assert math.isclose(r.kappa[k], _kappa(J, r.c[k]), rel_tol=1e-6)
         assert math.isclose(r.cond_j[k], np.linalg.cond(J), rel_tol=1e-6)
-        assert math.isclose(r.psi[k] % (2 * np.pi), robot.psi_of(r.theta[k]) % (2 * np.pi), abs_tol=1e-6) or \
-            abs(abs((r.psi[k] - robot.psi_of(r.theta[k])) % (2 * np.pi)) - 2 * np.pi) < 1e-6
+        q = robot.psi_of(r.theta[k])
+        assert abs(math.cos(r.psi[k]) - math.cos(q)) < 1e-6 and abs(math.sin(r.psi[k]) - math.sin(q)) < 1e-6
     if elbow == "z0":
         assert np.all(np.abs(np.array([robot.elbow(t)[2] for t in r.theta])) < 1e-9)
     if elbow == "free":
