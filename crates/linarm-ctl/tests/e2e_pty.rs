@@ -145,10 +145,14 @@ fn rendered_stiffness_within_5_percent_and_force_within_fig15_bound() {
     let res = EncoderResolution::linarm_prototype();
     let x0 = 0.40;
     for (k_d, offset) in [
+        (30.0, 0.06),
         (60.0, 0.06),
+        (100.0, 0.06),
         (150.0, 0.06),
         (300.0, 0.05),
+        (400.0, 0.05),
         (500.0, 0.05),
+        (650.0, 0.045),
         (800.0, 0.04),
     ] {
         // The hand holds the handle firmly at x0 + offset.
