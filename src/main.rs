@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "vsrehab", version, about = "Variable-stiffness rehabilitation robotics")]
+#[command(
+    name = "vsrehab",
+    version,
+    about = "Variable-stiffness rehabilitation robotics"
+)]
 struct Args {
     #[command(subcommand)]
     command: Command,

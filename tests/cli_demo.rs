@@ -5,16 +5,25 @@
 use std::process::Command;
 
 fn vsrehab(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_vsrehab")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_vsrehab"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 #[test]
 fn demo_prints_both_line_tracking_tables_with_eleven_rows_each() {
     let out = vsrehab(&["demo"]);
-    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     for fig in ["Fig. 12", "Fig. 13"] {
-        let start = text.find(fig).unwrap_or_else(|| panic!("{fig} table missing"));
+        let start = text
+            .find(fig)
+            .unwrap_or_else(|| panic!("{fig} table missing"));
         let rows = text[start..]
             .lines()
             .skip(2)
@@ -26,10 +35,13 @@ fn demo_prints_both_line_tracking_tables_with_eleven_rows_each() {
             assert!(row.trim_start().starts_with(&k.to_string()));
             let cols: Vec<&str> = row.split(')').nth(1).unwrap().split_whitespace().collect();
             let cond: f64 = cols[4].parse().unwrap();
-            assert!(cond >= 1.0 && cond < 10.0, "{fig} row {k}: cond {cond}");
+            assert!((1.0..10.0).contains(&cond), "{fig} row {k}: cond {cond}");
         }
     }
-    assert!(text.contains("Converged"), "the pseudoinverse path reports its status");
+    assert!(
+        text.contains("Converged"),
+        "the pseudoinverse path reports its status"
+    );
 }
 
 #[test]
@@ -37,6 +49,9 @@ fn unknown_subcommand_fails_with_a_message_not_a_panic() {
     let out = vsrehab(&["no-such-command"]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("no-such-command") || err.contains("unrecognized"), "{err}");
+    assert!(
+        err.contains("no-such-command") || err.contains("unrecognized"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"));
 }

@@ -10,5 +10,6 @@ pub fn run() -> CliResult {
     );
     super::kinematics::demo_section()?;
     super::vsm::demo_section()?;
+    super::plan::demo_section()?;
     Ok(())
 }

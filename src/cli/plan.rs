@@ -69,21 +69,17 @@ pub fn run(
     Ok(())
 }
 
-#[allow(dead_code)]
 fn max_by(v: &PathShape, f: impl Fn(&robot_kin::shaping::WaypointShape) -> f64) -> f64 {
     v.waypoints.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// The paper's three cases beside its statements, then the same with ψ free (the `vsrehab demo`
 /// section of the shaping optimiser).
-// Called from `src/cli/demo.rs` (the lead's file); until it is wired in, the binary does not use it.
-#[allow(dead_code)]
 pub fn demo_section() -> CliResult {
     print!("{}", demo_text()?);
     Ok(())
 }
 
-#[allow(dead_code)]
 fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
     let robot = Robot::paper();
     let b = Bounds::paper();

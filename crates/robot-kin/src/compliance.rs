@@ -6,8 +6,8 @@ use crate::jacobian::Space;
 use crate::robot::Robot;
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, SymmetricEigen, Vector3, Vector4};
 
-/// C_g = J diag(c) Jᵀ (eq. 23) for compliances `c` (one per column of J). Unit of C_g: [m/N] when
-/// c is in [rad/(N·m)].
+/// C_g = J diag(c) Jᵀ (eq. 23) for compliances `c` (one per column of J). Unit of C_g: \[m/N\] when
+/// c is in \[rad/(N·m)\].
 ///
 /// # Errors
 /// [`KinError::NonFinite`] for a non-finite entry, [`KinError::InvalidArgument`] for a negative
@@ -39,7 +39,7 @@ pub fn compliance_unchecked(j: &Matrix3x4<f64>, c: &Vector4<f64>) -> Matrix3<f64
 /// The compliance ellipsoid: eigenvalues (ascending) and principal axes of a symmetric C_g.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ComplianceEllipsoid {
-    /// λ1 ≤ λ2 ≤ λ3. Unit: [m/N].
+    /// λ1 ≤ λ2 ≤ λ3. Unit: \[m/N\].
     pub eigenvalues: Vector3<f64>,
     /// Unit principal axes, column k for eigenvalue k.
     pub axes: Matrix3<f64>,
@@ -80,7 +80,7 @@ impl ComplianceEllipsoid {
     }
 
     /// Angle in [0, π/2] between principal axis `k` (0 = softest ... 2 = most compliant) and a
-    /// direction (its sign is irrelevant). Unit: [rad].
+    /// direction (its sign is irrelevant). Unit: \[rad\].
     ///
     /// # Errors
     /// [`KinError::InvalidArgument`] for `k` > 2 or a zero/non-finite direction.
@@ -97,7 +97,7 @@ impl ComplianceEllipsoid {
     }
 
     /// The paper's alignment objective (Fig. 14): the angle between `direction` and the nearer of
-    /// the two most compliant axes (largest eigenvalues). Unit: [rad].
+    /// the two most compliant axes (largest eigenvalues). Unit: \[rad\].
     ///
     /// # Errors
     /// [`KinError::InvalidArgument`] for a zero or non-finite direction.
@@ -137,7 +137,7 @@ impl Robot {
     }
 
     /// Hessian of F·P(q) in `space`: K_G = ∂(Jᵀ F)/∂q, the conservative congruence (geometric
-    /// stiffness) term of a constant end-effector force `force` [N]. Unit: [N·m/rad].
+    /// stiffness) term of a constant end-effector force `force` \[N\]. Unit: \[N·m/rad\].
     ///
     /// For revolute joints with columns jᵢ = aᵢ × (P − oᵢ): ∂jᵢ/∂q_k = a_k × jᵢ for k ≤ i and
     /// aᵢ × j_k for k > i, so K_G[i][k] = F · (a_min × j_max). In ϕ it is Mᵀ K_G M with M = ∂θ/∂ϕ.

@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix4, Vector4};
 
-/// ϕ = [θ1 + θ2, θ2 − θ1, θ3 + θ4, θ4 − θ3] (eq. 17, inverse transformation). Unit: [rad].
+/// ϕ = [θ1 + θ2, θ2 − θ1, θ3 + θ4, θ4 − θ3] (eq. 17, inverse transformation). Unit: \[rad\].
 pub fn joints_to_inputs(theta: &Vector4<f64>) -> Vector4<f64> {
     Vector4::new(
         theta.x + theta.y,
@@ -12,7 +12,7 @@ pub fn joints_to_inputs(theta: &Vector4<f64>) -> Vector4<f64> {
     )
 }
 
-/// θ = ½[ϕ1 − ϕ2, ϕ1 + ϕ2, ϕ3 − ϕ4, ϕ3 + ϕ4] (eq. 17, forward transformation). Unit: [rad].
+/// θ = ½[ϕ1 − ϕ2, ϕ1 + ϕ2, ϕ3 − ϕ4, ϕ3 + ϕ4] (eq. 17, forward transformation). Unit: \[rad\].
 pub fn inputs_to_joints(phi: &Vector4<f64>) -> Vector4<f64> {
     Vector4::new(
         0.5 * (phi.x - phi.y),

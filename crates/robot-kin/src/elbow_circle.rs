@@ -15,9 +15,9 @@ const TINY: f64 = 1e-12;
 /// about `axis` = OP/|OP|, so elbow(ψ) = Q + r (cos ψ u + sin ψ v) with v = axis × u.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ElbowCircle {
-    /// Centre Q = (L1 cos α / |OP|) P (eq. 10). Unit: [m].
+    /// Centre Q = (L1 cos α / |OP|) P (eq. 10). Unit: \[m\].
     pub center: Vector3<f64>,
-    /// Radius r = L1 sin α (eq. 7). Unit: [m].
+    /// Radius r = L1 sin α (eq. 7). Unit: \[m\].
     pub radius: f64,
     /// Unit axis OP/|OP| (the circle's normal, eq. 6).
     pub axis: Vector3<f64>,
@@ -28,7 +28,7 @@ pub struct ElbowCircle {
 }
 
 impl ElbowCircle {
-    /// The elbow at angle ψ on the circle. Unit: [m].
+    /// The elbow at angle ψ on the circle. Unit: \[m\].
     pub fn point(&self, psi: f64) -> Vector3<f64> {
         let (s, c) = psi.sin_cos();
         self.center + (self.u * c + self.v * s) * self.radius

@@ -25,7 +25,7 @@ pub enum KinError {
     NonPositiveLength {
         /// Which length.
         name: &'static str,
-        /// The value received. Unit: [m].
+        /// The value received. Unit: \[m\].
         value: f64,
     },
     /// The target is outside the workspace shell |L1 − L2| ≤ |OP| ≤ L1 + L2.
@@ -33,11 +33,11 @@ pub enum KinError {
         "target at |OP| = {distance} m is unreachable: the workspace is {min} m ≤ |OP| ≤ {max} m"
     )]
     Unreachable {
-        /// |OP|. Unit: [m].
+        /// |OP|. Unit: \[m\].
         distance: f64,
-        /// |L1 − L2|. Unit: [m].
+        /// |L1 − L2|. Unit: \[m\].
         min: f64,
-        /// L1 + L2. Unit: [m].
+        /// L1 + L2. Unit: \[m\].
         max: f64,
     },
     /// Fixing one elbow coordinate to `value` has no real root on the elbow circle.
@@ -47,21 +47,21 @@ pub enum KinError {
     NoElbowRoot {
         /// The fixed coordinate, `'x'`, `'y'` or `'z'`.
         axis: char,
-        /// The requested value. Unit: [m].
+        /// The requested value. Unit: \[m\].
         value: f64,
-        /// Smallest value of that coordinate on the circle. Unit: [m].
+        /// Smallest value of that coordinate on the circle. Unit: \[m\].
         min: f64,
-        /// Largest value of that coordinate on the circle. Unit: [m].
+        /// Largest value of that coordinate on the circle. Unit: \[m\].
         max: f64,
     },
     /// An explicit elbow point is not at distance L1 from O and L2 from P.
     #[error("elbow {elbow:?} is off the elbow circle: |OP1| − L1 = {upper_error} m, |P1P| − L2 = {fore_error} m")]
     ElbowOffCircle {
-        /// The elbow received. Unit: [m].
+        /// The elbow received. Unit: \[m\].
         elbow: [f64; 3],
-        /// |OP1| − L1. Unit: [m].
+        /// |OP1| − L1. Unit: \[m\].
         upper_error: f64,
-        /// |P1P| − L2. Unit: [m].
+        /// |P1P| − L2. Unit: \[m\].
         fore_error: f64,
     },
     /// A solve needs an inverse that does not exist here (the configuration is singular).

@@ -26,9 +26,9 @@ impl Trig {
 pub(crate) struct Chain {
     /// R = Rz(θ1) Rx(θ2): orientation of the upper link.
     pub r12: Matrix3<f64>,
-    /// Elbow P1 (eq. 12). Unit: [m].
+    /// Elbow P1 (eq. 12). Unit: \[m\].
     pub elbow: Vector3<f64>,
-    /// End effector P (eq. 3). Unit: [m].
+    /// End effector P (eq. 3). Unit: \[m\].
     pub p: Vector3<f64>,
 }
 
@@ -46,7 +46,7 @@ impl Robot {
         Chain { r12, elbow, p }
     }
 
-    /// End-effector position P (eq. 3). Unit: [m]. `theta` are the joint angles θ1..θ4. Unit: [rad].
+    /// End-effector position P (eq. 3). Unit: \[m\]. `theta` are the joint angles θ1..θ4. Unit: \[rad\].
     ///
     /// # Errors
     /// [`KinError::NonFinite`] if an angle is not finite.
@@ -55,7 +55,7 @@ impl Robot {
         Ok(self.chain(&Trig::new(theta)).p)
     }
 
-    /// Elbow position P1 = (−L1 s1 c2, L1 c1 c2, L1 s2) (eq. 12). Unit: [m].
+    /// Elbow position P1 = (−L1 s1 c2, L1 c1 c2, L1 s2) (eq. 12). Unit: \[m\].
     ///
     /// # Errors
     /// [`KinError::NonFinite`] if an angle is not finite.

@@ -74,7 +74,7 @@ fn signed(sign: Sign) -> f64 {
 
 impl Robot {
     /// θ for target `p` with the elbow at angle `psi` on the elbow circle (see [`ElbowCircle`] for
-    /// the ψ convention). Unit: [rad].
+    /// the ψ convention). Unit: \[rad\].
     ///
     /// # Errors
     /// [`KinError::NonFinite`], [`KinError::Unreachable`], or [`KinError::Singular`] for P = O.

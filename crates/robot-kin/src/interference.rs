@@ -8,11 +8,11 @@ use nalgebra::{Vector3, Vector4};
 /// The closest pair found between the robot and the arm.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Clearance {
-    /// Minimum distance. Unit: [m].
+    /// Minimum distance. Unit: \[m\].
     pub distance: f64,
-    /// Closest point on the robot. Unit: [m].
+    /// Closest point on the robot. Unit: \[m\].
     pub on_robot: Vector3<f64>,
-    /// Closest point on the arm. Unit: [m].
+    /// Closest point on the arm. Unit: \[m\].
     pub on_arm: Vector3<f64>,
     /// Robot link: 0 = upper link O–P1, 1 = forearm P1–P.
     pub robot_link: usize,

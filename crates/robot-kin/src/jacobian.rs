@@ -24,7 +24,7 @@ pub enum Space {
 pub(crate) struct Axes {
     /// aᵢ, unit joint axes in the base frame.
     pub a: [Vector3<f64>; 4],
-    /// P − oᵢ: lever arm from the axis point to the end effector. Unit: [m].
+    /// P − oᵢ: lever arm from the axis point to the end effector. Unit: \[m\].
     pub lever: [Vector3<f64>; 4],
 }
 
@@ -66,7 +66,7 @@ impl Robot {
     }
 
     /// The 3×4 position Jacobian at `theta` in `space` (eq. 18 for [`Space::Joint`], eq. 19 for
-    /// [`Space::Input`]). Unit: [m/rad].
+    /// [`Space::Input`]). Unit: \[m/rad\].
     ///
     /// # Errors
     /// [`KinError::NonFinite`] if an angle is not finite.

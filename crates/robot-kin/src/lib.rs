@@ -6,7 +6,7 @@
 //!
 //! ## Model and conventions
 //! * Chain (eqs. 1–2): T = Rz(θ1) Rx(θ2) Sy(L1) Rz(θ3) Ry(θ4) Sx(L2); base at the origin, links of
-//!   lengths L1, L2 [m]; the elbow is P1 = (−L1 s1 c2, L1 c1 c2, L1 s2) (eq. 12).
+//!   lengths L1, L2 \[m\]; the elbow is P1 = (−L1 s1 c2, L1 c1 c2, L1 s2) (eq. 12).
 //! * The motors drive the differentials' inputs ϕ = (θ1+θ2, θ2−θ1, θ3+θ4, θ4−θ3) (eq. 17). The
 //!   variable-stiffness elements sit on the inputs, so compliances `c` and the compliance matrix
 //!   C_g = J diag(c) Jᵀ (eq. 23) default to the ϕ-Jacobian (eq. 19, [`Space::Input`]).

@@ -10,9 +10,9 @@ use nalgebra::{Matrix3, Matrix3x4, Matrix4x3, Vector3, Vector4};
 /// Options of the pseudoinverse tracker.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PinvOptions {
-    /// Largest Cartesian step of one predictor update; longer segments are subdivided. Unit: [m].
+    /// Largest Cartesian step of one predictor update; longer segments are subdivided. Unit: \[m\].
     pub max_step: f64,
-    /// Newton stops when |P − fk(θ)| is below this. Unit: [m].
+    /// Newton stops when |P − fk(θ)| is below this. Unit: \[m\].
     pub tolerance: f64,
     /// Newton iterations allowed per waypoint.
     pub max_newton: usize,
@@ -43,9 +43,9 @@ pub enum TrackStatus {
 /// Result of [`Robot::ik_pinv_path`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct PinvPath {
-    /// θ at each waypoint. Unit: [rad].
+    /// θ at each waypoint. Unit: \[rad\].
     pub theta: Vec<Vector4<f64>>,
-    /// Largest |P − fk(θ)| over the waypoints after correction. Unit: [m].
+    /// Largest |P − fk(θ)| over the waypoints after correction. Unit: \[m\].
     pub max_error: f64,
     /// Newton iterations spent in total.
     pub iterations: usize,

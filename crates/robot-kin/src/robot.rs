@@ -14,7 +14,7 @@ pub struct Robot {
 }
 
 impl Robot {
-    /// A robot with upper link `l1` and forearm link `l2`. Unit: [m].
+    /// A robot with upper link `l1` and forearm link `l2`. Unit: \[m\].
     ///
     /// # Errors
     /// [`KinError::NonFinite`] or [`KinError::NonPositiveLength`] for a length that is not a finite
@@ -42,17 +42,17 @@ impl Robot {
         Self { l1: 1.0, l2: 1.0 }
     }
 
-    /// Upper link length L1 (base differential to elbow). Unit: [m].
+    /// Upper link length L1 (base differential to elbow). Unit: \[m\].
     pub fn l1(&self) -> f64 {
         self.l1
     }
 
-    /// Forearm link length L2 (elbow to end effector). Unit: [m].
+    /// Forearm link length L2 (elbow to end effector). Unit: \[m\].
     pub fn l2(&self) -> f64 {
         self.l2
     }
 
-    /// Inner and outer radius of the reachable shell, |L1 − L2| and L1 + L2. Unit: [m].
+    /// Inner and outer radius of the reachable shell, |L1 − L2| and L1 + L2. Unit: \[m\].
     pub fn reach(&self) -> (f64, f64) {
         ((self.l1 - self.l2).abs(), self.l1 + self.l2)
     }

@@ -9,11 +9,11 @@ use nalgebra::{Vector3, Vector4};
 /// One tracked waypoint.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackedPoint {
-    /// Joint angles θ. Unit: [rad].
+    /// Joint angles θ. Unit: \[rad\].
     pub theta: Vector4<f64>,
-    /// Elbow angle ψ on the elbow circle. Unit: [rad].
+    /// Elbow angle ψ on the elbow circle. Unit: \[rad\].
     pub psi: f64,
-    /// Elbow position P1. Unit: [m].
+    /// Elbow position P1. Unit: \[m\].
     pub elbow: Vector3<f64>,
 }
 

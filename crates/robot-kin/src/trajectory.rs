@@ -8,7 +8,7 @@ use std::f64::consts::TAU;
 /// Waypoints with the unit path tangent at each.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Path {
-    /// Waypoints. Unit: [m].
+    /// Waypoints. Unit: \[m\].
     pub points: Vec<Vector3<f64>>,
     /// Unit tangent (direction of travel) at each waypoint.
     pub tangents: Vec<Vector3<f64>>,
@@ -180,8 +180,8 @@ pub fn polyline(vertices: &[Vector3<f64>], n: usize) -> Result<Path, KinError> {
 }
 
 /// Minimum-jerk timing of a point-to-point motion: the normalised progress s(τ) = 10τ³ − 15τ⁴ + 6τ⁵
-/// and its first two time derivatives for duration `duration` [s] at time `t` [s] (clamped to the
-/// motion). Returns (s, ds/dt [1/s], d²s/dt² [1/s²]).
+/// and its first two time derivatives for duration `duration` \[s\] at time `t` \[s\] (clamped to the
+/// motion). Returns (s, ds/dt \[1/s\], d²s/dt² \[1/s²\]).
 ///
 /// # Errors
 /// [`KinError::NonFinite`]; [`KinError::InvalidArgument`] for duration ≤ 0.
@@ -203,7 +203,7 @@ pub fn min_jerk(t: f64, duration: f64) -> Result<(f64, f64, f64), KinError> {
 }
 
 /// Positions along `path` at `n_samples` instants of a minimum-jerk traversal of total `duration`,
-/// progress measured in arc length along the waypoints. Returns (time [s], position [m]) pairs.
+/// progress measured in arc length along the waypoints. Returns (time \[s\], position \[m\]) pairs.
 ///
 /// # Errors
 /// As [`polyline`] and [`min_jerk`].
