@@ -140,7 +140,7 @@ impl Robot {
     /// stiffness) term of a constant end-effector force `force` \[N\]. Unit: \[N·m/rad\].
     ///
     /// For revolute joints with columns jᵢ = aᵢ × (P − oᵢ): ∂jᵢ/∂q_k = a_k × jᵢ for k ≤ i and
-    /// aᵢ × j_k for k > i, so K_G[i][k] = F · (a_min × j_max). In ϕ it is Mᵀ K_G M with M = ∂θ/∂ϕ.
+    /// aᵢ × j_k for k > i, so K_G(i, k) = F · (a_min × j_max). In ϕ it is Mᵀ K_G M with M = ∂θ/∂ϕ.
     ///
     /// # Errors
     /// [`KinError::NonFinite`] in `theta` or `force`.
