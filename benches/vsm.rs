@@ -53,14 +53,17 @@ fn bench(c: &mut Criterion) {
             black_box(q.eval(black_box(d), black_box(l_q)).unwrap())
         })
     });
-    c.bench_function("linarm_force_then_stiffness/call (two checked calls)", |b| {
-        b.iter(|| {
-            d = if d > 0.02 { -0.02 } else { d + 1e-4 };
-            let f = q.force(black_box(d), black_box(l_q)).unwrap();
-            let k = q.stiffness(black_box(d), black_box(l_q)).unwrap();
-            black_box((f, k))
-        })
-    });
+    c.bench_function(
+        "linarm_force_then_stiffness/call (two checked calls)",
+        |b| {
+            b.iter(|| {
+                d = if d > 0.02 { -0.02 } else { d + 1e-4 };
+                let f = q.force(black_box(d), black_box(l_q)).unwrap();
+                let k = q.stiffness(black_box(d), black_box(l_q)).unwrap();
+                black_box((f, k))
+            })
+        },
+    );
 }
 
 criterion_group!(benches, bench);
