@@ -26,14 +26,24 @@ fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<
     if obj.is_instance_of::<PyString>() {
         return Err(input(format!("{what}: expected numbers, got a str")));
     }
+    let complex = obj.is_instance_of::<pyo3::types::PyComplex>()
+        || obj
+            .getattr("dtype")
+            .and_then(|d| d.getattr("kind"))
+            .and_then(|k| k.extract::<String>())
+            .is_ok_and(|k| k == "c");
+    if complex {
+        return Err(input(format!("{what}: expected real numbers, got complex")));
+    }
     let arr = if let Ok(a) = obj.cast::<PyArrayDyn<f64>>() {
         a.clone()
     } else {
         let f = ASCONTIGUOUS.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
-            Ok(py.import("numpy")?.getattr("ascontiguousarray")?.unbind())
+            Ok(py.import("numpy")?.getattr("asarray")?.unbind())
         })?;
         let kw = pyo3::types::PyDict::new(py);
         kw.set_item("dtype", "float64")?;
+        kw.set_item("order", "C")?;
         let a = f.bind(py).call((obj,), Some(&kw)).map_err(|e| {
             input(format!(
                 "{what}: expected an array of real numbers, got {} ({})",
@@ -41,8 +51,12 @@ fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<
                 e.value(py)
             ))
         })?;
-        a.cast_into::<PyArrayDyn<f64>>()
-            .map_err(|_| input(format!("{what}: could not convert {} to float64", type_name(obj))))?
+        a.cast_into::<PyArrayDyn<f64>>().map_err(|_| {
+            input(format!(
+                "{what}: could not convert {} to float64",
+                type_name(obj)
+            ))
+        })?
     };
     let ro = arr
         .try_readonly()
@@ -59,13 +73,19 @@ fn shape_str(s: &[usize]) -> String {
         1 => format!("({},)", s[0]),
         _ => format!(
             "({})",
-            s.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+            s.iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         ),
     }
 }
 
 fn expect_shape(what: &str, want: &str, got: &[usize]) -> PyErr {
-    input(format!("{what}: expected shape {want}, got shape {}", shape_str(got)))
+    input(format!(
+        "{what}: expected shape {want}, got shape {}",
+        shape_str(got)
+    ))
 }
 
 /// A real number (float, int, bool or a 0-d array / numpy scalar).
@@ -84,7 +104,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Real {
                 .call_method0("__float__")
                 .and_then(|f| f.extract::<f64>())
                 .map(Real)
-                .map_err(|_| input(format!("expected a real number, got an int out of float range")));
+                .map_err(|_| input("expected a real number, got an int out of float range"));
         }
         let (shape, data) = float_array(&obj, "value")?;
         match data.as_slice() {
@@ -106,7 +126,10 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Count {
     type Error = PyErr;
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
         if obj.is_instance_of::<PyBool>() || !obj.hasattr("__index__").unwrap_or(false) {
-            return Err(input(format!("expected a non-negative int, got {}", type_name(&obj))));
+            return Err(input(format!(
+                "expected a non-negative int, got {}",
+                type_name(&obj)
+            )));
         }
         let i: i128 = obj
             .call_method0("__index__")
@@ -127,7 +150,11 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Name {
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
         obj.cast::<PyString>()
             .map_err(|_| input(format!("expected a str, got {}", type_name(&obj))))
-            .and_then(|s| Ok(Name(s.to_str().map_err(|_| input("invalid str"))?.to_owned())))
+            .and_then(|s| {
+                Ok(Name(
+                    s.to_str().map_err(|_| input("invalid str"))?.to_owned(),
+                ))
+            })
     }
 }
 
@@ -152,9 +179,30 @@ macro_rules! fixed {
     };
 }
 
-fixed!(V3, Vector3<f64>, [3], "(3,)", "a 3-vector", |d: &[f64]| Vector3::from_column_slice(d));
-fixed!(V4, Vector4<f64>, [4], "(4,)", "a 4-vector (θ, ϕ or c)", |d: &[f64]| Vector4::from_column_slice(d));
-fixed!(M34, Matrix3x4<f64>, [3, 4], "(3, 4)", "a 3×4 Jacobian", |d: &[f64]| Matrix3x4::from_row_slice(d));
+fixed!(
+    V3,
+    Vector3<f64>,
+    [3],
+    "(3,)",
+    "a 3-vector",
+    |d: &[f64]| Vector3::from_column_slice(d)
+);
+fixed!(
+    V4,
+    Vector4<f64>,
+    [4],
+    "(4,)",
+    "a 4-vector (θ, ϕ or c)",
+    |d: &[f64]| Vector4::from_column_slice(d)
+);
+fixed!(
+    M34,
+    Matrix3x4<f64>,
+    [3, 4],
+    "(3, 4)",
+    "a 3×4 Jacobian",
+    |d: &[f64]| Matrix3x4::from_row_slice(d)
+);
 
 macro_rules! batch {
     ($name:ident, $t:ty, $k:expr, $shape:expr, $what:expr, $build:expr) => {
@@ -172,14 +220,30 @@ macro_rules! batch {
                 }
                 let stride: usize = k.iter().product();
                 #[allow(clippy::redundant_closure_call)]
-                Ok($name(data.chunks_exact(stride.max(1)).map($build).collect()))
+                Ok($name(
+                    data.chunks_exact(stride.max(1)).map($build).collect(),
+                ))
             }
         }
     };
 }
 
-batch!(N3, Vector3<f64>, [3], "(N, 3)", "N points", |d: &[f64]| Vector3::from_column_slice(d));
-batch!(N4, Vector4<f64>, [4], "(N, 4)", "N configurations", |d: &[f64]| Vector4::from_column_slice(d));
+batch!(
+    N3,
+    Vector3<f64>,
+    [3],
+    "(N, 3)",
+    "N points",
+    |d: &[f64]| Vector3::from_column_slice(d)
+);
+batch!(
+    N4,
+    Vector4<f64>,
+    [4],
+    "(N, 4)",
+    "N configurations",
+    |d: &[f64]| Vector4::from_column_slice(d)
+);
 
 /// A 1-D float array of any length.
 #[derive(Debug, Clone, PartialEq)]
@@ -235,31 +299,59 @@ pub fn stack<'py, const R: usize, const C: usize>(
     Array3::from_shape_fn((v.len(), R, C), |(n, i, j)| v[n][(i, j)]).into_pyarray(py)
 }
 
-static BROADCAST: PyOnceLock<Py<PyAny>> = PyOnceLock::new();
-
-/// Broadcasts array-likes against each other (numpy rules): the common shape and each one's
-/// values in row-major order.
-pub fn broadcast(py: Python<'_>, objs: &[&Bound<'_, PyAny>]) -> PyResult<(Vec<usize>, Vec<Vec<f64>>)> {
-    let mut arrays = Vec::with_capacity(objs.len());
-    for o in objs {
-        let (shape, data) = float_array(o, "array argument")?;
-        arrays.push(Array1::from(data).into_pyarray(py).reshape(shape).map_err(|e| input(e.to_string()))?);
+/// Broadcasts array-likes against each other (numpy's rules): the common shape and each one's
+/// values expanded to it, in row-major order.
+pub fn broadcast(
+    _py: Python<'_>,
+    objs: &[&Bound<'_, PyAny>],
+) -> PyResult<(Vec<usize>, Vec<Vec<f64>>)> {
+    let arrays: Vec<(Vec<usize>, Vec<f64>)> = objs
+        .iter()
+        .map(|o| float_array(o, "array argument"))
+        .collect::<PyResult<_>>()?;
+    let ndim = arrays.iter().map(|(s, _)| s.len()).max().unwrap_or(0);
+    let mut shape = vec![1usize; ndim];
+    for (s, _) in &arrays {
+        for (k, &d) in s.iter().enumerate() {
+            let slot = &mut shape[ndim - s.len() + k];
+            if *slot == 1 {
+                *slot = d;
+            } else if d != 1 && d != *slot {
+                let all: Vec<String> = arrays.iter().map(|(s, _)| shape_str(s)).collect();
+                return Err(input(format!(
+                    "arguments do not broadcast together: shapes {}",
+                    all.join(", ")
+                )));
+            }
+        }
     }
-    let f = BROADCAST.get_or_try_init(py, || -> PyResult<Py<PyAny>> {
-        Ok(py.import("numpy")?.getattr("broadcast_arrays")?.unbind())
-    })?;
-    let out = f
-        .bind(py)
-        .call1(pyo3::types::PyTuple::new(py, arrays)?)
-        .map_err(|e| input(format!("arguments do not broadcast together: {}", e.value(py))))?;
-    let mut shape = Vec::new();
-    let mut vals = Vec::with_capacity(objs.len());
-    for a in out.try_iter()? {
-        let (s, d) = float_array(&a?, "array argument")?;
-        shape = s;
-        vals.push(d);
+    let total: usize = shape.iter().product();
+    let mut out = Vec::with_capacity(arrays.len());
+    for (s, data) in &arrays {
+        // Row-major strides of `s` aligned right, 0 where broadcast.
+        let mut strides = vec![0usize; ndim];
+        let mut acc = 1usize;
+        for k in (0..s.len()).rev() {
+            let j = ndim - s.len() + k;
+            strides[j] = if s[k] == 1 { 0 } else { acc };
+            acc *= s[k];
+        }
+        let mut v = Vec::with_capacity(total);
+        let mut idx = vec![0usize; ndim];
+        for _ in 0..total {
+            let off: usize = idx.iter().zip(&strides).map(|(i, st)| i * st).sum();
+            v.push(data.get(off).copied().unwrap_or(f64::NAN));
+            for j in (0..ndim).rev() {
+                idx[j] += 1;
+                if idx[j] < shape[j] {
+                    break;
+                }
+                idx[j] = 0;
+            }
+        }
+        out.push(v);
     }
-    Ok((shape, vals))
+    Ok((shape, out))
 }
 
 /// A float (for shape ()) or an array of `shape`.

@@ -71,7 +71,13 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "Root of every error pyvsrehab raises.",
     )?;
     let r = root.bind(py).clone();
-    let defs: [(&PyOnceLock<Py<PyType>>, &str, &Bound<'_, PyType>, &str); 6] = [
+    type Def<'a, 'py> = (
+        &'a PyOnceLock<Py<PyType>>,
+        &'a str,
+        &'a Bound<'py, PyType>,
+        &'a str,
+    );
+    let defs: [Def<'_, '_>; 6] = [
         (&INPUT, "InputError", &value, "An argument the binding refuses: wrong type, shape or option name (the message names what was expected)."),
         (&KIN, "KinematicsError", &value, "The kinematics refused its input (robot_kin::KinError): non-finite, unreachable, singular, off the elbow circle."),
         (&SHAPING, "ShapingError", &value, "The stiffness shaping refused its input (robot_kin::shaping::ShapingError)."),
@@ -188,7 +194,10 @@ fn finish<T, E: ToPyErr>(r: std::thread::Result<Result<T, E>>) -> PyResult<T> {
                 .map(|s| (*s).to_owned())
                 .or_else(|| p.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "unknown panic".to_owned());
-            Err(err(Kind::Internal, format!("internal error (a bug, please report): {what}")))
+            Err(err(
+                Kind::Internal,
+                format!("internal error (a bug, please report): {what}"),
+            ))
         }
     }
 }

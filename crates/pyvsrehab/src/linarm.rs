@@ -9,9 +9,10 @@ use crate::errors::{detached, input};
 use crate::record::{Record, Val};
 use crate::record_class;
 use linarm_ctl::{
-    Clock, Controller, ExerciseParams, LinarmError, Limits, Link, LinkConfig, LogOptions, MonotonicClock,
-    PatientModel, PointToPoint, RealtimeSim, ReachingProfile, Safety, Session, SessionConfig, SessionLog,
-    SessionSummary, SimClock, SimConfig, SimDevice, Simulator, TickReport,
+    Clock, Controller, ExerciseParams, Limits, LinarmError, Link, LinkConfig, LogOptions,
+    MonotonicClock, PatientModel, PointToPoint, ReachingProfile, RealtimeSim, Safety, Session,
+    SessionConfig, SessionLog, SessionSummary, SimClock, SimConfig, SimDevice, Simulator,
+    TickReport,
 };
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -22,7 +23,31 @@ record_class!(
     PySession,
     "Session",
     "The record of one exercise session: per-tick arrays and the summary.",
-    [t, x1, x2, x_m, position, x_ref, force, stiffness, k_requested, k_q, k_c, rep, end, fault, reps, duration, ticks, states, ticks_without_state, max_force, log_path, kind, mode]
+    [
+        t,
+        x1,
+        x2,
+        x_m,
+        position,
+        x_ref,
+        force,
+        stiffness,
+        k_requested,
+        k_q,
+        k_c,
+        rep,
+        end,
+        fault,
+        reps,
+        duration,
+        ticks,
+        states,
+        ticks_without_state,
+        max_force,
+        log_path,
+        kind,
+        mode
+    ]
 );
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -33,7 +58,9 @@ fn check_baud(baud: usize) -> PyResult<u32> {
     match u32::try_from(baud) {
         Ok(1200) => Err(input("baud = 1200 is refused: it resets an Arduino Due")),
         Ok(b) if b > 0 => Ok(b),
-        _ => Err(input(format!("baud must be a positive 32-bit int, got {baud}"))),
+        _ => Err(input(format!(
+            "baud must be a positive 32-bit int, got {baud}"
+        ))),
     }
 }
 
@@ -44,7 +71,10 @@ fn now(clock: &mut impl Clock) -> Duration {
 /// Opens and handshakes a link in real time.
 fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
     let mut clock = MonotonicClock;
-    let cfg = LinkConfig { baud, ..LinkConfig::new(path) };
+    let cfg = LinkConfig {
+        baud,
+        ..LinkConfig::new(path)
+    };
     let mut link = Link::connect(cfg, now(&mut clock))?;
     let start = clock.now_ns();
     let mut resent = false;
@@ -73,7 +103,9 @@ fn patient(s: &str) -> PyResult<Patient> {
     match s {
         "free" => Ok(Patient::Free),
         "reaching" => Ok(Patient::Reaching),
-        o => Err(input(format!("patient must be \"free\" or \"reaching\", got {o:?}"))),
+        o => Err(input(format!(
+            "patient must be \"free\" or \"reaching\", got {o:?}"
+        ))),
     }
 }
 
@@ -111,11 +143,18 @@ pub struct PySimulator {
 }
 
 fn sim_config(baud: u32, seed: u64) -> SimConfig {
-    SimConfig { baud, seed, ..SimConfig::default() }
+    SimConfig {
+        baud,
+        seed,
+        ..SimConfig::default()
+    }
 }
 
 fn lockstep_device(baud: u32, seed: u64) -> Result<SimDevice, LinarmError> {
-    SimDevice::new(sim_config(baud, seed), |p| LinkConfig { baud, ..LinkConfig::new(p) })
+    SimDevice::new(sim_config(baud, seed), |p| LinkConfig {
+        baud,
+        ..LinkConfig::new(p)
+    })
 }
 
 #[pymethods]
@@ -125,7 +164,13 @@ impl PySimulator {
         signature = (baud = Count(1_000_000), patient = Name("reaching".into()), realtime = Flag(true), seed = Count(0x5EED)),
         text_signature = "(baud=1000000, patient='reaching', realtime=True, seed=24301)"
     )]
-    fn new(py: Python<'_>, baud: Count, patient: Name, realtime: Flag, seed: Count) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        baud: Count,
+        patient: Name,
+        realtime: Flag,
+        seed: Count,
+    ) -> PyResult<Self> {
         let b = check_baud(baud.0)?;
         let p = self::patient(&patient.0)?;
         let seed = seed.0 as u64;
@@ -133,7 +178,9 @@ impl PySimulator {
         let inner = detached(py, move || -> Result<SimInner, LinarmError> {
             if realtime {
                 let sim = Simulator::new(sim_config(b, seed))?;
-                Ok(SimInner::Realtime(sim.spawn_realtime(Duration::from_micros(250))?))
+                Ok(SimInner::Realtime(
+                    sim.spawn_realtime(Duration::from_micros(250))?,
+                ))
             } else {
                 Ok(SimInner::Lockstep(Box::new(lockstep_device(b, seed)?)))
             }
@@ -143,7 +190,14 @@ impl PySimulator {
             SimInner::Lockstep(d) => d.sim().port_path().display().to_string(),
             SimInner::Closed => String::new(),
         };
-        Ok(Self { inner: Mutex::new(inner), port, baud: b, patient: p, realtime, seed })
+        Ok(Self {
+            inner: Mutex::new(inner),
+            port,
+            baud: b,
+            patient: p,
+            realtime,
+            seed,
+        })
     }
 
     /// Path of the pseudo-terminal (the device's serial port).
@@ -228,7 +282,11 @@ impl PyLinarm {
             .map_err(|_| input("port: expected a path (str or os.PathLike)"))?;
         let shown = path.display().to_string();
         let link = detached(py, move || connect(path, b))?;
-        Ok(Self { link: Mutex::new(Some(link)), port: shown, baud: b })
+        Ok(Self {
+            link: Mutex::new(Some(link)),
+            port: shown,
+            baud: b,
+        })
     }
 
     /// The serial port path.
@@ -265,7 +323,12 @@ impl PyLinarm {
     }
 
     fn __repr__(&self) -> String {
-        format!("Linarm(port={:?}, baud={}, connected={})", self.port, self.baud, if self.connected() { "True" } else { "False" })
+        format!(
+            "Linarm(port={:?}, baud={}, connected={})",
+            self.port,
+            self.baud,
+            if self.connected() { "True" } else { "False" }
+        )
     }
 }
 
@@ -287,7 +350,9 @@ struct Columns {
 
 impl Columns {
     fn push(&mut self, r: &TickReport) {
-        let (x1, x2, xm) = r.measured.map_or((f64::NAN, f64::NAN, f64::NAN), |m| (m.x1, m.x2, m.x_m));
+        let (x1, x2, xm) = r
+            .measured
+            .map_or((f64::NAN, f64::NAN, f64::NAN), |m| (m.x1, m.x2, m.x_m));
         self.t.push(r.t);
         self.x1.push(x1);
         self.x2.push(x2);
@@ -315,7 +380,9 @@ struct Plan {
 impl Plan {
     fn exercise(&self) -> Result<PointToPoint, LinarmError> {
         match self.kind {
-            "hand_to_mouth" => PointToPoint::hand_to_mouth(self.start, self.goal, self.t_move, self.params),
+            "hand_to_mouth" => {
+                PointToPoint::hand_to_mouth(self.start, self.goal, self.t_move, self.params)
+            }
             _ => PointToPoint::reaching(self.start, self.goal, self.t_move, 0.3, self.params),
         }
     }
@@ -324,7 +391,13 @@ impl Plan {
         match which {
             Patient::Free => PatientModel::Free,
             Patient::Reaching => PatientModel::Reaching {
-                profile: ReachingProfile { start_m: self.start, end_m: self.goal, duration_s: self.t_move, rest_s: 0.3, t0_s: t0 },
+                profile: ReachingProfile {
+                    start_m: self.start,
+                    end_m: self.goal,
+                    duration_s: self.t_move,
+                    rest_s: 0.3,
+                    t0_s: t0,
+                },
                 k: 300.0,
                 c: 10.0,
             },
@@ -333,7 +406,10 @@ impl Plan {
 
     fn meta(&self, device: String) -> Vec<(&'static str, String)> {
         vec![
-            ("program", format!("pyvsrehab {}", env!("CARGO_PKG_VERSION"))),
+            (
+                "program",
+                format!("pyvsrehab {}", env!("CARGO_PKG_VERSION")),
+            ),
             ("exercise", self.kind.to_owned()),
             ("mode", self.mode.name().to_owned()),
             ("k_d_npm", self.params.k_d.to_string()),
@@ -345,17 +421,38 @@ impl Plan {
         ]
     }
 
-    fn session<D: linarm_ctl::Device>(&self, dev: D, watchdog_s: f64, device: String) -> Result<Session<D>, LinarmError> {
-        let limits = Limits { state_timeout: Some(watchdog_s), ..Limits::linarm_prototype() };
-        let s = Session::new(dev, Controller::linarm_prototype()?, Safety::new(limits), SessionConfig::default())?;
+    fn session<D: linarm_ctl::Device>(
+        &self,
+        dev: D,
+        watchdog_s: f64,
+        device: String,
+    ) -> Result<Session<D>, LinarmError> {
+        let limits = Limits {
+            state_timeout: Some(watchdog_s),
+            ..Limits::linarm_prototype()
+        };
+        let s = Session::new(
+            dev,
+            Controller::linarm_prototype()?,
+            Safety::new(limits),
+            SessionConfig::default(),
+        )?;
         Ok(match &self.log {
-            Some(p) => s.with_log(SessionLog::create(p, &self.meta(device), LogOptions::default())?),
+            Some(p) => s.with_log(SessionLog::create(
+                p,
+                &self.meta(device),
+                LogOptions::default(),
+            )?),
             None => s,
         })
     }
 }
 
-fn run_lockstep(dev: SimDevice, plan: &Plan, who: Patient) -> Result<(SessionSummary, Columns), LinarmError> {
+fn run_lockstep(
+    dev: SimDevice,
+    plan: &Plan,
+    who: Patient,
+) -> Result<(SessionSummary, Columns), LinarmError> {
     let mut ex = plan.exercise()?;
     let mut clock = SimClock::new();
     clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(0));
@@ -438,22 +535,41 @@ pub fn run_exercise(
     let kind: &'static str = match kind.0.as_str() {
         "reaching" => "reaching",
         "hand_to_mouth" | "hand-to-mouth" => "hand_to_mouth",
-        o => return Err(input(format!("kind must be \"reaching\" or \"hand_to_mouth\", got {o:?}"))),
+        o => {
+            return Err(input(format!(
+                "kind must be \"reaching\" or \"hand_to_mouth\", got {o:?}"
+            )))
+        }
     };
-    let m: linarm_ctl::Mode = mode
-        .0
-        .parse()
-        .map_err(|_| input(format!("mode must be passive, assistive, resistive or corrective, got {:?}", mode.0)))?;
-    let reps = u32::try_from(reps.0).ok().filter(|&r| r >= 1).ok_or_else(|| input("reps must be an int ≥ 1"))?;
+    let m: linarm_ctl::Mode = mode.0.parse().map_err(|_| {
+        input(format!(
+            "mode must be passive, assistive, resistive or corrective, got {:?}",
+            mode.0
+        ))
+    })?;
+    let reps = u32::try_from(reps.0)
+        .ok()
+        .filter(|&r| r >= 1)
+        .ok_or_else(|| input("reps must be an int ≥ 1"))?;
     let log: Option<PathBuf> = match log {
         None => None,
         Some(l) if l.is_none() => None,
-        Some(l) => Some(l.extract::<PathBuf>().map_err(|_| input("log: expected a path (str or os.PathLike) or None"))?),
+        Some(l) => Some(
+            l.extract::<PathBuf>()
+                .map_err(|_| input("log: expected a path (str or os.PathLike) or None"))?,
+        ),
     };
     let plan = Plan {
         kind,
         mode: m,
-        params: ExerciseParams { mode: m, k_d: stiffness.0, corridor: corridor.0, reps, rest: 0.3, lead_in: 1.0 },
+        params: ExerciseParams {
+            mode: m,
+            k_d: stiffness.0,
+            corridor: corridor.0,
+            reps,
+            rest: 0.3,
+            lead_in: 1.0,
+        },
         start: start.0,
         goal: goal.0,
         t_move: t_move.0,
@@ -469,7 +585,9 @@ pub fn run_exercise(
             SimInner::Closed => return Err(input("the Simulator is closed")),
             SimInner::Lockstep(dev) => {
                 let (out, fresh) = py.detach(|| {
-                    let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_lockstep(*dev, &plan, who)));
+                    let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run_lockstep(*dev, &plan, who)
+                    }));
                     // The session consumed the device: a fresh one (new pty) takes its place.
                     (out, lockstep_device(b, seed))
                 });
@@ -482,7 +600,12 @@ pub fn run_exercise(
                 let port = PathBuf::from(&sim.port);
                 let r = detached(py, || {
                     let link = connect(port.clone(), b)?;
-                    run_link(link, &plan, Some((&rt, who)), format!("simulator at {}, real time", port.display()))
+                    run_link(
+                        link,
+                        &plan,
+                        Some((&rt, who)),
+                        format!("simulator at {}, real time", port.display()),
+                    )
                 });
                 *lock(&sim.inner) = SimInner::Realtime(rt);
                 r?
@@ -490,9 +613,18 @@ pub fn run_exercise(
         }
     } else if let Ok(dev) = device.cast::<PyLinarm>() {
         let dev = dev.get();
-        let link = lock(&dev.link).take().ok_or_else(|| input("the Linarm connection is closed"))?;
+        let link = lock(&dev.link)
+            .take()
+            .ok_or_else(|| input("the Linarm connection is closed"))?;
         let (port, b) = (PathBuf::from(&dev.port), dev.baud);
-        let r = detached(py, || run_link(link, &plan, None, format!("{} at {} baud", port.display(), b)));
+        let r = detached(py, || {
+            run_link(
+                link,
+                &plan,
+                None,
+                format!("{} at {} baud", port.display(), b),
+            )
+        });
         // The session consumed the link: reconnect for the next run (best effort).
         let again = py.detach(|| connect(port.clone(), b).ok());
         *lock(&dev.link) = again;
@@ -500,7 +632,11 @@ pub fn run_exercise(
     } else {
         return Err(input(format!(
             "device: expected a Simulator or a Linarm, got {}",
-            device.get_type().name().map(|n| n.to_string()).unwrap_or_default()
+            device
+                .get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
         )));
     };
     let fault = summary.fault().map(|f| f.to_string()).unwrap_or_default();
@@ -521,11 +657,28 @@ pub fn run_exercise(
         .with("fault", Val::S(fault))
         .with("reps", Val::I(i64::from(summary.reps)))
         .with("duration", Val::F(summary.duration))
-        .with("ticks", Val::I(i64::try_from(summary.ticks).unwrap_or(i64::MAX)))
-        .with("states", Val::I(i64::try_from(summary.states).unwrap_or(i64::MAX)))
-        .with("ticks_without_state", Val::I(i64::try_from(summary.ticks_without_state).unwrap_or(i64::MAX)))
+        .with(
+            "ticks",
+            Val::I(i64::try_from(summary.ticks).unwrap_or(i64::MAX)),
+        )
+        .with(
+            "states",
+            Val::I(i64::try_from(summary.states).unwrap_or(i64::MAX)),
+        )
+        .with(
+            "ticks_without_state",
+            Val::I(i64::try_from(summary.ticks_without_state).unwrap_or(i64::MAX)),
+        )
         .with("max_force", Val::F(summary.max_force))
-        .with("log_path", Val::S(summary.log_path.map(|p| p.display().to_string()).unwrap_or_default()))
+        .with(
+            "log_path",
+            Val::S(
+                summary
+                    .log_path
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default(),
+            ),
+        )
         .with("kind", Val::S(kind.to_owned()))
         .with("mode", Val::S(m.name().to_owned()));
     Ok(PySession { rec })

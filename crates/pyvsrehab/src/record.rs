@@ -31,7 +31,10 @@ impl Val {
 
     /// An (N, K) array from rows.
     pub fn a2<const K: usize>(rows: &[nalgebra::SVector<f64, K>]) -> Self {
-        Val::A(vec![rows.len(), K], rows.iter().flat_map(|r| r.iter().copied()).collect())
+        Val::A(
+            vec![rows.len(), K],
+            rows.iter().flat_map(|r| r.iter().copied()).collect(),
+        )
     }
 
     /// An (R, C) array from a matrix.
@@ -53,8 +56,9 @@ impl Val {
             Val::I(x) => x.into_pyobject(py)?.into_any().unbind(),
             Val::S(x) => x.into_pyobject(py)?.into_any().unbind(),
             Val::A(shape, data) => {
-                let a = ArrayD::from_shape_vec(IxDyn(shape), data.clone())
-                    .map_err(|e| crate::errors::err(crate::errors::Kind::Internal, e.to_string()))?;
+                let a = ArrayD::from_shape_vec(IxDyn(shape), data.clone()).map_err(|e| {
+                    crate::errors::err(crate::errors::Kind::Internal, e.to_string())
+                })?;
                 a.into_pyarray(py).into_any().unbind()
             }
         })
@@ -63,16 +67,29 @@ impl Val {
     fn short(&self) -> String {
         match self {
             Val::F(x) => format!("{x}"),
-            Val::B(x) => if *x { "True".into() } else { "False".into() },
+            Val::B(x) => {
+                if *x {
+                    "True".into()
+                } else {
+                    "False".into()
+                }
+            }
             Val::I(x) => x.to_string(),
             Val::S(x) => format!("{x:?}"),
             Val::A(_, data) if data.len() <= 4 => format!(
                 "[{}]",
-                data.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", ")
+                data.iter()
+                    .map(|v| format!("{v:.4}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             Val::A(shape, _) => format!(
                 "<array {}>",
-                shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("×")
+                shape
+                    .iter()
+                    .map(|d| d.to_string())
+                    .collect::<Vec<_>>()
+                    .join("×")
             ),
         }
     }

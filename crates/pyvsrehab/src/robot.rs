@@ -12,7 +12,9 @@ pub fn space(s: &str) -> PyResult<Space> {
     match s {
         "input" => Ok(Space::Input),
         "joint" => Ok(Space::Joint),
-        other => Err(input(format!("space must be \"input\" or \"joint\", got {other:?}"))),
+        other => Err(input(format!(
+            "space must be \"input\" or \"joint\", got {other:?}"
+        ))),
     }
 }
 
@@ -160,7 +162,12 @@ impl PyRobot {
     ///     InputError: wrong shape or type, unknown space.
     ///     KinematicsError: a non-finite angle.
     #[pyo3(signature = (theta, space = Name("input".into())), text_signature = "(self, theta, space='input')")]
-    fn jacobian<'py>(&self, py: Python<'py>, theta: V4, space: Name) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        theta: V4,
+        space: Name,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let s = self::space(&space.0)?;
         guarded(|| self.inner.jacobian(&theta.0, s)).map(|j| conv::mat(py, &j))
     }
@@ -178,7 +185,12 @@ impl PyRobot {
     ///     InputError: wrong shape or type, unknown space.
     ///     KinematicsError: a non-finite angle.
     #[pyo3(signature = (thetas, space = Name("input".into())), text_signature = "(self, thetas, space='input')")]
-    fn jacobian_batch<'py>(&self, py: Python<'py>, thetas: N4, space: Name) -> PyResult<Bound<'py, PyArray3<f64>>> {
+    fn jacobian_batch<'py>(
+        &self,
+        py: Python<'py>,
+        thetas: N4,
+        space: Name,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let s = self::space(&space.0)?;
         let r = self.inner;
         detached(py, move || r.jacobian_batch(&thetas.0, s)).map(|j| conv::stack(py, &j))
@@ -221,7 +233,13 @@ impl PyRobot {
     ///     InputError: wrong shape or type, branch outside 0..3.
     ///     KinematicsError: non-finite, unreachable or at the base.
     #[pyo3(signature = (p, psi = Real(0.0), branch = Count(0)), text_signature = "(self, p, psi=0.0, branch=0)")]
-    fn ik<'py>(&self, py: Python<'py>, p: V3, psi: Real, branch: Count) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn ik<'py>(
+        &self,
+        py: Python<'py>,
+        p: V3,
+        psi: Real,
+        branch: Count,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let b = self::branch(branch.0)?;
         guarded(|| self.inner.ik(&p.0, psi.0, b)).map(|t| conv::v4(py, &t))
     }
@@ -240,7 +258,13 @@ impl PyRobot {
     ///     InputError: wrong shape or type, branch outside 0..3.
     ///     KinematicsError: non-finite, unreachable, or elbow off the circle.
     #[pyo3(signature = (p, elbow, branch = Count(0)), text_signature = "(self, p, elbow, branch=0)")]
-    fn ik_elbow<'py>(&self, py: Python<'py>, p: V3, elbow: V3, branch: Count) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    fn ik_elbow<'py>(
+        &self,
+        py: Python<'py>,
+        p: V3,
+        elbow: V3,
+        branch: Count,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let b = self::branch(branch.0)?;
         guarded(|| self.inner.ik_elbow(&p.0, &elbow.0, b)).map(|t| conv::v4(py, &t))
     }
@@ -258,10 +282,17 @@ impl PyRobot {
     /// Raises:
     ///     InputError: wrong shape or type.
     ///     KinematicsError: non-finite, unreachable, singular, or an empty path.
-    fn ik_pinv<'py>(&self, py: Python<'py>, points: N3, theta0: V4) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn ik_pinv<'py>(
+        &self,
+        py: Python<'py>,
+        points: N3,
+        theta0: V4,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let r = self.inner;
-        detached(py, move || r.ik_pinv_path(&points.0, &theta0.0, &PinvOptions::default()))
-            .map(|path| conv::rows(py, &path.theta))
+        detached(py, move || {
+            r.ik_pinv_path(&points.0, &theta0.0, &PinvOptions::default())
+        })
+        .map(|path| conv::rows(py, &path.theta))
     }
 
     /// Cartesian compliance C_g = J diag(c) Jᵀ (eq 23).
@@ -278,7 +309,13 @@ impl PyRobot {
     ///     InputError: wrong shape or type, unknown space.
     ///     KinematicsError: non-finite input or a negative compliance.
     #[pyo3(signature = (theta, c, space = Name("input".into())), text_signature = "(self, theta, c, space='input')")]
-    fn compliance<'py>(&self, py: Python<'py>, theta: V4, c: V4, space: Name) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    fn compliance<'py>(
+        &self,
+        py: Python<'py>,
+        theta: V4,
+        c: V4,
+        space: Name,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let s = self::space(&space.0)?;
         guarded(|| self.inner.compliance(&theta.0, &c.0, s)).map(|m| conv::mat(py, &m))
     }
@@ -328,8 +365,17 @@ impl PyRobot {
     /// Raises:
     ///     InputError: wrong shape or type.
     ///     KinematicsError: non-finite input, a negative radius, fewer than 2 arm points.
-    fn clearance_beyond_contact(&self, theta: V4, arm: N3, contact_radius: Real) -> PyResult<Option<f64>> {
-        guarded(|| self.inner.clearance_beyond_contact(&theta.0, &arm.0, contact_radius.0)).map(|c| c.map(|c| c.distance))
+    fn clearance_beyond_contact(
+        &self,
+        theta: V4,
+        arm: N3,
+        contact_radius: Real,
+    ) -> PyResult<Option<f64>> {
+        guarded(|| {
+            self.inner
+                .clearance_beyond_contact(&theta.0, &arm.0, contact_radius.0)
+        })
+        .map(|c| c.map(|c| c.distance))
     }
 }
 
@@ -406,7 +452,8 @@ pub fn helix<'py>(
     turns: Real,
     n: Count,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    guarded(|| robot_kin::helix(&center.0, radius.0, pitch.0, turns.0, n.0)).map(|p| conv::rows(py, &p.points))
+    guarded(|| robot_kin::helix(&center.0, radius.0, pitch.0, turns.0, n.0))
+        .map(|p| conv::rows(py, &p.points))
 }
 
 /// A synthetic human arm (shoulder, elbow, wrist) with the wrist at `hand` and the elbow hanging
@@ -432,11 +479,14 @@ pub fn arm_with_lowest_elbow<'py>(
     forearm: Real,
     hand: V3,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    guarded(|| robot_kin::arm_with_lowest_elbow(&shoulder.0, upper_arm.0, forearm.0, &hand.0)).map(|a| conv::rows(py, &a))
+    guarded(|| robot_kin::arm_with_lowest_elbow(&shoulder.0, upper_arm.0, forearm.0, &hand.0))
+        .map(|a| conv::rows(py, &a))
 }
 
 /// Unit tangents of a polyline of waypoints by central differences (one-sided at the ends).
-pub fn tangents(points: &[nalgebra::Vector3<f64>]) -> Result<Vec<nalgebra::Vector3<f64>>, KinError> {
+pub fn tangents(
+    points: &[nalgebra::Vector3<f64>],
+) -> Result<Vec<nalgebra::Vector3<f64>>, KinError> {
     let n = points.len();
     if n < 2 {
         return Err(KinError::InvalidArgument {

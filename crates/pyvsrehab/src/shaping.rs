@@ -12,7 +12,19 @@ record_class!(
     PyIsotropyResult,
     "IsotropyResult",
     "Result of `shape_isotropy`: compliances maximising λmin/λmax of C_g (Nelson Figs 15, 18).",
-    [c, kappa, certified, gap, status, bound, method, iterations, eigenvalues, axes, c_g]
+    [
+        c,
+        kappa,
+        certified,
+        gap,
+        status,
+        bound,
+        method,
+        iterations,
+        eigenvalues,
+        axes,
+        c_g
+    ]
 );
 record_class!(
     PyAlignmentResult,
@@ -24,13 +36,43 @@ record_class!(
     PyModeResult,
     "ModeResult",
     "Result of `shape_mode`: compliances for a rehabilitation mode (Nelson §5).",
-    [mode, c, ratio, certified, gap, status, deflection, method, eigenvalues, axes]
+    [
+        mode,
+        c,
+        ratio,
+        certified,
+        gap,
+        status,
+        deflection,
+        method,
+        eigenvalues,
+        axes
+    ]
 );
 record_class!(
     PyPathShape,
     "PathShape",
     "Result of `shape_path`: one shaping per waypoint, plus the fixed-elbow (z = 0) reference.",
-    [theta, psi, c, kappa, misalignment, cond_j, ratio, cost, certified, status, total_cost, reference_theta, reference_psi, reference_c, reference_kappa, reference_misalignment, reference_cond_j, reference_cost]
+    [
+        theta,
+        psi,
+        c,
+        kappa,
+        misalignment,
+        cond_j,
+        ratio,
+        cost,
+        certified,
+        status,
+        total_cost,
+        reference_theta,
+        reference_psi,
+        reference_c,
+        reference_kappa,
+        reference_misalignment,
+        reference_cond_j,
+        reference_cost
+    ]
 );
 
 fn bounds(c_min: Real, c_max: Real) -> Result<Bounds, ShapingError> {
@@ -62,8 +104,15 @@ fn c4(c: &nalgebra::Vector4<f64>) -> Val {
 ///     ShapingError: non-finite or rank-deficient J, bad bounds.
 #[pyfunction]
 #[pyo3(signature = (jacobian, c_min = Real(0.01), c_max = Real(10.0)), text_signature = "(jacobian, c_min=0.01, c_max=10.0)")]
-pub fn shape_isotropy(py: Python<'_>, jacobian: M34, c_min: Real, c_max: Real) -> PyResult<PyIsotropyResult> {
-    let r = detached(py, move || sh::shape_isotropy(&jacobian.0, &bounds(c_min, c_max)?))?;
+pub fn shape_isotropy(
+    py: Python<'_>,
+    jacobian: M34,
+    c_min: Real,
+    c_max: Real,
+) -> PyResult<PyIsotropyResult> {
+    let r = detached(py, move || {
+        sh::shape_isotropy(&jacobian.0, &bounds(c_min, c_max)?)
+    })?;
     let rec = Record::default()
         .with("c", c4(&r.c))
         .with("kappa", Val::F(r.kappa))
@@ -74,7 +123,9 @@ pub fn shape_isotropy(py: Python<'_>, jacobian: M34, c_min: Real, c_max: Real) -
         .with("method", Val::S(format!("{:?}", r.method)))
         .with("iterations", Val::I(i64::from(r.iterations)))
         .with("c_g", Val::mat(&r.eigen.c_g));
-    Ok(PyIsotropyResult { rec: eigen(rec, &r.eigen) })
+    Ok(PyIsotropyResult {
+        rec: eigen(rec, &r.eigen),
+    })
 }
 
 /// Compliances minimising the paper's alignment objective: the angle between the path tangent and
@@ -95,8 +146,16 @@ pub fn shape_isotropy(py: Python<'_>, jacobian: M34, c_min: Real, c_max: Real) -
 ///     ShapingError: non-finite or rank-deficient J, zero tangent, bad bounds.
 #[pyfunction]
 #[pyo3(signature = (jacobian, tangent, c_min = Real(0.01), c_max = Real(10.0)), text_signature = "(jacobian, tangent, c_min=0.01, c_max=10.0)")]
-pub fn shape_alignment(py: Python<'_>, jacobian: M34, tangent: V3, c_min: Real, c_max: Real) -> PyResult<PyAlignmentResult> {
-    let r = detached(py, move || sh::shape_alignment(&jacobian.0, &tangent.0, &bounds(c_min, c_max)?))?;
+pub fn shape_alignment(
+    py: Python<'_>,
+    jacobian: M34,
+    tangent: V3,
+    c_min: Real,
+    c_max: Real,
+) -> PyResult<PyAlignmentResult> {
+    let r = detached(py, move || {
+        sh::shape_alignment(&jacobian.0, &tangent.0, &bounds(c_min, c_max)?)
+    })?;
     let rec = Record::default()
         .with("c", c4(&r.c))
         .with("misalignment", Val::F(r.misalignment))
@@ -107,9 +166,14 @@ pub fn shape_alignment(py: Python<'_>, jacobian: M34, tangent: V3, c_min: Real, 
         .with("local_c", c4(&r.local.c))
         .with("local_misalignment", Val::F(r.local.misalignment))
         .with("principal_axis_c", c4(&r.principal_axis.c))
-        .with("principal_axis_misalignment", Val::F(r.principal_axis.misalignment))
+        .with(
+            "principal_axis_misalignment",
+            Val::F(r.principal_axis.misalignment),
+        )
         .with("principal_axis_ratio", Val::F(r.principal_axis.ratio));
-    Ok(PyAlignmentResult { rec: eigen(rec, &r.eigen) })
+    Ok(PyAlignmentResult {
+        rec: eigen(rec, &r.eigen),
+    })
 }
 
 /// Compliances for a rehabilitation mode along a tangent (Nelson §5): "assistive" and
@@ -131,9 +195,18 @@ pub fn shape_alignment(py: Python<'_>, jacobian: M34, tangent: V3, c_min: Real, 
 ///     ShapingError: unknown mode, non-finite or rank-deficient J, zero tangent, bad bounds.
 #[pyfunction]
 #[pyo3(signature = (jacobian, tangent, mode, c_min = Real(0.01), c_max = Real(10.0)), text_signature = "(jacobian, tangent, mode, c_min=0.01, c_max=10.0)")]
-pub fn shape_mode(py: Python<'_>, jacobian: M34, tangent: V3, mode: Name, c_min: Real, c_max: Real) -> PyResult<PyModeResult> {
+pub fn shape_mode(
+    py: Python<'_>,
+    jacobian: M34,
+    tangent: V3,
+    mode: Name,
+    c_min: Real,
+    c_max: Real,
+) -> PyResult<PyModeResult> {
     let m: sh::Mode = mode.0.parse().map_err(|e: ShapingError| e.to_py())?;
-    let r = detached(py, move || sh::shape_mode(&jacobian.0, &tangent.0, m, &bounds(c_min, c_max)?))?;
+    let r = detached(py, move || {
+        sh::shape_mode(&jacobian.0, &tangent.0, m, &bounds(c_min, c_max)?)
+    })?;
     let rec = Record::default()
         .with("mode", Val::S(mode.0.clone()))
         .with("c", c4(&r.c))
@@ -143,7 +216,9 @@ pub fn shape_mode(py: Python<'_>, jacobian: M34, tangent: V3, mode: Name, c_min:
         .with("status", Val::S(r.status.to_string()))
         .with("deflection", Val::F(r.deflection))
         .with("method", Val::S(format!("{:?}", r.method)));
-    Ok(PyModeResult { rec: eigen(rec, &r.eigen) })
+    Ok(PyModeResult {
+        rec: eigen(rec, &r.eigen),
+    })
 }
 
 fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
@@ -156,7 +231,10 @@ fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
         .with(name("psi", "reference_psi"), col(|s| s.psi))
         .with(name("c", "reference_c"), Val::a2(&c))
         .with(name("kappa", "reference_kappa"), col(|s| s.kappa))
-        .with(name("misalignment", "reference_misalignment"), col(|s| s.misalignment))
+        .with(
+            name("misalignment", "reference_misalignment"),
+            col(|s| s.misalignment),
+        )
         .with(name("cond_j", "reference_cond_j"), col(|s| s.cond_j));
     if !prefix {
         rec = rec
@@ -217,7 +295,16 @@ pub fn shape_path(
 ) -> PyResult<PyPathShape> {
     let robot = robot
         .cast::<PyRobot>()
-        .map_err(|_| crate::errors::input(format!("robot: expected a Robot, got {}", robot.get_type().name().map(|n| n.to_string()).unwrap_or_default())))?
+        .map_err(|_| {
+            crate::errors::input(format!(
+                "robot: expected a Robot, got {}",
+                robot
+                    .get_type()
+                    .name()
+                    .map(|n| n.to_string())
+                    .unwrap_or_default()
+            ))
+        })?
         .get()
         .inner;
     let obj: sh::Objective = objective.0.parse().map_err(|e: ShapingError| e.to_py())?;
@@ -238,11 +325,22 @@ pub fn shape_path(
             Err(_) => vec![t.extract::<V3>()?.0; pts.len()],
         },
     };
-    let path = robot_kin::Path { points: pts, tangents: tans };
+    let path = robot_kin::Path {
+        points: pts,
+        tangents: tans,
+    };
     let r = detached(py, move || {
-        sh::shape_path(&robot, &path, obj, elb, &bounds(c_min, c_max)?, &sh::RedundancyOptions::default())
+        sh::shape_path(
+            &robot,
+            &path,
+            obj,
+            elb,
+            &bounds(c_min, c_max)?,
+            &sh::RedundancyOptions::default(),
+        )
     })?;
-    let rec = path_rec(Record::default(), false, &r.waypoints).with("total_cost", Val::F(r.total_cost));
+    let rec =
+        path_rec(Record::default(), false, &r.waypoints).with("total_cost", Val::F(r.total_cost));
     let rec = path_rec(rec, true, &r.reference).with("reference_cost", Val::F(r.reference_cost));
     Ok(PyPathShape { rec })
 }

@@ -12,18 +12,70 @@ record_class!(
     PyVsmState,
     "VsmState",
     "The PRBM equilibrium of the belt–idler–beam VSM at one carriage position (Nelson eqs 24–39).",
-    [dl, theta, n, gamma, k_theta, k, moment, alpha, k_app, phi_f, idler, tip_force, belt_tension, beam_angle_ratio, screw_load_ratio, prbm_valid, iterations, status]
+    [
+        dl,
+        theta,
+        n,
+        gamma,
+        k_theta,
+        k,
+        moment,
+        alpha,
+        k_app,
+        phi_f,
+        idler,
+        tip_force,
+        belt_tension,
+        beam_angle_ratio,
+        screw_load_ratio,
+        prbm_valid,
+        iterations,
+        status
+    ]
 );
 record_class!(
     PyExactState,
     "ExactState",
     "The equilibrium with the exact elastica instead of the PRBM, and the PRBM's error against it.",
-    [dl, theta0, n, phi_f, idler, tip_force, moment, belt_tension, screw_load_ratio, prbm_error, prbm_idler_error, prbm_tip_force, prbm_idler, prbm_moment, iterations, status]
+    [
+        dl,
+        theta0,
+        n,
+        phi_f,
+        idler,
+        tip_force,
+        moment,
+        belt_tension,
+        screw_load_ratio,
+        prbm_error,
+        prbm_idler_error,
+        prbm_tip_force,
+        prbm_idler,
+        prbm_moment,
+        iterations,
+        status
+    ]
 );
 
 const STATE_KEYS: [&str; 18] = [
-    "dl", "theta", "n", "gamma", "k_theta", "k", "moment", "alpha", "k_app", "phi_f", "idler", "tip_force",
-    "belt_tension", "beam_angle_ratio", "screw_load_ratio", "prbm_valid", "iterations", "status",
+    "dl",
+    "theta",
+    "n",
+    "gamma",
+    "k_theta",
+    "k",
+    "moment",
+    "alpha",
+    "k_app",
+    "phi_f",
+    "idler",
+    "tip_force",
+    "belt_tension",
+    "beam_angle_ratio",
+    "screw_load_ratio",
+    "prbm_valid",
+    "iterations",
+    "status",
 ];
 
 fn state_rec(s: &vsm_core::VsmState) -> Record {
@@ -76,7 +128,8 @@ impl PyBeltIdlerVsm {
         text_signature = "(c=10.0, l_b=4.0, phi=0.5235987755982988, ei=3.0, pulley_radius=1.0)"
     )]
     fn new(c: Real, l_b: Real, phi: Real, ei: Real, pulley_radius: Real) -> PyResult<Self> {
-        guarded(|| BeltIdlerVsm::new(c.0, l_b.0, phi.0, ei.0, pulley_radius.0)).map(|inner| Self { inner })
+        guarded(|| BeltIdlerVsm::new(c.0, l_b.0, phi.0, ei.0, pulley_radius.0))
+            .map(|inner| Self { inner })
     }
 
     /// The paper's example VSM of Fig 8 ("fig8") or Fig 9 ("fig9"), with its carriage range.
@@ -91,7 +144,12 @@ impl PyBeltIdlerVsm {
     ///     InputError: unknown name.
     #[staticmethod]
     fn preset(name: Name) -> PyResult<(Self, f64, f64)> {
-        let p = VsmPreset::by_name(&name.0).ok_or_else(|| input(format!("preset must be \"fig8\" or \"fig9\", got {:?}", name.0)))?;
+        let p = VsmPreset::by_name(&name.0).ok_or_else(|| {
+            input(format!(
+                "preset must be \"fig8\" or \"fig9\", got {:?}",
+                name.0
+            ))
+        })?;
         Ok((Self { inner: p.vsm }, p.dl_min, p.dl_max))
     }
 
@@ -113,7 +171,10 @@ impl PyBeltIdlerVsm {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other.cast::<PyBeltIdlerVsm>().map(|o| o.get().inner == self.inner).unwrap_or(false)
+        other
+            .cast::<PyBeltIdlerVsm>()
+            .map(|o| o.get().inner == self.inner)
+            .unwrap_or(false)
     }
 
     /// Half spacing of the pulleys c.
@@ -183,7 +244,14 @@ impl PyBeltIdlerVsm {
     fn sweep<'py>(&self, py: Python<'py>, dl: Floats) -> PyResult<Bound<'py, PyDict>> {
         let v = self.inner;
         let dls = dl.0;
-        let rows = detached(py, move || Ok::<_, VsmError>(v.sweep(&dls).into_iter().zip(dls.iter().copied()).collect::<Vec<_>>()))?;
+        let rows = detached(py, move || {
+            Ok::<_, VsmError>(
+                v.sweep(&dls)
+                    .into_iter()
+                    .zip(dls.iter().copied())
+                    .collect::<Vec<_>>(),
+            )
+        })?;
         let out = PyDict::new(py);
         let n = rows.len();
         for key in STATE_KEYS {
@@ -199,7 +267,10 @@ impl PyBeltIdlerVsm {
                     out.set_item(key, PyList::new(py, l)?)?;
                 }
                 "prbm_valid" => {
-                    let l: Vec<bool> = rows.iter().map(|(r, _)| r.as_ref().map(|s| s.prbm_valid).unwrap_or(false)).collect();
+                    let l: Vec<bool> = rows
+                        .iter()
+                        .map(|(r, _)| r.as_ref().map(|s| s.prbm_valid).unwrap_or(false))
+                        .collect();
                     out.set_item(key, numpy::PyArray1::from_vec(py, l))?;
                 }
                 "idler" => {
@@ -213,7 +284,12 @@ impl PyBeltIdlerVsm {
                     let d: Vec<f64> = rows
                         .iter()
                         .map(|(r, dl)| match r {
-                            Ok(s) => match state_rec(s).items.iter().find(|(k, _)| *k == key).map(|(_, v)| v.clone()) {
+                            Ok(s) => match state_rec(s)
+                                .items
+                                .iter()
+                                .find(|(k, _)| *k == key)
+                                .map(|(_, v)| v.clone())
+                            {
                                 Some(Val::F(x)) => x,
                                 Some(Val::I(x)) => x as f64,
                                 _ => f64::NAN,
@@ -311,9 +387,18 @@ impl PyBeltIdlerVsm {
     /// Raises:
     ///     InputError: wrong type.
     ///     VsmError: non-finite input, empty interval, k out of reach.
-    fn dl_for_joint_stiffness(&self, py: Python<'_>, k: Real, dl_min: Real, dl_max: Real) -> PyResult<f64> {
+    fn dl_for_joint_stiffness(
+        &self,
+        py: Python<'_>,
+        k: Real,
+        dl_min: Real,
+        dl_max: Real,
+    ) -> PyResult<f64> {
         let v = self.inner;
-        detached(py, move || v.dl_for_joint_stiffness(k.0, dl_min.0, dl_max.0)).map(|s| s.dl)
+        detached(py, move || {
+            v.dl_for_joint_stiffness(k.0, dl_min.0, dl_max.0)
+        })
+        .map(|s| s.dl)
     }
 }
 
@@ -348,7 +433,12 @@ impl PyQuadSpring {
             [d, l] => (d, l),
             _ => return Err(input("internal: broadcast")),
         };
-        let out = guarded(|| d.iter().zip(l).map(|(&d, &l)| f(&self.inner, d, l)).collect::<Result<Vec<f64>, VsmError>>())?;
+        let out = guarded(|| {
+            d.iter()
+                .zip(l)
+                .map(|(&d, &l)| f(&self.inner, d, l))
+                .collect::<Result<Vec<f64>, VsmError>>()
+        })?;
         conv::shaped(py, &shape, out)
     }
 }
@@ -366,12 +456,20 @@ impl PyQuadSpring {
     ///     QuadSpring: the prototype's spring pair.
     #[staticmethod]
     fn linarm_prototype() -> Self {
-        Self { inner: QuadSpring::linarm_prototype() }
+        Self {
+            inner: QuadSpring::linarm_prototype(),
+        }
     }
 
     fn __repr__(&self) -> String {
         let s = &self.inner;
-        format!("QuadSpring(k_s={:?}, l_s0={:?}, b={:?}, l_s_max={:?})", s.k_s(), s.l_s0(), s.b(), s.l_s_max())
+        format!(
+            "QuadSpring(k_s={:?}, l_s0={:?}, b={:?}, l_s_max={:?})",
+            s.k_s(),
+            s.l_s0(),
+            s.b(),
+            s.l_s_max()
+        )
     }
 
     fn __getnewargs__(&self) -> (f64, f64, f64, f64) {
@@ -380,7 +478,10 @@ impl PyQuadSpring {
     }
 
     fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
-        other.cast::<PyQuadSpring>().map(|o| o.get().inner == self.inner).unwrap_or(false)
+        other
+            .cast::<PyQuadSpring>()
+            .map(|o| o.get().inner == self.inner)
+            .unwrap_or(false)
     }
 
     /// Coil spring stiffness k_s [N/m].
@@ -431,7 +532,12 @@ impl PyQuadSpring {
     /// Raises:
     ///     InputError: wrong type, shapes that do not broadcast.
     ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
-    fn force(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn force(
+        &self,
+        py: Python<'_>,
+        d_q: &Bound<'_, PyAny>,
+        l_q: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
         self.map2(py, d_q, l_q, |s, d, l| s.force(d, l))
     }
 
@@ -447,7 +553,12 @@ impl PyQuadSpring {
     /// Raises:
     ///     InputError: wrong type, shapes that do not broadcast.
     ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
-    fn stiffness(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn stiffness(
+        &self,
+        py: Python<'_>,
+        d_q: &Bound<'_, PyAny>,
+        l_q: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
         self.map2(py, d_q, l_q, |s, d, l| s.stiffness(d, l))
     }
 
@@ -463,7 +574,12 @@ impl PyQuadSpring {
     /// Raises:
     ///     InputError: wrong type, shapes that do not broadcast.
     ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
-    fn stiffness_l(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn stiffness_l(
+        &self,
+        py: Python<'_>,
+        d_q: &Bound<'_, PyAny>,
+        l_q: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
         self.map2(py, d_q, l_q, |s, d, l| s.stiffness_l(d, l))
     }
 
@@ -479,7 +595,12 @@ impl PyQuadSpring {
     /// Raises:
     ///     InputError: wrong type, shapes that do not broadcast.
     ///     VsmError: non-finite, l_q < 0, or a coil spring beyond l_s,max.
-    fn estimate_force(&self, py: Python<'_>, d_q: &Bound<'_, PyAny>, l_q: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+    fn estimate_force(
+        &self,
+        py: Python<'_>,
+        d_q: &Bound<'_, PyAny>,
+        l_q: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
         self.map2(py, d_q, l_q, |s, d, l| s.estimate_force(d, l))
     }
 
@@ -517,12 +638,29 @@ impl PyQuadSpring {
             [d, l] => (d, l),
             _ => return Err(input("internal: broadcast")),
         };
-        let e = guarded(|| d.iter().zip(l).map(|(&d, &l)| self.inner.estimate_error(d, l, res)).collect::<Result<Vec<_>, VsmError>>())?;
+        let e = guarded(|| {
+            d.iter()
+                .zip(l)
+                .map(|(&d, &l)| self.inner.estimate_error(d, l, res))
+                .collect::<Result<Vec<_>, VsmError>>()
+        })?;
         let out = PyDict::new(py);
-        out.set_item("force", conv::shaped(py, &shape, e.iter().map(|x| x.force).collect())?)?;
-        out.set_item("force_bound", conv::shaped(py, &shape, e.iter().map(|x| x.force_bound).collect())?)?;
-        out.set_item("stiffness", conv::shaped(py, &shape, e.iter().map(|x| x.stiffness).collect())?)?;
-        out.set_item("stiffness_bound", conv::shaped(py, &shape, e.iter().map(|x| x.stiffness_bound).collect())?)?;
+        out.set_item(
+            "force",
+            conv::shaped(py, &shape, e.iter().map(|x| x.force).collect())?,
+        )?;
+        out.set_item(
+            "force_bound",
+            conv::shaped(py, &shape, e.iter().map(|x| x.force_bound).collect())?,
+        )?;
+        out.set_item(
+            "stiffness",
+            conv::shaped(py, &shape, e.iter().map(|x| x.stiffness).collect())?,
+        )?;
+        out.set_item(
+            "stiffness_bound",
+            conv::shaped(py, &shape, e.iter().map(|x| x.stiffness_bound).collect())?,
+        )?;
         Ok(out)
     }
 

@@ -21,7 +21,8 @@ from . import _pyvsrehab as vs
 # `paper_helix` choice): one turn of radius 0.2 and pitch 0.3 about (0.4, 0.4, 0.3).
 LINE_P0 = (0.2, 0.2, 0.2)
 LINE_P1 = (0.7, 0.7, 0.7)
-HELIX = dict(center=(0.4, 0.4, 0.3), radius=0.2, pitch=0.3, turns=1.0)
+HELIX_CENTER = (0.4, 0.4, 0.3)
+HELIX_RADIUS, HELIX_PITCH, HELIX_TURNS = 0.2, 0.3, 1.0
 # The synthetic human arm of Fig. 16 (robot units), as in `vsrehab demo`.
 SHOULDER = (0.1, 0.8, 0.9)
 UPPER_ARM, FOREARM = 0.55, 0.5
@@ -42,13 +43,13 @@ def _line(n: int = 11) -> np.ndarray:
 
 
 def _helix(n: int = 41) -> np.ndarray:
-    return vs.helix(HELIX["center"], HELIX["radius"], HELIX["pitch"], HELIX["turns"], n)
+    return vs.helix(HELIX_CENTER, HELIX_RADIUS, HELIX_PITCH, HELIX_TURNS, n)
 
 
 def _helix_tangents(n: int = 41) -> np.ndarray:
     s = np.linspace(0.0, 1.0, n)
-    a = 2 * np.pi * HELIX["turns"] * s
-    r, h = HELIX["radius"], HELIX["pitch"]
+    a = 2 * np.pi * HELIX_TURNS * s
+    r, h = HELIX_RADIUS, HELIX_PITCH
     t = np.stack([-r * 2 * np.pi * np.sin(a), r * 2 * np.pi * np.cos(a), np.full(n, h)], axis=1)
     return t / np.linalg.norm(t, axis=1, keepdims=True)
 
@@ -96,10 +97,11 @@ def _vsm_fig(name: str, fig_no: int, path: str) -> str:
     axs[2].set_xlabel("dl")
     axs[2].set_ylabel("|F_x| / |F|")
     axs[2].set_title("lead-screw load ratio")
-    kmin, kmax = np.nanmin(sw["k_app"]), np.nanmax(sw["k_app"])
+    good = np.flatnonzero(ok)
+    end_ratio = sw["k_app"][good[-1]] / sw["k_app"][good[0]] if good.size else np.nan
     fig.suptitle(
         f"Nelson et al. 2020 Fig. {fig_no}: belt-idler-beam VSM over dl "
-        f"(c={vsm.c:g}, L_b={vsm.l_b:g}, φ={vsm.phi:.3f}, EI={vsm.ei:g}); K_app range ×{kmax / kmin:.1f}"
+        f"(c={vsm.c:g}, L_b={vsm.l_b:g}, φ={vsm.phi:.3f}, EI={vsm.ei:g}); K_app(dl_max)/K_app(dl_min) = {end_ratio:.1f}"
     )
     return _save(fig, path)
 
