@@ -164,7 +164,6 @@ pub fn run(preset_name: &str) -> CliResult {
 /// # Errors
 /// A model error (none for the built-in presets).
 // Called from `cli::demo` (the lead wires it); until then the binary does not use it.
-#[allow(dead_code)]
 pub fn demo_section() -> CliResult {
     println!("== Variable-stiffness elements (vsm-core) ==");
     for p in [VsmPreset::fig8(), VsmPreset::fig9()] {
