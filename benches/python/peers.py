@@ -9,6 +9,13 @@ The peers are installed only for this script, in the project's venv:
 
 Targets (issue 6): ≥ 10× Pinocchio per configuration, ≥ 50× cvxpy and scipy per waypoint, at an
 objective (aspect ratio κ = λmax/λmin of C_g) at least as good.
+
+Results log (best of 5; 2-core shared VM, CPython 3.11.7, numpy 2.4, pin 3.x, scipy, cvxpy+Clarabel):
+* 2026-12-12, pyvsrehab 0.1.0: FK + joint Jacobian, N = 10000: 0.21 µs/config (batch) vs Pinocchio
+  9.4 µs/config (per-configuration Python loop) → 44×; results agree to 9e-16.
+  Isotropy along the paper's line, 11 waypoints: 15.7 µs/waypoint (one Python call each, certified
+  SDP) vs scipy SLSQP 6.8 ms (430×) and cvxpy + Clarabel 12.4 ms (793×); mean κ 2.553 for all three,
+  the peers' worst κ excess over ours +6.6e-4 (scipy) and +4e-9 (cvxpy): ours at least as good.
 """
 
 from __future__ import annotations
