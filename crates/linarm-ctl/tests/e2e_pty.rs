@@ -402,6 +402,13 @@ fn motion_before_homing_trips_not_homed_and_stays_safe() {
         .sim()
         .status()
         .contains(linarm_ctl::Status::ENABLED));
+    // Both ends refuse: the firmware answered the session's ENABLE with NACK NotHomed.
+    let _ = s.device_mut().link_mut().poll(t);
+    assert!(s.device_mut().link_mut().take_events().any(|e| matches!(
+        e,
+        linarm_ctl::LinkEvent::Nack(n)
+            if n.rejected_type == 0x03 && n.reason == linarm_ctl::NackReason::NotHomed
+    )));
 }
 
 #[test]

@@ -87,6 +87,15 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
             44,
             41,
         ),
+        (
+            "nack_not_homed",
+            Message::Nack(Nack {
+                rejected_type: 0x03,
+                reason: NackReason::NotHomed,
+            }),
+            45,
+            41,
+        ),
     ]
 }
 
@@ -164,6 +173,12 @@ const EXPECTED: &[(&str, &str, u16, &str)] = &[
         "84 2C 00 29 00 05 03",
         0x5F7B,
         "03 84 2C 02 29 05 05 03 7B 5F 00",
+    ),
+    (
+        "nack_not_homed",
+        "84 2D 00 29 00 03 02",
+        0xA05C,
+        "03 84 2D 02 29 05 03 02 5C A0 00",
     ),
 ];
 

@@ -215,3 +215,63 @@ fn a_home_switch_stuck_open_stalls_homing_into_a_latched_fault() {
     let t = sim.truth();
     assert!(t.x1 < 1e-3 && !t.status.contains(Status::HOMING) && !t.status.contains(Status::HOMED));
 }
+
+#[test]
+fn enable_before_homing_is_refused_with_not_homed_and_changes_nothing() {
+    use linarm_ctl::NackReason;
+    let mut sim = Simulator::new(SimConfig::default()).unwrap();
+    let mut link = connect(&mut sim);
+    // A latched e-stop on the unhomed device: ENABLE must not clear it either.
+    link.estop().unwrap();
+    for _ in 0..3 {
+        tick(&mut sim, &mut link);
+        link.heartbeat().unwrap();
+    }
+    let _: Vec<_> = link.take_events().collect();
+    link.enable().unwrap();
+    let mut last = None;
+    for _ in 0..20 {
+        if let Some(s) = tick(&mut sim, &mut link) {
+            last = Some(s);
+        }
+        link.heartbeat().unwrap();
+    }
+    let s = last.unwrap();
+    assert!(!s.status.contains(Status::ENABLED), "{}", s.status);
+    assert!(s.faults.contains(Faults::ESTOP) && s.status.contains(Status::ESTOP));
+    let nacks: Vec<_> = link
+        .take_events()
+        .filter_map(|e| match e {
+            LinkEvent::Nack(n) => Some(n),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(nacks.len(), 1, "{nacks:?}");
+    assert_eq!(nacks[0].rejected_type, 0x03);
+    assert_eq!(nacks[0].reason, NackReason::NotHomed);
+    // After homing (which clears the e-stop) the same ENABLE is accepted.
+    link.home().unwrap();
+    let mut s = None;
+    for _ in 0..30_000 {
+        if let Some(st) = tick(&mut sim, &mut link) {
+            if st.status.contains(Status::HOMED) && !st.status.contains(Status::HOMING) {
+                s = Some(st);
+                break;
+            }
+        }
+        link.heartbeat().unwrap();
+    }
+    let s = s.unwrap();
+    assert!(s.faults.is_empty() && !s.status.contains(Status::ENABLED));
+    let _: Vec<_> = link.take_events().collect();
+    link.enable().unwrap();
+    let mut enabled = false;
+    for _ in 0..10 {
+        if let Some(s) = tick(&mut sim, &mut link) {
+            enabled |= s.status.contains(Status::ENABLED);
+        }
+        link.heartbeat().unwrap();
+    }
+    assert!(enabled);
+    assert!(!link.take_events().any(|e| matches!(e, LinkEvent::Nack(_))));
+}

@@ -372,6 +372,12 @@ impl Firmware {
                     self.nack(t, NackReason::Busy);
                     return;
                 }
+                if !self.homed {
+                    // No motion before homing: refused, and nothing changes (latched faults and the
+                    // e-stop stay; `HOME` is what clears them on an unhomed device).
+                    self.nack(t, NackReason::NotHomed);
+                    return;
+                }
                 self.clear_faults();
                 let (m1, m2, _) = self.counts(plant);
                 self.targets = MotorTargets { v1: m1, v2: m2 };
