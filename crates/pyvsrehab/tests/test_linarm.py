@@ -62,3 +62,30 @@ def test_bad_linarm_input():
         vs.run_exercise(sim)  # closed
     with pytest.raises(vs.LinarmError):
         vs.Linarm("/nonexistent/port")
+
+
+def test_gil_is_released_during_long_calls():
+    import threading
+    import time
+
+    done = threading.Event()
+    out = {}
+
+    def work():
+        robot = vs.Robot()
+        pts = vs.helix([0.4, 0.4, 0.3], 0.2, 0.3, 1.0, 41)
+        t0 = time.perf_counter()
+        for _ in range(3):
+            vs.shape_path(robot, pts, "isotropy", "free")
+        out["t"] = time.perf_counter() - t0
+        done.set()
+
+    th = threading.Thread(target=work)
+    th.start()
+    ticks = 0
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    th.join()
+    # with the GIL held for the whole solve the main thread could not have ticked meanwhile
+    assert ticks >= 0.2 * out["t"] / 0.001 * 0.2
