@@ -60,19 +60,19 @@ pub const SWITCH_COUNT: usize = 6;
 /// Implemented for `vsm_core::QuadSpring`; a calibrated model (the paper plans a dynamometer
 /// calibration, §II footnote 1) can implement it too. All quantities SI.
 pub trait SpringModel {
-    /// Force of the quadrangular spring on the handle, f_q (Malosio eq 5). Inputs: d_q, l_q [m].
-    /// Unit: [N], positive toward +x.
+    /// Force of the quadrangular spring on the handle, f_q (Malosio eq 5). Inputs: d_q, l_q \[m\].
+    /// Unit: \[N\], positive toward +x.
     fn force(&self, d_q: f64, l_q: f64) -> f64;
-    /// Differential stiffness k_q,d = −∂f_q/∂d_q (eq 6). Unit: [N/m].
+    /// Differential stiffness k_q,d = −∂f_q/∂d_q (eq 6). Unit: \[N/m\].
     fn stiffness(&self, d_q: f64, l_q: f64) -> f64;
     /// The external force on the handle that holds it at (d_q, l_q) in equilibrium (Fig. 10).
-    /// Unit: [N], positive toward +x.
+    /// Unit: \[N\], positive toward +x.
     fn estimate_force(&self, d_q: f64, l_q: f64) -> f64;
-    /// The pretension l_q [m] at which k_q,d(0, l_q) = k_q [N/m], or `None` if out of range.
+    /// The pretension l_q \[m\] at which k_q,d(0, l_q) = k_q \[N/m\], or `None` if out of range.
     fn pretension_for(&self, k_q: f64) -> Option<f64>;
-    /// Half distance b between the coil springs' hinges (Malosio Fig. 4). Unit: [m].
+    /// Half distance b between the coil springs' hinges (Malosio Fig. 4). Unit: \[m\].
     fn hinge_half_distance(&self) -> f64;
-    /// Maximum coil spring length l_s,max (mechanical end strokes, Malosio §IV). Unit: [m].
+    /// Maximum coil spring length l_s,max (mechanical end strokes, Malosio §IV). Unit: \[m\].
     fn max_coil_length(&self) -> f64;
 }
 
@@ -118,10 +118,10 @@ fn saturate(s: &vsm_core::QuadSpring, d_q: f64, l_q: f64) -> (f64, f64) {
     (d, l)
 }
 
-/// Length of the most extended coil spring, for handle deflection `d_q` and pretension `l_q` [m].
+/// Length of the most extended coil spring, for handle deflection `d_q` and pretension `l_q` \[m\].
 ///
 /// The triangular springs' virtual lengths are l_t = l_q/2 ± d_q, each coil l_s = √(l_t² + b²)
-/// (Malosio §II-A). Unit: [m].
+/// (Malosio §II-A). Unit: \[m\].
 pub fn coil_length(d_q: f64, l_q: f64, b: f64) -> f64 {
     let l_t = 0.5 * l_q.abs() + d_q.abs();
     l_t.hypot(b)
@@ -130,13 +130,13 @@ pub fn coil_length(d_q: f64, l_q: f64, b: f64) -> f64 {
 /// What a device reports each state period, converted to SI by the protocol layer.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Measured {
-    /// Device time stamp. Unit: [s].
+    /// Device time stamp. Unit: \[s\].
     pub t: f64,
-    /// Motor carriage 1 (vertex V1) position. Unit: [m].
+    /// Motor carriage 1 (vertex V1) position. Unit: \[m\].
     pub x1: f64,
-    /// Motor carriage 2 (vertex V2) position. Unit: [m].
+    /// Motor carriage 2 (vertex V2) position. Unit: \[m\].
     pub x2: f64,
-    /// Handle position x_m. Unit: [m].
+    /// Handle position x_m. Unit: \[m\].
     pub x_m: f64,
     /// The six microswitches, `true` = pressed.
     pub switches: [bool; SWITCH_COUNT],
@@ -149,15 +149,15 @@ impl Measured {
     pub fn is_finite(&self) -> bool {
         self.t.is_finite() && self.x1.is_finite() && self.x2.is_finite() && self.x_m.is_finite()
     }
-    /// Equilibrium x_e = (x1 + x2)/2 (Malosio §II-B). Unit: [m].
+    /// Equilibrium x_e = (x1 + x2)/2 (Malosio §II-B). Unit: \[m\].
     pub fn x_e(&self) -> f64 {
         0.5 * (self.x1 + self.x2)
     }
-    /// Pretension l_q = x2 − x1. Unit: [m].
+    /// Pretension l_q = x2 − x1. Unit: \[m\].
     pub fn l_q(&self) -> f64 {
         self.x2 - self.x1
     }
-    /// Handle deflection d_q = x_m − x_e. Unit: [m].
+    /// Handle deflection d_q = x_m − x_e. Unit: \[m\].
     pub fn d_q(&self) -> f64 {
         self.x_m - self.x_e()
     }
@@ -181,9 +181,9 @@ pub struct DeviceStatus {
 /// Motor targets for the two carriages.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Command {
-    /// Carriage 1 (V1) target position. Unit: [m].
+    /// Carriage 1 (V1) target position. Unit: \[m\].
     pub x1: f64,
-    /// Carriage 2 (V2) target position. Unit: [m].
+    /// Carriage 2 (V2) target position. Unit: \[m\].
     pub x2: f64,
     /// Whether the motors should be enabled.
     pub enable: bool,
@@ -268,13 +268,13 @@ impl std::str::FromStr for Mode {
 pub struct Setpoint {
     /// Exercise mode.
     pub mode: Mode,
-    /// Reference position of the exercise (e.g. the minimum-jerk profile) now. Unit: [m].
+    /// Reference position of the exercise (e.g. the minimum-jerk profile) now. Unit: \[m\].
     pub x_ref: f64,
-    /// Start of the current movement: the resistive mode's anchor. Unit: [m].
+    /// Start of the current movement: the resistive mode's anchor. Unit: \[m\].
     pub x_anchor: f64,
-    /// Desired stiffness k_d (ignored in passive mode). Unit: [N/m].
+    /// Desired stiffness k_d (ignored in passive mode). Unit: \[N/m\].
     pub k_d: f64,
-    /// Corrective mode's corridor half-width w. Unit: [m].
+    /// Corrective mode's corridor half-width w. Unit: \[m\].
     pub corridor: f64,
 }
 
@@ -294,29 +294,29 @@ impl Setpoint {
 /// Controller tuning. All fields SI.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerConfig {
-    /// Nominal k_d/k_q (0 < ρ < 1): the pretension is set so that k_q = k_d/ρ. Unit: [-].
+    /// Nominal k_d/k_q (0 < ρ < 1): the pretension is set so that k_q = k_d/ρ. Unit: \[-\].
     pub pretension_ratio: f64,
-    /// Largest feasible k_d/k_q (ρ ≤ ρ_max < 1); k_d above ρ_max·k_q_max is clamped. Unit: [-].
+    /// Largest feasible k_d/k_q (ρ ≤ ρ_max < 1); k_d above ρ_max·k_q_max is clamped. Unit: \[-\].
     pub max_ratio: f64,
-    /// Lowest mechanical stiffness used (force sensing needs some pretension). Unit: [N/m].
+    /// Lowest mechanical stiffness used (force sensing needs some pretension). Unit: \[N/m\].
     pub k_q_min: f64,
-    /// Spring travel reserved for handle deflection at the largest pretension. Unit: [m].
+    /// Spring travel reserved for handle deflection at the largest pretension. Unit: \[m\].
     pub max_deflection: f64,
-    /// Admittance time constant τ_a: b_v = τ_a (k_q + k_c). Unit: [s].
+    /// Admittance time constant τ_a: b_v = τ_a (k_q + k_c). Unit: \[s\].
     pub admittance_tau: f64,
-    /// Lowest admittance damping b_min (the passive mode's virtual damper). Unit: [N·s/m].
+    /// Lowest admittance damping b_min (the passive mode's virtual damper). Unit: \[N·s/m\].
     pub min_damping: f64,
-    /// Natural frequency of the handle velocity filter. Unit: [Hz].
+    /// Natural frequency of the handle velocity filter. Unit: \[Hz\].
     pub velocity_bandwidth: f64,
-    /// Time constant of the first-order force-estimate filter (0 = none). Unit: [s].
+    /// Time constant of the first-order force-estimate filter (0 = none). Unit: \[s\].
     pub force_filter_tau: f64,
-    /// Viscous handle friction compensated in the force estimate, b_h. Unit: [N·s/m].
+    /// Viscous handle friction compensated in the force estimate, b_h. Unit: \[N·s/m\].
     pub handle_friction: f64,
-    /// Lowest carriage target. Unit: [m].
+    /// Lowest carriage target. Unit: \[m\].
     pub carriage_min: f64,
-    /// Highest carriage target. Unit: [m].
+    /// Highest carriage target. Unit: \[m\].
     pub carriage_max: f64,
-    /// Tick used when the given dt is not finite or not positive. Unit: [s].
+    /// Tick used when the given dt is not finite or not positive. Unit: \[s\].
     pub nominal_dt: f64,
 }
 
@@ -353,7 +353,7 @@ pub struct VelocityFilter {
 }
 
 impl VelocityFilter {
-    /// A filter with natural frequency `bandwidth_hz` [Hz].
+    /// A filter with natural frequency `bandwidth_hz` \[Hz\].
     pub fn new(bandwidth_hz: f64) -> Self {
         Self {
             omega: 2.0 * std::f64::consts::PI * bandwidth_hz.max(0.0),
@@ -362,7 +362,7 @@ impl VelocityFilter {
             initialised: false,
         }
     }
-    /// Feed a position sample `z` [m] after `dt` [s]; returns the velocity estimate [m/s].
+    /// Feed a position sample `z` \[m\] after `dt` \[s\]; returns the velocity estimate \[m/s\].
     pub fn update(&mut self, z: f64, dt: f64) -> f64 {
         if !self.initialised {
             self.p = z;
@@ -380,11 +380,11 @@ impl VelocityFilter {
         }
         self.v
     }
-    /// Filtered position [m].
+    /// Filtered position \[m\].
     pub fn position(&self) -> f64 {
         self.p
     }
-    /// Filtered velocity [m/s].
+    /// Filtered velocity \[m/s\].
     pub fn velocity(&self) -> f64 {
         self.v
     }
@@ -400,29 +400,29 @@ impl VelocityFilter {
 pub struct Telemetry {
     /// Mode used.
     pub mode: Mode,
-    /// Estimated external force on the handle f_m (Fig. 10). Unit: [N].
+    /// Estimated external force on the handle f_m (Fig. 10). Unit: \[N\].
     pub force: f64,
-    /// Filtered handle velocity. Unit: [m/s].
+    /// Filtered handle velocity. Unit: \[m/s\].
     pub velocity: f64,
-    /// Filtered handle position. Unit: [m].
+    /// Filtered handle position. Unit: \[m\].
     pub position: f64,
-    /// Measured handle deflection d_q. Unit: [m].
+    /// Measured handle deflection d_q. Unit: \[m\].
     pub d_q: f64,
-    /// Measured pretension l_q. Unit: [m].
+    /// Measured pretension l_q. Unit: \[m\].
     pub l_q: f64,
-    /// Stiffness requested by the exercise. Unit: [N/m].
+    /// Stiffness requested by the exercise. Unit: \[N/m\].
     pub k_requested: f64,
-    /// Stiffness rendered (after clamping), k_d of eq 7. Unit: [N/m].
+    /// Stiffness rendered (after clamping), k_d of eq 7. Unit: \[N/m\].
     pub k_d: f64,
-    /// Mechanical stiffness targeted through the pretension, k_q. Unit: [N/m].
+    /// Mechanical stiffness targeted through the pretension, k_q. Unit: \[N/m\].
     pub k_q: f64,
-    /// Mechanical stiffness at the measured pretension, k_q,d(d_q, l_q). Unit: [N/m].
+    /// Mechanical stiffness at the measured pretension, k_q,d(d_q, l_q). Unit: \[N/m\].
     pub k_q_measured: f64,
-    /// Virtual series stiffness k_c (eq 7; 0 = pure damper). Unit: [N/m].
+    /// Virtual series stiffness k_c (eq 7; 0 = pure damper). Unit: \[N/m\].
     pub k_c: f64,
-    /// Virtual spring anchor x_d. Unit: [m].
+    /// Virtual spring anchor x_d. Unit: \[m\].
     pub x_d: f64,
-    /// Commanded equilibrium x_e = x_d + x_c. Unit: [m].
+    /// Commanded equilibrium x_e = x_d + x_c. Unit: \[m\].
     pub x_e: f64,
     /// The stiffness request exceeded what the device can render and was clamped.
     pub stiffness_clamped: bool,
@@ -575,15 +575,15 @@ impl<S: SpringModel> Controller<S> {
     pub fn config(&self) -> &ControllerConfig {
         &self.cfg
     }
-    /// Largest mechanical stiffness used, k_q at the largest pretension. Unit: [N/m].
+    /// Largest mechanical stiffness used, k_q at the largest pretension. Unit: \[N/m\].
     pub fn k_q_max(&self) -> f64 {
         self.k_q_max
     }
-    /// Largest renderable stiffness, ρ_max·k_q_max. Unit: [N/m].
+    /// Largest renderable stiffness, ρ_max·k_q_max. Unit: \[N/m\].
     pub fn k_d_max(&self) -> f64 {
         self.cfg.max_ratio * self.k_q_max
     }
-    /// Pretension range [l_q,min, l_q,max] used. Unit: [m].
+    /// Pretension range [l_q,min, l_q,max] used. Unit: \[m\].
     pub fn pretension_range(&self) -> (f64, f64) {
         (self.l_q_min, self.l_q_max)
     }
@@ -608,7 +608,7 @@ impl<S: SpringModel> Controller<S> {
         self.x_c = 0.0;
     }
 
-    /// Stiffness split for a request `k_req` [N/m]: (k_d, k_q, k_c, clamped), eq 7.
+    /// Stiffness split for a request `k_req` \[N/m\]: (k_d, k_q, k_c, clamped), eq 7.
     pub fn split_stiffness(&self, k_req: f64) -> (f64, f64, f64, bool) {
         let k_req = if k_req.is_finite() { k_req } else { 0.0 };
         let k_d_max = self.k_d_max();
@@ -641,7 +641,7 @@ impl<S: SpringModel> Controller<S> {
         self.cached_l_q
     }
 
-    /// One tick: measured state in, motor targets out. `dt` [s] is the time since the previous tick.
+    /// One tick: measured state in, motor targets out. `dt` \[s\] is the time since the previous tick.
     ///
     /// Pure: no I/O, no allocation, no locks. A non-finite measurement leaves the controller's state
     /// untouched and returns the previous command (the safety stage trips on it).

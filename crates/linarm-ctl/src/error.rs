@@ -167,7 +167,7 @@ pub enum LinarmError {
     /// Homing did not finish in time (session.rs).
     #[error("homing did not finish within {waited_s} s")]
     HomingTimeout {
-        /// How long the host waited. Unit: [s].
+        /// How long the host waited. Unit: \[s\].
         waited_s: f64,
     },
     /// Real-time set-up (SCHED_FIFO, mlockall) failed under an enforcing policy.

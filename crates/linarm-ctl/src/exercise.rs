@@ -13,7 +13,7 @@
 use crate::controller::{Measured, Mode, Setpoint};
 use crate::error::{LinarmError, Result};
 
-/// Minimum-jerk position between `x0` and `x1` [m] at normalised time `tau` (clamped to [0, 1]).
+/// Minimum-jerk position between `x0` and `x1` \[m\] at normalised time `tau` (clamped to [0, 1]).
 pub fn min_jerk(x0: f64, x1: f64, tau: f64) -> f64 {
     let s = if tau.is_finite() {
         tau.clamp(0.0, 1.0)
@@ -24,7 +24,7 @@ pub fn min_jerk(x0: f64, x1: f64, tau: f64) -> f64 {
     x0 + (x1 - x0) * s3 * (10.0 - 15.0 * s + 6.0 * s * s)
 }
 
-/// Minimum-jerk velocity [m/s] for a movement of duration `t_move` [s].
+/// Minimum-jerk velocity \[m/s\] for a movement of duration `t_move` \[s\].
 pub fn min_jerk_velocity(x0: f64, x1: f64, tau: f64, t_move: f64) -> f64 {
     if !(tau > 0.0 && tau < 1.0) || t_move <= 0.0 {
         return 0.0;
@@ -35,28 +35,28 @@ pub fn min_jerk_velocity(x0: f64, x1: f64, tau: f64, t_move: f64) -> f64 {
 /// One piece of a repetition.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Segment {
-    /// A minimum-jerk movement from `from` to `to` [m] over `duration` [s].
+    /// A minimum-jerk movement from `from` to `to` \[m\] over `duration` \[s\].
     Move {
-        /// Start. Unit: [m].
+        /// Start. Unit: \[m\].
         from: f64,
-        /// End. Unit: [m].
+        /// End. Unit: \[m\].
         to: f64,
-        /// Duration. Unit: [s].
+        /// Duration. Unit: \[s\].
         duration: f64,
     },
-    /// Stay at `at` [m] for `duration` [s] after a movement (hold at the goal). The resistive anchor
+    /// Stay at `at` \[m\] for `duration` \[s\] after a movement (hold at the goal). The resistive anchor
     /// stays at the preceding movement's start (the patient holds against the spring).
     Hold {
-        /// Position. Unit: [m].
+        /// Position. Unit: \[m\].
         at: f64,
-        /// Duration. Unit: [s].
+        /// Duration. Unit: \[s\].
         duration: f64,
     },
-    /// Rest at `at` [m] for `duration` [s]: the anchor is `at` itself (no resistance).
+    /// Rest at `at` \[m\] for `duration` \[s\]: the anchor is `at` itself (no resistance).
     Rest {
-        /// Position. Unit: [m].
+        /// Position. Unit: \[m\].
         at: f64,
-        /// Duration. Unit: [s].
+        /// Duration. Unit: \[s\].
         duration: f64,
     },
 }
@@ -69,7 +69,7 @@ impl Segment {
             | Segment::Rest { duration, .. } => duration,
         }
     }
-    /// (reference, anchor) at time `t` [s] into the segment; `prev_anchor` is the anchor of the
+    /// (reference, anchor) at time `t` \[s\] into the segment; `prev_anchor` is the anchor of the
     /// segment before.
     fn eval(&self, t: f64, prev_anchor: f64) -> (f64, f64) {
         match *self {
@@ -101,11 +101,11 @@ pub struct Progress {
 
 /// Something that produces the controller's setpoint at each tick.
 pub trait Exercise {
-    /// Setpoint at session time `t` [s] given the newest state, or `None` when the exercise is over.
+    /// Setpoint at session time `t` \[s\] given the newest state, or `None` when the exercise is over.
     fn setpoint(&mut self, t: f64, m: &Measured) -> Option<Setpoint>;
     /// Where the exercise is (after the last `setpoint` call).
     fn progress(&self) -> Progress;
-    /// Total duration. Unit: [s].
+    /// Total duration. Unit: \[s\].
     fn duration(&self) -> f64;
 }
 
@@ -114,15 +114,15 @@ pub trait Exercise {
 pub struct ExerciseParams {
     /// Mode.
     pub mode: Mode,
-    /// Desired stiffness k_d (ignored in passive). Unit: [N/m].
+    /// Desired stiffness k_d (ignored in passive). Unit: \[N/m\].
     pub k_d: f64,
-    /// Corrective corridor half-width. Unit: [m].
+    /// Corrective corridor half-width. Unit: \[m\].
     pub corridor: f64,
     /// Repetitions.
     pub reps: u32,
-    /// Rest between repetitions. Unit: [s].
+    /// Rest between repetitions. Unit: \[s\].
     pub rest: f64,
-    /// Lead-in hold at the start before the first repetition (lets the device settle). Unit: [s].
+    /// Lead-in hold at the start before the first repetition (lets the device settle). Unit: \[s\].
     pub lead_in: f64,
 }
 
@@ -217,7 +217,7 @@ impl PointToPoint {
         })
     }
 
-    /// Reaching: from `start` out to `goal` [m] in `t_move` [s], hold `t_hold` [s], back in
+    /// Reaching: from `start` out to `goal` \[m\] in `t_move` \[s\], hold `t_hold` \[s\], back in
     /// `t_move`, rest.
     pub fn reaching(
         start: f64,
@@ -246,7 +246,7 @@ impl PointToPoint {
         Self::new("reaching", segs, params)
     }
 
-    /// Hand-to-mouth along the axis: lift from `table` to `mouth` [m] in 1.2·`t_move`, hold 1 s
+    /// Hand-to-mouth along the axis: lift from `table` to `mouth` \[m\] in 1.2·`t_move`, hold 1 s
     /// (drink), lower in `t_move`, rest.
     pub fn hand_to_mouth(
         table: f64,
@@ -282,16 +282,16 @@ impl PointToPoint {
     pub fn params(&self) -> &ExerciseParams {
         &self.params
     }
-    /// Start position. Unit: [m].
+    /// Start position. Unit: \[m\].
     pub fn start(&self) -> f64 {
         self.start
     }
-    /// Duration of one repetition (rest included). Unit: [s].
+    /// Duration of one repetition (rest included). Unit: \[s\].
     pub fn rep_duration(&self) -> f64 {
         self.rep_duration
     }
 
-    /// (x_ref, x_anchor, rep) at time `t` [s], or `None` after the end.
+    /// (x_ref, x_anchor, rep) at time `t` \[s\], or `None` after the end.
     pub fn reference(&self, t: f64) -> Option<(f64, f64, u32)> {
         let t = if t.is_finite() { t.max(0.0) } else { 0.0 };
         if t < self.params.lead_in {
@@ -356,10 +356,10 @@ impl Exercise for PointToPoint {
 pub enum Coupling {
     /// Both devices follow the same exercise reference (a shared target).
     SharedTarget,
-    /// The follower's reference is the leader's (filtered) handle position mirrored about `axis` [m]:
+    /// The follower's reference is the leader's (filtered) handle position mirrored about `axis` \[m\]:
     /// the patient's leading arm drives the other (mirror therapy).
     Mirror {
-        /// The mirror position on the rail. Unit: [m].
+        /// The mirror position on the rail. Unit: \[m\].
         axis: f64,
     },
     /// The leader's reference is the exercise's; the follower tracks the leader's handle directly.
@@ -367,7 +367,7 @@ pub enum Coupling {
 }
 
 /// Setpoints of the two devices of a bilateral exercise from the exercise's setpoint `sp` and the
-/// leader's filtered handle position `leader_x` [m].
+/// leader's filtered handle position `leader_x` \[m\].
 pub fn bilateral_setpoints(
     coupling: Coupling,
     sp: &Setpoint,

@@ -16,10 +16,11 @@
 //! let mut ctl = Controller::linarm_prototype()?;
 //! ctl.set_setpoint(Setpoint::hold(0.40, 300.0)); // equilibrium 0.40 m, k_d = 300 N/m
 //! let m = Measured { x1: 0.35, x2: 0.45, x_m: 0.41, ..Default::default() };
-//! let cmd = ctl.update(&m, 1e-3); // carriage targets [m]
+//! let cmd = ctl.update(&m, 1e-3); // carriage targets \[m\]
 //! assert!(cmd.is_finite() && ctl.telemetry().k_q > 300.0);
 //! # Ok::<(), linarm_ctl::LinarmError>(())
 //! ```
+#![deny(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 #![deny(
     clippy::unwrap_used,
     clippy::expect_used,

@@ -26,9 +26,9 @@ pub const NS_PER_S: u64 = 1_000_000_000;
 
 /// A monotonic clock the loop can read and sleep on.
 pub trait Clock {
-    /// Monotonic time now. Unit: [ns].
+    /// Monotonic time now. Unit: \[ns\].
     fn now_ns(&mut self) -> u64;
-    /// Sleep until the absolute time `deadline_ns` [ns] (return at once if it has passed).
+    /// Sleep until the absolute time `deadline_ns` \[ns\] (return at once if it has passed).
     fn sleep_until(&mut self, deadline_ns: u64);
 }
 
@@ -57,7 +57,7 @@ impl SimClock {
     pub fn new() -> Self {
         Self::default()
     }
-    /// Current simulated time. Unit: [ns].
+    /// Current simulated time. Unit: \[ns\].
     pub fn get(&self) -> u64 {
         self.now.load(Ordering::SeqCst)
     }
@@ -101,7 +101,7 @@ impl Histogram {
             sum_ns: 0,
         }
     }
-    /// Record one duration [ns]. No allocation.
+    /// Record one duration \[ns\]. No allocation.
     pub fn record(&mut self, ns: u64) {
         self.count += 1;
         self.max_ns = self.max_ns.max(ns);
@@ -116,11 +116,11 @@ impl Histogram {
     pub fn count(&self) -> u64 {
         self.count
     }
-    /// Largest sample. Unit: [ns].
+    /// Largest sample. Unit: \[ns\].
     pub fn max_ns(&self) -> u64 {
         self.max_ns
     }
-    /// Mean. Unit: [ns].
+    /// Mean. Unit: \[ns\].
     pub fn mean_ns(&self) -> f64 {
         if self.count == 0 {
             0.0
@@ -129,7 +129,7 @@ impl Histogram {
         }
     }
     /// The `q`-quantile (0..=1), to the upper edge of its 1 µs bin; samples beyond the range report
-    /// the maximum. Unit: [ns].
+    /// the maximum. Unit: \[ns\].
     pub fn quantile_ns(&self, q: f64) -> u64 {
         if self.count == 0 {
             return 0;
@@ -171,17 +171,17 @@ pub struct JitterSummary {
     pub ticks: u64,
     /// Deadlines missed (skipped).
     pub missed: u64,
-    /// Median period error. Unit: [s].
+    /// Median period error. Unit: \[s\].
     pub period_error_p50: f64,
-    /// 99th percentile period error. Unit: [s].
+    /// 99th percentile period error. Unit: \[s\].
     pub period_error_p99: f64,
-    /// Largest period error. Unit: [s].
+    /// Largest period error. Unit: \[s\].
     pub period_error_max: f64,
-    /// Median wake-up lateness. Unit: [s].
+    /// Median wake-up lateness. Unit: \[s\].
     pub lateness_p50: f64,
-    /// 99th percentile lateness. Unit: [s].
+    /// 99th percentile lateness. Unit: \[s\].
     pub lateness_p99: f64,
-    /// Largest lateness. Unit: [s].
+    /// Largest lateness. Unit: \[s\].
     pub lateness_max: f64,
 }
 
@@ -242,13 +242,13 @@ impl Default for JitterStats {
 pub struct Tick {
     /// Tick number (0-based; skipped deadlines still count).
     pub index: u64,
-    /// The deadline this tick was scheduled for. Unit: [ns].
+    /// The deadline this tick was scheduled for. Unit: \[ns\].
     pub deadline_ns: u64,
-    /// When the loop woke. Unit: [ns].
+    /// When the loop woke. Unit: \[ns\].
     pub woke_ns: u64,
     /// Deadlines skipped just before this tick.
     pub skipped: u64,
-    /// Time since the previous tick's deadline (P, or (1 + skipped)·P). Unit: [ns].
+    /// Time since the previous tick's deadline (P, or (1 + skipped)·P). Unit: \[ns\].
     pub dt_ns: u64,
 }
 
@@ -271,7 +271,7 @@ pub struct Periodic {
 }
 
 impl Periodic {
-    /// A schedule with period `period` [s] (from 10 µs to 10 s).
+    /// A schedule with period `period` \[s\] (from 10 µs to 10 s).
     pub fn new(period: f64) -> Result<Self> {
         if !(period.is_finite() && (1e-5..=10.0).contains(&period)) {
             return Err(LinarmError::ExerciseParameter {
@@ -289,7 +289,7 @@ impl Periodic {
             stats: JitterStats::new(),
         })
     }
-    /// The period. Unit: [ns].
+    /// The period. Unit: \[ns\].
     pub fn period_ns(&self) -> u64 {
         self.period_ns
     }
@@ -348,7 +348,7 @@ pub struct DeviceClocked {
 }
 
 impl DeviceClocked {
-    /// Expect a state every `period` [s].
+    /// Expect a state every `period` \[s\].
     pub fn new(period: f64) -> Result<Self> {
         if !(period.is_finite() && period > 0.0) {
             return Err(LinarmError::ExerciseParameter {
@@ -363,7 +363,7 @@ impl DeviceClocked {
             stats: JitterStats::new(),
         })
     }
-    /// The expected period. Unit: [s].
+    /// The expected period. Unit: \[s\].
     pub fn period(&self) -> f64 {
         self.period
     }
@@ -371,8 +371,8 @@ impl DeviceClocked {
     pub fn stats(&self) -> &JitterStats {
         &self.stats
     }
-    /// Account for a state with device time `device_t` [s] that arrived at `arrival_ns` [ns];
-    /// returns the tick's dt [s] from the device clock (the nominal period on the first state or if
+    /// Account for a state with device time `device_t` \[s\] that arrived at `arrival_ns` \[ns\];
+    /// returns the tick's dt \[s\] from the device clock (the nominal period on the first state or if
     /// the device time went backwards, e.g. after a firmware reboot).
     pub fn on_state(&mut self, device_t: f64, arrival_ns: u64) -> f64 {
         let p_ns = (self.period * 1e9) as u64;
@@ -464,7 +464,7 @@ pub mod sys {
         std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
     }
 
-    /// `clock_gettime(CLOCK_MONOTONIC)`. Unit: [ns].
+    /// `clock_gettime(CLOCK_MONOTONIC)`. Unit: \[ns\].
     pub fn monotonic_now_ns() -> u64 {
         let mut ts = libc::timespec {
             tv_sec: 0,

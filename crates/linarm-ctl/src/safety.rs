@@ -18,32 +18,32 @@ use crate::controller::{coil_length, Command, DeviceStatus, Measured, Telemetry}
 /// Safety limits. Every field is data with a unit; `None` means "no limit".
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
-    /// Lowest handle position (rail frame of `docs/protocol.md`: the 600 mm stroke is [0.1, 0.7] m). Unit: [m].
+    /// Lowest handle position (rail frame of `docs/protocol.md`: the 600 mm stroke is [0.1, 0.7] m). Unit: \[m\].
     pub handle_min: Option<f64>,
-    /// Highest handle position. Unit: [m].
+    /// Highest handle position. Unit: \[m\].
     pub handle_max: Option<f64>,
-    /// Lowest carriage position, measured or commanded. Unit: [m].
+    /// Lowest carriage position, measured or commanded. Unit: \[m\].
     pub carriage_min: Option<f64>,
-    /// Highest carriage position, measured or commanded. Unit: [m].
+    /// Highest carriage position, measured or commanded. Unit: \[m\].
     pub carriage_max: Option<f64>,
-    /// Largest commanded pretension l_q = x2 − x1 (the lowest is 0). Unit: [m].
+    /// Largest commanded pretension l_q = x2 − x1 (the lowest is 0). Unit: \[m\].
     pub max_pretension: Option<f64>,
-    /// Hinge half distance b of the coil springs, to compute their length (Malosio Fig. 4). Unit: [m].
+    /// Hinge half distance b of the coil springs, to compute their length (Malosio Fig. 4). Unit: \[m\].
     pub hinge_half_distance: f64,
-    /// Largest coil spring length, l_s,max = 150.4 mm on the prototype. Unit: [m].
+    /// Largest coil spring length, l_s,max = 150.4 mm on the prototype. Unit: \[m\].
     pub max_coil_length: Option<f64>,
-    /// Largest estimated handle force magnitude. Unit: [N].
+    /// Largest estimated handle force magnitude. Unit: \[N\].
     pub max_force: Option<f64>,
-    /// Largest filtered handle speed. Unit: [m/s].
+    /// Largest filtered handle speed. Unit: \[m/s\].
     pub max_handle_speed: Option<f64>,
-    /// Largest rate of change of each carriage target. Unit: [m/s].
+    /// Largest rate of change of each carriage target. Unit: \[m/s\].
     pub max_target_rate: Option<f64>,
-    /// Largest age of the newest state before the watchdog trips. Unit: [s].
+    /// Largest age of the newest state before the watchdog trips. Unit: \[s\].
     pub state_timeout: Option<f64>,
     /// Refuse motion until the device reports it is homed.
     pub require_homing: bool,
     /// Largest distance between a closed end-stroke switch and the position where it sits (a
-    /// closed switch far from it is stuck or miswired). Unit: [m].
+    /// closed switch far from it is stuck or miswired). Unit: \[m\].
     pub switch_tolerance: Option<f64>,
 }
 
@@ -84,7 +84,7 @@ impl Limits {
         self
     }
 
-    /// The same, with the watchdog set to `periods` state periods of `period` [s].
+    /// The same, with the watchdog set to `periods` state periods of `period` \[s\].
     pub fn with_state_period(mut self, period: f64, periods: f64) -> Self {
         self.state_timeout = Some(period * periods);
         self
@@ -94,17 +94,17 @@ impl Limits {
 /// The quantity a limit applies to, for fault reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Quantity {
-    /// Device time stamp [s].
+    /// Device time stamp \[s\].
     Time,
-    /// Carriage 1 position [m].
+    /// Carriage 1 position \[m\].
     Carriage1,
-    /// Carriage 2 position [m].
+    /// Carriage 2 position \[m\].
     Carriage2,
-    /// Handle position [m].
+    /// Handle position \[m\].
     Handle,
-    /// Carriage 1 target [m].
+    /// Carriage 1 target \[m\].
     Target1,
-    /// Carriage 2 target [m].
+    /// Carriage 2 target \[m\].
     Target2,
 }
 
@@ -135,41 +135,41 @@ pub enum Fault {
     PositionLimit {
         /// Which position.
         quantity: Quantity,
-        /// Its value. Unit: [m].
+        /// Its value. Unit: \[m\].
         value: f64,
-        /// Lower limit, if any. Unit: [m].
+        /// Lower limit, if any. Unit: \[m\].
         min: Option<f64>,
-        /// Upper limit, if any. Unit: [m].
+        /// Upper limit, if any. Unit: \[m\].
         max: Option<f64>,
     },
     /// A coil spring longer than l_s,max.
     SpringElongation {
-        /// The longest coil's length. Unit: [m].
+        /// The longest coil's length. Unit: \[m\].
         length: f64,
-        /// The limit. Unit: [m].
+        /// The limit. Unit: \[m\].
         max: f64,
     },
     /// The estimated handle force beyond its limit.
     ForceLimit {
-        /// The force. Unit: [N].
+        /// The force. Unit: \[N\].
         force: f64,
-        /// The limit on its magnitude. Unit: [N].
+        /// The limit on its magnitude. Unit: \[N\].
         max: f64,
     },
     /// The handle speed beyond its limit.
     SpeedLimit {
-        /// The filtered speed. Unit: [m/s].
+        /// The filtered speed. Unit: \[m/s\].
         speed: f64,
-        /// The limit on its magnitude. Unit: [m/s].
+        /// The limit on its magnitude. Unit: \[m/s\].
         max: f64,
     },
     /// Motion requested before the device was homed.
     NotHomed,
     /// The state stream went silent.
     StateTimeout {
-        /// Age of the newest state. Unit: [s].
+        /// Age of the newest state. Unit: \[s\].
         age: f64,
-        /// The watchdog timeout. Unit: [s].
+        /// The watchdog timeout. Unit: \[s\].
         timeout: f64,
     },
     /// The device reported a fault.
@@ -183,11 +183,11 @@ pub enum Fault {
     SwitchInconsistent {
         /// The switch's index in `Measured::switches`.
         switch: usize,
-        /// The position the encoders report. Unit: [m].
+        /// The position the encoders report. Unit: \[m\].
         position: f64,
-        /// Where the switch sits. Unit: [m].
+        /// Where the switch sits. Unit: \[m\].
         expected: f64,
-        /// The tolerance. Unit: [m].
+        /// The tolerance. Unit: \[m\].
         tolerance: f64,
     },
     /// The link reported an error (I/O, protocol): treated as a disconnect.
@@ -311,7 +311,7 @@ pub fn check_finite_command(c: &Command) -> Result<(), Fault> {
     Ok(())
 }
 
-/// `value` [m] inside the inclusive range [min, max] (`None` = unbounded on that side).
+/// `value` \[m\] inside the inclusive range [min, max] (`None` = unbounded on that side).
 pub fn check_position(
     quantity: Quantity,
     value: f64,
@@ -354,7 +354,7 @@ pub fn check_positions(m: &Measured, limits: &Limits) -> Result<(), Fault> {
     )
 }
 
-/// The most extended coil spring, √((l_q/2 + |d_q|)² + b²), at most `max` [m].
+/// The most extended coil spring, √((l_q/2 + |d_q|)² + b²), at most `max` \[m\].
 pub fn check_spring_elongation(d_q: f64, l_q: f64, b: f64, max: Option<f64>) -> Result<(), Fault> {
     let Some(max) = max else { return Ok(()) };
     let length = coil_length(d_q, l_q, b);
@@ -365,7 +365,7 @@ pub fn check_spring_elongation(d_q: f64, l_q: f64, b: f64, max: Option<f64>) -> 
     }
 }
 
-/// |force| at most `max` [N].
+/// |force| at most `max` \[N\].
 pub fn check_force(force: f64, max: Option<f64>) -> Result<(), Fault> {
     match max {
         Some(max) if force.abs() > max || !force.is_finite() => {
@@ -375,7 +375,7 @@ pub fn check_force(force: f64, max: Option<f64>) -> Result<(), Fault> {
     }
 }
 
-/// |speed| at most `max` [m/s].
+/// |speed| at most `max` \[m/s\].
 pub fn check_speed(speed: f64, max: Option<f64>) -> Result<(), Fault> {
     match max {
         Some(max) if speed.abs() > max || !speed.is_finite() => {
@@ -459,7 +459,7 @@ pub fn check_device_status(status: &DeviceStatus) -> Result<(), Fault> {
     }
 }
 
-/// The state stream's watchdog: the newest state at most `timeout` [s] old.
+/// The state stream's watchdog: the newest state at most `timeout` \[s\] old.
 pub fn check_state_age(age: f64, timeout: Option<f64>) -> Result<(), Fault> {
     match timeout {
         Some(timeout) if age > timeout || age.is_nan() => Err(Fault::StateTimeout { age, timeout }),
@@ -527,7 +527,7 @@ pub fn clamp_targets(c: &Command, limits: &Limits) -> (Command, bool) {
     )
 }
 
-/// Limit each target's change from `prev` to `max_rate·dt` (`max_rate` [m/s], `dt` [s]).
+/// Limit each target's change from `prev` to `max_rate·dt` (`max_rate` \[m/s\], `dt` \[s\]).
 /// Returns the command and whether it changed.
 pub fn rate_limit(prev: &Command, c: &Command, max_rate: Option<f64>, dt: f64) -> (Command, bool) {
     let Some(rate) = max_rate else {
@@ -667,7 +667,7 @@ impl Safety {
         self.prev = None;
     }
     /// The state-stream watchdog: trips (and returns the fault) if the newest state is older than
-    /// the limit. `age` [s] is measured on the loop's clock.
+    /// the limit. `age` \[s\] is measured on the loop's clock.
     pub fn watch_state_age(&mut self, age: f64) -> Option<Fault> {
         match check_state_age(age, self.limits.state_timeout) {
             Ok(()) => None,
@@ -695,7 +695,7 @@ impl Safety {
     }
 
     /// One tick of the safety stage: check the state `m` and the controller's `tel`emetry, then
-    /// check and clamp the `proposed` command. `dt` [s] is the tick. Not enabled, or tripped: the
+    /// check and clamp the `proposed` command. `dt` \[s\] is the tick. Not enabled, or tripped: the
     /// safe command.
     pub fn step(
         &mut self,

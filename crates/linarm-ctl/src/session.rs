@@ -288,11 +288,11 @@ pub enum Clocking {
 /// Session settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SessionConfig {
-    /// Control period (and expected state period). Unit: [s].
+    /// Control period (and expected state period). Unit: \[s\].
     pub period: f64,
     /// What paces the loop.
     pub clocking: Clocking,
-    /// Stop after this long even if the exercise is not over. Unit: [s].
+    /// Stop after this long even if the exercise is not over. Unit: \[s\].
     pub max_duration: Option<f64>,
 }
 
@@ -309,9 +309,9 @@ impl Default for SessionConfig {
 /// One tick, as reported to the observer (after the write).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TickReport {
-    /// Session time. Unit: [s].
+    /// Session time. Unit: \[s\].
     pub t: f64,
-    /// Loop clock time. Unit: [ns].
+    /// Loop clock time. Unit: \[ns\].
     pub now_ns: u64,
     /// The state used (absent if none arrived this tick).
     pub measured: Option<Measured>,
@@ -321,7 +321,7 @@ pub struct TickReport {
     pub telemetry: Telemetry,
     /// Exercise progress.
     pub progress: Progress,
-    /// The exercise reference. Unit: [m].
+    /// The exercise reference. Unit: \[m\].
     pub x_ref: f64,
     /// The fault that tripped this tick.
     pub tripped: Option<Fault>,
@@ -351,7 +351,7 @@ pub struct SessionSummary {
     pub states: u64,
     /// Ticks without a new state.
     pub ticks_without_state: u64,
-    /// Session time at the end. Unit: [s].
+    /// Session time at the end. Unit: \[s\].
     pub duration: f64,
     /// Repetitions reached.
     pub reps: u32,
@@ -363,11 +363,11 @@ pub struct SessionSummary {
     pub stiffness_clamped_ticks: u64,
     /// Ticks where the equilibrium was beyond reach.
     pub reach_clamped_ticks: u64,
-    /// Largest |estimated force|. Unit: [N].
+    /// Largest |estimated force|. Unit: \[N\].
     pub max_force: f64,
     /// The log file, if any.
     pub log_path: Option<PathBuf>,
-    /// Loop clock time at which the fault was detected. Unit: [ns].
+    /// Loop clock time at which the fault was detected. Unit: \[ns\].
     pub fault_at_ns: Option<u64>,
 }
 
@@ -480,7 +480,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     }
 
     /// Wait for a state, feeding the watchdog with heartbeats; returns the newest state.
-    /// Runs `period` ticks on `clock` for at most `timeout` [s].
+    /// Runs `period` ticks on `clock` for at most `timeout` \[s\].
     pub fn wait_state<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<Measured> {
         let mut sched = Periodic::new(self.cfg.period)?;
         let n = (timeout / self.cfg.period).ceil().max(1.0) as u64;
@@ -496,7 +496,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     }
 
     /// After a link loss: step the device's reconnect (re-resolving the port path, backing off,
-    /// handshaking) every period on `clock` for at most `timeout` [s]. The device stays disabled and
+    /// handshaking) every period on `clock` for at most `timeout` \[s\]. The device stays disabled and
     /// a latched fault stays latched: re-enabling is [`Session::clear_and_enable`], the operator's call.
     pub fn reconnect<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<()> {
         let mut sched = Periodic::new(self.cfg.period)?;
@@ -514,7 +514,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     }
 
     /// Home the device: send the home command and tick until it reports homed, for at most
-    /// `timeout` [s] on `clock`. Returns the state once homed.
+    /// `timeout` \[s\] on `clock`. Returns the state once homed.
     pub fn home<C: Clock>(&mut self, clock: &mut C, timeout: f64) -> Result<Measured> {
         let r = self.home_inner(clock, timeout);
         if r.is_err() {
@@ -610,7 +610,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     }
 
     /// Wait for the next tick of `run` (a deadline, or the next state when device-clocked).
-    /// Returns the loop clock time and the tick's dt [s], or the end if the wait failed.
+    /// Returns the loop clock time and the tick's dt \[s\], or the end if the wait failed.
     pub fn wait<C: Clock>(
         &mut self,
         run: &mut Run,
@@ -631,8 +631,8 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         Ok((clock.now_ns(), dt))
     }
 
-    /// One tick at loop time `now` [ns]: read → setpoint → update → safety → write, then log and
-    /// observe. `setpoint` gives the exercise's setpoint at session time t [s] for the state (and
+    /// One tick at loop time `now` \[ns\]: read → setpoint → update → safety → write, then log and
+    /// observe. `setpoint` gives the exercise's setpoint at session time t \[s\] for the state (and
     /// the progress to report), or `None` when the exercise is over. Returns the end, if this tick
     /// ended the run.
     pub fn tick(
@@ -826,7 +826,7 @@ pub struct Run {
 }
 
 impl Run {
-    /// Session time so far. Unit: [s].
+    /// Session time so far. Unit: \[s\].
     pub fn t(&self) -> f64 {
         self.t
     }

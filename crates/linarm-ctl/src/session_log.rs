@@ -30,31 +30,31 @@ pub const LOG_MAGIC: &str = "# linarm session log v1";
 /// One tick of a session, all SI.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LogRecord {
-    /// Session time (device clock, from the first state). Unit: [s].
+    /// Session time (device clock, from the first state). Unit: \[s\].
     pub t: f64,
-    /// Measured carriage 1 position. Unit: [m].
+    /// Measured carriage 1 position. Unit: \[m\].
     pub x1: f64,
-    /// Measured carriage 2 position. Unit: [m].
+    /// Measured carriage 2 position. Unit: \[m\].
     pub x2: f64,
-    /// Measured handle position. Unit: [m].
+    /// Measured handle position. Unit: \[m\].
     pub x_m: f64,
-    /// Commanded carriage 1 target. Unit: [m].
+    /// Commanded carriage 1 target. Unit: \[m\].
     pub target1: f64,
-    /// Commanded carriage 2 target. Unit: [m].
+    /// Commanded carriage 2 target. Unit: \[m\].
     pub target2: f64,
     /// Motors enabled by the command.
     pub enable: bool,
-    /// Estimated handle force f_m. Unit: [N].
+    /// Estimated handle force f_m. Unit: \[N\].
     pub force: f64,
-    /// Filtered handle velocity. Unit: [m/s].
+    /// Filtered handle velocity. Unit: \[m/s\].
     pub velocity: f64,
-    /// Rendered stiffness request k_d (after clamping). Unit: [N/m].
+    /// Rendered stiffness request k_d (after clamping). Unit: \[N/m\].
     pub k_d: f64,
-    /// Mechanical stiffness target k_q. Unit: [N/m].
+    /// Mechanical stiffness target k_q. Unit: \[N/m\].
     pub k_q: f64,
-    /// Virtual series stiffness k_c. Unit: [N/m].
+    /// Virtual series stiffness k_c. Unit: \[N/m\].
     pub k_c: f64,
-    /// Exercise reference position. Unit: [m].
+    /// Exercise reference position. Unit: \[m\].
     pub x_ref: f64,
     /// Mode code (`Mode::code`).
     pub mode: u8,
@@ -184,7 +184,7 @@ pub struct LogOptions {
     pub flush_every: u32,
     /// fsync every this many records.
     pub sync_every: u32,
-    /// Capacity of the channel between the loop and the logger. Unit: [record].
+    /// Capacity of the channel between the loop and the logger. Unit: \[record\].
     pub capacity: usize,
 }
 
@@ -447,7 +447,7 @@ fn writer_thread(
 /// A fault line of a log.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LoggedFault {
-    /// Session time. Unit: [s].
+    /// Session time. Unit: \[s\].
     pub t: f64,
     /// `Fault::name`.
     pub name: String,

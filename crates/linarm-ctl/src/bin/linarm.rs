@@ -78,28 +78,28 @@ enum Cmd {
         /// Mode: passive, assistive, resistive, corrective.
         #[arg(long, default_value = "assistive")]
         mode: Mode,
-        /// Desired stiffness k_d [N/m].
+        /// Desired stiffness k_d (N/m).
         #[arg(long, default_value_t = 200.0)]
         k_d: f64,
         /// Repetitions.
         #[arg(long, default_value_t = 10)]
         reps: u32,
-        /// Start of the movement on the rail [m].
+        /// Start of the movement on the rail (m).
         #[arg(long, default_value_t = 0.33)]
         start: f64,
-        /// Goal (or mouth) position on the rail [m].
+        /// Goal (or mouth) position on the rail (m).
         #[arg(long, default_value_t = 0.48)]
         goal: f64,
-        /// Duration of one movement [s].
+        /// Duration of one movement (s).
         #[arg(long, default_value_t = 1.5)]
         t_move: f64,
-        /// Corrective corridor half-width [m].
+        /// Corrective corridor half-width (m).
         #[arg(long, default_value_t = 0.02)]
         corridor: f64,
-        /// Session log file (default: linarm-<unix time>.csv in the current directory).
+        /// Session log file (default: linarm-UNIXTIME.csv in the current directory).
         #[arg(long)]
         log: Option<PathBuf>,
-        /// State watchdog [ms] (3 periods detect link loss on a quiet machine; a shared VM needs more).
+        /// State watchdog in ms (3 periods detect link loss on a quiet machine; a shared VM needs more).
         #[arg(long, default_value_t = 25.0)]
         watchdog_ms: f64,
         /// Embedded simulator: the simulated patient.
