@@ -2,9 +2,17 @@
 //!
 //! Target: ≤ 60 ns per FK + ϕ-Jacobian call on the 2-core project machine.
 //!
-//! Results log (newest first; `cargo bench --bench kinematics`):
-//! * 2026-12-12, v0.1.0, 2-core shared VM (rust-pyo3 kind), other builds running:
-//!   see RESULTS below — filled in from the run recorded in the issue note.
+//! Results log (newest first; `cargo bench --bench kinematics -- --warm-up-time 1 --measurement-time 3`):
+//! * 2026-12-12, v0.1.0, 2-core shared VM (rust-pyo3 kind) while four other engineers were compiling
+//!   (load average 3.5–9, so criterion's wall clock is inflated 2–3×):
+//!   - criterion wall clock, median: `fk_jacobian_input/call` 112 ns (load 3.5, before the four-angle
+//!     sin_cos), `fk/call` 101 ns, `ik_closed_form/call` 169 ns; batch of 100 000 89 ns/config.
+//!   - CPU time, not wall clock (a release loop of 2·10⁷ `fk_jacobian(.., Space::Input)` calls under
+//!     `/usr/bin/time`, user time only): **40.5 ns per FK + ϕ-Jacobian call** — the ≤ 60 ns target
+//!     is met in CPU time. Instruction count (callgrind, repeatable whatever the load): 336
+//!     instructions per call, of which the four sines and cosines are ≈ 80 each with
+//!     `robot_kin`'s vectorisable `sin_cos4` against ≈ 128 each with libm's `sin_cos` (−37 %).
+//!   Re-run on a quiet machine for clean wall-clock figures.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
