@@ -10,8 +10,9 @@
 //!   - CPU time, not wall clock (a release loop of 2·10⁷ `fk_jacobian(.., Space::Input)` calls under
 //!     `/usr/bin/time`, user time only): **40.5 ns per FK + ϕ-Jacobian call** — the ≤ 60 ns target
 //!     is met in CPU time. Instruction count (callgrind, repeatable whatever the load): 336
-//!     instructions per call, of which the four sines and cosines are ≈ 80 each with
-//!     `robot_kin`'s vectorisable `sin_cos4` against ≈ 128 each with libm's `sin_cos` (−37 %).
+//!     instructions per call, loop included. In an isolated loop, `robot_kin`'s vectorisable
+//!     four-angle sin/cos took 337 instructions per four angles against 530 for four libm
+//!     `sin_cos` calls (−37 %).
 //!   Re-run on a quiet machine for clean wall-clock figures.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
