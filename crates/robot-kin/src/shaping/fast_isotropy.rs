@@ -154,6 +154,9 @@ struct Iterate {
     s1: Matrix3<f64>,
     s2: Matrix3<f64>,
     sl: [f64; 8],
+    /// L⁻¹ of the Cholesky factors of S₁ and S₂ (computed once per iterate, when it is accepted).
+    ls1: Matrix3<f64>,
+    ls2: Matrix3<f64>,
     x1: Matrix3<f64>,
     x2: Matrix3<f64>,
     xl: [f64; 8],
@@ -199,18 +202,75 @@ fn sym3_max_eig(m: &Matrix3<f64>) -> f64 {
     q + 2.0 * p * (r.acos() / 3.0).cos()
 }
 
-/// L⁻¹ for the Cholesky factor L of X ≻ 0 (`None` when X is not positive definite).
+/// L⁻¹ for the Cholesky factor L of a symmetric 3×3 X = LLᵀ (lower triangle read, written out:
+/// no pivoting, no heap), or `None` unless X is positive definite.
 #[inline]
 fn chol_inv(x: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-    Cholesky::new(*x)?.l().try_inverse()
+    let d0 = x[(0, 0)];
+    if !(d0 > 0.0 && d0.is_finite()) {
+        return None;
+    }
+    let l00 = d0.sqrt();
+    let l10 = x[(1, 0)] / l00;
+    let l20 = x[(2, 0)] / l00;
+    let d1 = x[(1, 1)] - l10 * l10;
+    if d1.is_nan() || d1 <= 0.0 {
+        return None;
+    }
+    let l11 = d1.sqrt();
+    let l21 = (x[(2, 1)] - l20 * l10) / l11;
+    let d2 = x[(2, 2)] - l20 * l20 - l21 * l21;
+    if d2.is_nan() || d2 <= 0.0 {
+        return None;
+    }
+    let l22 = d2.sqrt();
+    let (i00, i11, i22) = (1.0 / l00, 1.0 / l11, 1.0 / l22);
+    let i10 = -l10 * i00 * i11;
+    let i21 = -l21 * i11 * i22;
+    let i20 = -(l20 * i00 + l21 * i10) * i22;
+    Some(Matrix3::new(i00, 0.0, 0.0, i10, i11, 0.0, i20, i21, i22))
+}
+
+/// An upper bound on the largest eigenvalue of a symmetric 3×3 matrix, tight to ~1e-4 relative: Newton on the characteristic polynomial of the trace-free part, started at the
+/// bound q + 2p of the trigonometric method, descends monotonically onto the largest root (the
+/// polynomial is convex and increasing there), so every iterate is a valid bound. Cheaper than the
+/// closed form's acos/cos, and all a step length needs.
+#[inline]
+fn sym3_max_eig_upper(m: &Matrix3<f64>) -> f64 {
+    let q = m.trace() / 3.0;
+    let (b00, b11, b22) = (m[(0, 0)] - q, m[(1, 1)] - q, m[(2, 2)] - q);
+    let (b01, b02, b12) = (m[(0, 1)], m[(0, 2)], m[(1, 2)]);
+    // f(μ) = μ³ − βμ − γ with β = tr(B²)/2, γ = det B.
+    let beta = 0.5 * (b00 * b00 + b11 * b11 + b22 * b22) + b01 * b01 + b02 * b02 + b12 * b12;
+    if beta.is_nan() || beta <= 0.0 {
+        return q;
+    }
+    let gamma = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+        + b02 * (b01 * b12 - b11 * b02);
+    let mut mu = 2.0 * (beta / 3.0).sqrt();
+    let floor = 1e-13 * mu;
+    for _ in 0..16 {
+        let f = (mu * mu - beta) * mu - gamma;
+        let fp = 3.0 * mu * mu - beta;
+        if !(f > 0.0 && fp > 0.0) {
+            break;
+        }
+        let d = f / fp;
+        mu -= d;
+        // Relative to the eigenvalue itself, so a step length near a boundary stays accurate.
+        if d <= 1e-4 * (q + mu).abs() + floor {
+            break;
+        }
+    }
+    q + mu
 }
 
 /// Largest α with X + αD ≻ 0, given L⁻¹ of X = LLᵀ: X + αD = L(I + αM)Lᵀ with M = L⁻¹DL⁻ᵀ, so the
-/// boundary is at α = −1/λmin(M).
+/// boundary is at α = −1/λmin(M). Never overestimates α (an upper bound on λmax(−M) is used).
 #[inline]
 fn psd_step(li: &Matrix3<f64>, d: &Matrix3<f64>) -> f64 {
     let m = li * d * li.transpose();
-    let lmax = sym3_max_eig(&((m + m.transpose()) * -0.5));
+    let lmax = sym3_max_eig_upper(&((m + m.transpose()) * -0.5));
     if lmax > 0.0 {
         1.0 / lmax
     } else {
@@ -245,20 +305,78 @@ fn certify(a: &Matrix3x4<f64>, rho: f64, it: &Iterate) -> (f64, f64) {
     (kappa, dual_bound(a, rho, &(it.x1 / tr1), &(it.x2 / tr2)))
 }
 
+/// Weight θ of the cold start in a warm start y₀ = (1 − θ)·y_prev + θ·y_cold: enough to push the
+/// previous optimum (which sits on the boundary: some xᵢ at a bound, λmin and λmax active) back into
+/// the interior, small enough to start at a far smaller barrier parameter than a cold start.
+const WARM_THETA: f64 = 0.005;
+
 /// Solves the normalised isotropy SDP by a primal-dual interior-point method (HKM direction,
 /// Mehrotra predictor–corrector) on fixed-size types, started dual-feasible on the central path;
 /// `gap` is the relative gap asked for.
 pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome {
+    match start(a, rho) {
+        Some(y0) => solve_from(a, rho, gap, &y0),
+        None => FastOutcome::failed(0),
+    }
+}
+
+/// [`solve_fast`] warm-started from the compliances `previous` of a nearby problem (the previous
+/// waypoint of a path): the previous point, put in the box and scaled to be feasible for this
+/// `a`, is blended with the cold start ([`WARM_THETA`]) so the start is strictly interior with a
+/// small barrier parameter, and centred (X = µS⁻¹). `None` when `previous` is unusable (not
+/// positive and finite, or singular for this `a`); the caller then starts cold.
+pub(crate) fn solve_fast_warm(
+    a: &Matrix3x4<f64>,
+    rho: f64,
+    gap: f64,
+    previous: &Vector4<f64>,
+) -> Option<FastOutcome> {
+    let y_cold = start(a, rho)?;
+    let y_prev = feasible_from(a, rho, previous)?;
+    let y0 = y_prev * (1.0 - WARM_THETA) + y_cold * WARM_THETA;
+    Some(solve_from(a, rho, gap, &y0))
+}
+
+/// The point (x, t, k) of compliances `c` for this `a`: x clipped into a box [t, ρt] of its own
+/// scale, then scaled so λmin(Σ xᵢAᵢ) = 1, with k = λmax (feasible, on the boundary).
+fn feasible_from(a: &Matrix3x4<f64>, rho: f64, c: &Vector4<f64>) -> Option<Vector6<f64>> {
+    let hi = c.max();
+    if !(c.min() > 0.0 && hi.is_finite()) {
+        return None;
+    }
+    let t = (hi / rho).max(c.min());
+    let x = c.map(|v| v.clamp(t, hi));
+    let m = sym(&weighted_gram(a, &x));
+    let lmax = sym3_max_eig(&m);
+    let lmin = -sym3_max_eig(&(-m));
+    if !(lmin > 1e-12 * lmax && lmax.is_finite()) {
+        return None;
+    }
+    let s = 1.0 / lmin;
+    Some(Vector6::new(
+        x[0] * s,
+        x[1] * s,
+        x[2] * s,
+        x[3] * s,
+        t * s,
+        lmax * s,
+    ))
+}
+
+impl FastOutcome {
+    fn failed(iterations: u32) -> Self {
+        Self {
+            x: Vector4::repeat(f64::NAN),
+            bound: f64::NAN,
+            iterations,
+            converged: false,
+        }
+    }
+}
+
+/// The interior-point iteration from a strictly feasible y₀ (X started centred, X = µS⁻¹).
+fn solve_from(a: &Matrix3x4<f64>, rho: f64, gap: f64, y0: &Vector6<f64>) -> FastOutcome {
     const MAX_ITER: u32 = 60;
-    let failed = |iterations| FastOutcome {
-        x: Vector4::repeat(f64::NAN),
-        bound: f64::NAN,
-        iterations,
-        converged: false,
-    };
-    let Some(y0) = start(a, rho) else {
-        return failed(0);
-    };
     let cols: [Vector3<f64>; 4] = [
         a.column(0).into_owned(),
         a.column(1).into_owned(),
@@ -272,50 +390,65 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         cols[3] * cols[3].transpose(),
     ];
     let slacks = |y: &Vector6<f64>| {
-        let c = weighted_gram(a, &Vector4::new(y[0], y[1], y[2], y[3]));
+        let mut c = Matrix3::zeros();
+        for m in 0..4 {
+            c += outer[m] * y[m];
+        }
         (
             c - Matrix3::identity(),
             Matrix3::identity() * y[5] - c,
             linear_slacks(y, rho),
         )
     };
-    let (s1, s2, sl) = slacks(&y0);
-    let (Some(s1i), Some(s2i)) = (s1.try_inverse(), s2.try_inverse()) else {
-        return failed(0);
+    let (s1, s2, sl) = slacks(y0);
+    let (Some(ls1), Some(ls2)) = (chol_inv(&s1), chol_inv(&s2)) else {
+        return FastOutcome::failed(0);
     };
+    if sl.iter().any(|v| v.is_nan() || *v <= 0.0) {
+        return FastOutcome::failed(0);
+    }
+    let s1i = ls1.tr_mul(&ls1);
+    let s2i = ls2.tr_mul(&ls2);
     let mu0 = 1.0 / s2i.trace();
     let mut xl = [0.0; 8];
     for l in 0..8 {
         xl[l] = mu0 / sl[l];
     }
     let mut it = Iterate {
-        y: y0,
+        y: *y0,
         s1,
         s2,
         sl,
+        ls1,
+        ls2,
         x1: s1i * mu0,
         x2: s2i * mu0,
         xl,
     };
-    let mut best: (f64, f64, Vector6<f64>) = (f64::INFINITY, 0.0, y0);
+    let mut best: (f64, f64, Vector6<f64>) = (f64::INFINITY, 0.0, *y0);
     for iter in 1..=MAX_ITER {
-        let (Some(s1i), Some(s2i)) = (it.s1.try_inverse(), it.s2.try_inverse()) else {
-            break;
-        };
-        let s1i = sym(&s1i);
-        let s2i = sym(&s2i);
-        let (Some(lx1), Some(lx2), Some(ls1), Some(ls2)) = (
-            chol_inv(&it.x1),
-            chol_inv(&it.x2),
-            chol_inv(&it.s1),
-            chol_inv(&it.s2),
-        ) else {
+        // S⁻¹ = L⁻ᵀL⁻¹ from the factor kept with the iterate (exactly symmetric).
+        let s1i = it.ls1.tr_mul(&it.ls1);
+        let s2i = it.ls2.tr_mul(&it.ls2);
+        let (Some(lx1), Some(lx2)) = (chol_inv(&it.x1), chol_inv(&it.x2)) else {
             break;
         };
         // Primal residual rp = b − 𝒜(X): b = (0,0,0,0,0,−1).
+        let xa1: [Vector3<f64>; 4] = [
+            it.x1 * cols[0],
+            it.x1 * cols[1],
+            it.x1 * cols[2],
+            it.x1 * cols[3],
+        ];
+        let xa2: [Vector3<f64>; 4] = [
+            it.x2 * cols[0],
+            it.x2 * cols[1],
+            it.x2 * cols[2],
+            it.x2 * cols[3],
+        ];
         let mut ax = Vector6::zeros();
         for m in 0..4 {
-            ax[m] = -cols[m].dot(&(it.x1 * cols[m])) + cols[m].dot(&(it.x2 * cols[m]));
+            ax[m] = -cols[m].dot(&xa1[m]) + cols[m].dot(&xa2[m]);
         }
         ax[5] = -it.x2.trace();
         for l in 0..8 {
@@ -331,18 +464,6 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
         let mu = xs / NU;
         // Schur complement M_mn = ⟨𝒜ₘ, X 𝒜ₙ S⁻¹⟩.
         let mut mm = Matrix6::zeros();
-        let xa1: [Vector3<f64>; 4] = [
-            it.x1 * cols[0],
-            it.x1 * cols[1],
-            it.x1 * cols[2],
-            it.x1 * cols[3],
-        ];
-        let xa2: [Vector3<f64>; 4] = [
-            it.x2 * cols[0],
-            it.x2 * cols[1],
-            it.x2 * cols[2],
-            it.x2 * cols[3],
-        ];
         let sa1: [Vector3<f64>; 4] = [s1i * cols[0], s1i * cols[1], s1i * cols[2], s1i * cols[3]];
         let sa2: [Vector3<f64>; 4] = [s2i * cols[0], s2i * cols[1], s2i * cols[2], s2i * cols[3]];
         for m in 0..4 {
@@ -357,7 +478,7 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
             mm[(m, 5)] = v;
             mm[(5, m)] = v;
         }
-        mm[(5, 5)] = (it.x2 * s2i).trace();
+        mm[(5, 5)] = it.x2.dot(&s2i);
         for l in 0..8 {
             let w = it.xl[l] / it.sl[l];
             let i = l / 2;
@@ -389,11 +510,10 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
             let dy = chol.solve(&rhs);
             // ΔS = −𝒜ᵀΔy.
             let mut ds1 = Matrix3::zeros();
-            let mut ds2 = Matrix3::identity() * dy[5];
             for m in 0..4 {
                 ds1 += outer[m] * dy[m];
-                ds2 -= outer[m] * dy[m];
             }
+            let ds2 = Matrix3::identity() * dy[5] - ds1;
             let dsl = linear_slacks(&dy, rho);
             (dy, ds1, ds2, dsl)
         };
@@ -421,8 +541,8 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
             .min(psd_step(&lx2, &dx2a))
             .min(lin_step(&it.xl, &dxla))
             .min(1.0);
-        let ad = psd_step(&ls1, &ds1a)
-            .min(psd_step(&ls2, &ds2a))
+        let ad = psd_step(&it.ls1, &ds1a)
+            .min(psd_step(&it.ls2, &ds2a))
             .min(lin_step(&it.sl, &dsla))
             .min(1.0);
         let mut xs_aff = (it.x1 + dx1a * ap).dot(&(it.s1 + ds1a * ad))
@@ -445,20 +565,21 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
                 .min(lin_step(&it.xl, &dxl)))
         .min(1.0);
         let ad = (0.98
-            * psd_step(&ls1, &ds1)
-                .min(psd_step(&ls2, &ds2))
+            * psd_step(&it.ls1, &ds1)
+                .min(psd_step(&it.ls2, &ds2))
                 .min(lin_step(&it.sl, &dsl)))
         .min(1.0);
         if !(ap > 0.0 && ad > 0.0) {
             break;
         }
         let y = it.y + dy * ad;
-        // Recompute the slacks from y, so the iterate stays exactly dual feasible.
+        // Recompute the slacks from y, so the iterate stays exactly dual feasible; their factors
+        // are the positive-definiteness check and next iteration's S⁻¹.
         let (s1, s2, sl) = slacks(&y);
-        if Cholesky::new(s1).is_none()
-            || Cholesky::new(s2).is_none()
-            || sl.iter().any(|v| v.is_nan() || *v <= 0.0)
-        {
+        let (Some(ls1), Some(ls2)) = (chol_inv(&s1), chol_inv(&s2)) else {
+            break;
+        };
+        if sl.iter().any(|v| v.is_nan() || *v <= 0.0) {
             break;
         }
         let mut xl = it.xl;
@@ -470,12 +591,14 @@ pub(crate) fn solve_fast(a: &Matrix3x4<f64>, rho: f64, gap: f64) -> FastOutcome 
             s1,
             s2,
             sl,
+            ls1,
+            ls2,
             x1: it.x1 + dx1 * ap,
             x2: it.x2 + dx2 * ap,
             xl,
         };
-        // Certify only once the complementarity says the gap may be small (the check costs an
-        // eigen-decomposition).
+        // Certify only once the complementarity says the gap may be small (the check costs two
+        // closed-form eigenvalues and the dual bound).
         if NU * mu > 100.0 * gap * it.y[5] && iter < MAX_ITER {
             continue;
         }

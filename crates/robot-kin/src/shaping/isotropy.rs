@@ -18,8 +18,10 @@
 
 use super::bounds::{normalised_jacobian, Bounds};
 use super::error::ShapingError;
-use super::fast_isotropy::{dual_bound, kappa_of, solve_fast, weighted_gram};
-use super::result::{Certificate, EigenStructure, IsotropyResult, Method, Status, CERTIFIED_GAP};
+use super::fast_isotropy::{dual_bound, kappa_of, solve_fast, solve_fast_warm, weighted_gram};
+use super::result::{
+    Certificate, EigenStructure, IsotropyResult, Method, Start, Status, CERTIFIED_GAP,
+};
 use super::sdp::{smat3, ConicProblem};
 use nalgebra::{Matrix3, Matrix3x4, Vector4};
 
@@ -55,6 +57,39 @@ pub fn shape_isotropy_with(
     bounds: &Bounds,
     solver: IsotropySolver,
 ) -> Result<IsotropyResult, ShapingError> {
+    isotropy(j, bounds, solver, None)
+}
+
+/// [`shape_isotropy`] warm-started from the compliances `previous` of a nearby problem — the
+/// previous waypoint's `c` along a path, where consecutive Jacobians differ little.
+///
+/// The fast solver starts from `previous` pushed back into the interior (a convex combination with
+/// its cold start) at a correspondingly small barrier parameter. The answer carries the same
+/// certificate as a cold solve (the closed-form dual bound, gap ≤ [`CERTIFIED_GAP`]); if the warm
+/// start does not certify, or `previous` is unusable (not positive and finite, or singular for
+/// `j`), the solve is repeated cold, which [`IsotropyResult::start`] reports as
+/// [`Start::WarmFellBack`]. Clarabel remains the last resort, as in [`shape_isotropy`].
+///
+/// # Errors
+/// As [`shape_isotropy`] (a bad `previous` is not an error).
+pub fn shape_isotropy_from(
+    j: &Matrix3x4<f64>,
+    bounds: &Bounds,
+    previous: &Vector4<f64>,
+) -> Result<IsotropyResult, ShapingError> {
+    isotropy(j, bounds, IsotropySolver::Auto, Some(previous))
+}
+
+/// Relative gap the fast solver is asked for: a margin under [`CERTIFIED_GAP`] for the κ of the
+/// reported (box-centred, fully eigen-decomposed) c.
+const FAST_GAP: f64 = CERTIFIED_GAP * 0.1;
+
+fn isotropy(
+    j: &Matrix3x4<f64>,
+    bounds: &Bounds,
+    solver: IsotropySolver,
+    previous: Option<&Vector4<f64>>,
+) -> Result<IsotropyResult, ShapingError> {
     let a = normalised_jacobian(j)?;
     let rho = bounds.ratio();
     if rho <= 1.0 {
@@ -71,25 +106,56 @@ pub fn shape_isotropy_with(
         ));
     }
     if solver != IsotropySolver::Clarabel {
-        let out = solve_fast(&a, rho, CERTIFIED_GAP * 0.1);
+        let mut start = Start::Cold;
+        let mut spent = 0;
+        if let Some(prev) = previous {
+            match solve_fast_warm(&a, rho, FAST_GAP, prev) {
+                Some(out) if out.converged => {
+                    let mut r = finish(
+                        j,
+                        bounds,
+                        &out.x,
+                        out.bound,
+                        Status::Optimal,
+                        Method::FastBarrier,
+                        out.iterations,
+                    );
+                    r.start = Start::Warm;
+                    if r.certified() {
+                        return Ok(r);
+                    }
+                    spent = out.iterations;
+                }
+                Some(out) => spent = out.iterations,
+                None => {}
+            }
+            start = Start::WarmFellBack;
+        }
+        let out = solve_fast(&a, rho, FAST_GAP);
         if out.converged || solver == IsotropySolver::Fast {
             let status = if out.converged {
                 Status::Optimal
             } else {
                 Status::NotConverged
             };
-            return Ok(finish(
+            let mut r = finish(
                 j,
                 bounds,
                 &out.x,
                 out.bound,
                 status,
                 Method::FastBarrier,
-                out.iterations,
-            ));
+                spent + out.iterations,
+            );
+            r.start = start;
+            return Ok(r);
         }
     }
-    Ok(clarabel_isotropy(j, &a, bounds))
+    let mut r = clarabel_isotropy(j, &a, bounds);
+    if previous.is_some() {
+        r.start = Start::WarmFellBack;
+    }
+    Ok(r)
 }
 
 /// Clarabel on the normalised SDP, certified with the closed-form dual bound of its dual point.
@@ -197,5 +263,6 @@ fn finish(
         status,
         method,
         iterations,
+        start: Start::Cold,
     }
 }

@@ -9,7 +9,9 @@
 //!
 //! * [`shape_isotropy`] — maximise λmin/λmax (Figs. 15 and 18). The SDP
 //!   `min κ s.t. I ≼ Σ xᵢ jᵢjᵢᵀ ≼ κI, c_min t ≤ xᵢ ≤ c_max t`, solved by a fixed-size barrier method
-//!   with a closed-form dual certificate (≈ µs, see `benches/optimiser.rs`) or by Clarabel.
+//!   with a closed-form dual certificate (≈ µs, see `benches/optimiser.rs`) or by Clarabel;
+//!   [`shape_isotropy_from`] warm-starts it from a nearby solution (the previous waypoint), with
+//!   the same certificate, falling back to a cold start when the warm one does not certify.
 //! * [`shape_alignment`] — the paper's Fig. 14 objective (angle between the path tangent and the
 //!   nearer of the two most compliant axes), local multistart as the paper's fmincon; and the convex
 //!   problem that makes the tangent the most compliant principal axis, solved globally.
@@ -45,9 +47,11 @@ mod sdp;
 pub use alignment::{shape_alignment, AlignmentResult, LocalAlignment, PrincipalAxisAlignment};
 pub use bounds::{Bounds, RANK_TOL};
 pub use error::ShapingError;
-pub use isotropy::{shape_isotropy, shape_isotropy_with, IsotropySolver};
+pub use isotropy::{shape_isotropy, shape_isotropy_from, shape_isotropy_with, IsotropySolver};
 pub use modes::{shape_mode, Mode, ModeResult};
 pub use redundancy::{
     shape_path, shape_waypoint, Elbow, Objective, PathShape, RedundancyOptions, WaypointShape,
 };
-pub use result::{Certificate, EigenStructure, IsotropyResult, Method, Status, CERTIFIED_GAP};
+pub use result::{
+    Certificate, EigenStructure, IsotropyResult, Method, Start, Status, CERTIFIED_GAP,
+};

@@ -24,7 +24,7 @@
 use super::alignment::shape_alignment;
 use super::bounds::{unit_tangent, Bounds};
 use super::error::ShapingError;
-use super::isotropy::shape_isotropy;
+use super::isotropy::{shape_isotropy, shape_isotropy_from};
 use super::modes::{shape_mode, Mode};
 use super::result::{EigenStructure, Status};
 use crate::ik::IkBranch;
@@ -182,7 +182,8 @@ pub struct PathShape {
     pub reference_cost: f64,
 }
 
-/// Shapes one configuration θ for the objective.
+/// Shapes one configuration θ for the objective; `warm` is the c of a nearby shaping (the previous
+/// waypoint or ψ), from which the isotropy solver is warm-started (same certificate, cold fallback).
 fn shape_at(
     robot: &Robot,
     theta: &Vector4<f64>,
@@ -190,6 +191,7 @@ fn shape_at(
     tangent: &Vector3<f64>,
     objective: Objective,
     bounds: &Bounds,
+    warm: Option<&Vector4<f64>>,
 ) -> Result<WaypointShape, ShapingError> {
     let j: Matrix3x4<f64> = robot
         .jacobian(theta, Space::Input)
@@ -197,7 +199,10 @@ fn shape_at(
     let cond_j = condition_number(&j);
     let (c, cost, ratio, certified, status) = match objective {
         Objective::Isotropy => {
-            let r = shape_isotropy(&j, bounds)?;
+            let r = match warm {
+                Some(prev) => shape_isotropy_from(&j, bounds, prev)?,
+                None => shape_isotropy(&j, bounds)?,
+            };
             (r.c, r.kappa.ln(), f64::NAN, r.certified(), r.status)
         }
         Objective::Alignment => {
@@ -237,6 +242,7 @@ fn shape_at(
 
 /// Shapes waypoint `p` at elbow angle ψ (closed-form IK), or `None` where IK or shaping refuses
 /// (a singular elbow placement is simply not a candidate).
+#[allow(clippy::too_many_arguments)] // private: the waypoint problem, the angle and the warm start
 fn shape_psi(
     robot: &Robot,
     p: &Vector3<f64>,
@@ -245,9 +251,10 @@ fn shape_psi(
     objective: Objective,
     bounds: &Bounds,
     branch: IkBranch,
+    warm: Option<&Vector4<f64>>,
 ) -> Option<WaypointShape> {
     let theta = robot.ik(p, psi, branch).ok()?;
-    shape_at(robot, &theta, psi, tangent, objective, bounds).ok()
+    shape_at(robot, &theta, psi, tangent, objective, bounds, warm).ok()
 }
 
 /// ψ wrapped to (−π, π].
@@ -311,13 +318,26 @@ pub fn shape_waypoint(
         .map_err(|source| ShapingError::Kinematics { index: 0, source })?;
     let step = TAU / opts.grid as f64;
     let mut best: Option<WaypointShape> = match fixed {
-        Some((theta, psi)) => shape_at(robot, &theta, psi, &t, objective, bounds).ok(),
+        Some((theta, psi)) => shape_at(robot, &theta, psi, &t, objective, bounds, None).ok(),
         None => None,
     };
     let mut best_grid: Option<WaypointShape> = None;
+    // Each grid angle is warm-started from its neighbour's compliances.
+    let mut prev_c: Option<Vector4<f64>> = best.map(|b| b.c);
     for g in 0..opts.grid {
         let psi = -PI + step * g as f64;
-        if let Some(s) = shape_psi(robot, p, psi, &t, objective, bounds, opts.branch) {
+        let s = shape_psi(
+            robot,
+            p,
+            psi,
+            &t,
+            objective,
+            bounds,
+            opts.branch,
+            prev_c.as_ref(),
+        );
+        if let Some(s) = s {
+            prev_c = Some(s.c);
             if best_grid.is_none_or(|b| s.cost < b.cost) {
                 best_grid = Some(s);
             }
@@ -325,13 +345,31 @@ pub fn shape_waypoint(
     }
     if let (true, Some(bg)) = (opts.refine, best_grid) {
         let mut f = |psi: f64| {
-            shape_psi(robot, p, psi, &t, objective, bounds, opts.branch)
-                .map_or(f64::INFINITY, |s| s.cost)
+            shape_psi(
+                robot,
+                p,
+                psi,
+                &t,
+                objective,
+                bounds,
+                opts.branch,
+                Some(&bg.c),
+            )
+            .map_or(f64::INFINITY, |s| s.cost)
         };
         let (psi, cost) = golden(&mut f, bg.psi - step, bg.psi + step, 20);
         if cost < bg.cost {
-            best_grid =
-                shape_psi(robot, p, wrap(psi), &t, objective, bounds, opts.branch).or(best_grid);
+            best_grid = shape_psi(
+                robot,
+                p,
+                wrap(psi),
+                &t,
+                objective,
+                bounds,
+                opts.branch,
+                Some(&bg.c),
+            )
+            .or(best_grid);
         }
     }
     if let Some(bg) = best_grid {
@@ -437,15 +475,19 @@ pub fn shape_path(
         Elbow::Z0
     };
     let fixed = fixed_elbow(robot, &path.points, fixed_kind)?;
-    let mut reference = Vec::with_capacity(n);
+    let mut reference: Vec<WaypointShape> = Vec::with_capacity(n);
     for (k, (theta, psi)) in fixed.iter().enumerate() {
         let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
-        let shaped = shape_at(robot, theta, *psi, &t, objective, bounds).map_err(|e| match e {
-            ShapingError::Kinematics { source, .. } => {
-                ShapingError::Kinematics { index: k, source }
-            }
-            other => other,
-        })?;
+        // Warm-started from the previous waypoint along the path.
+        let warm = reference.last().map(|w| w.c);
+        let shaped = shape_at(robot, theta, *psi, &t, objective, bounds, warm.as_ref()).map_err(
+            |e| match e {
+                ShapingError::Kinematics { source, .. } => {
+                    ShapingError::Kinematics { index: k, source }
+                }
+                other => other,
+            },
+        )?;
         reference.push(shaped);
     }
     let reference_cost = total_cost(&reference, opts);
@@ -460,6 +502,8 @@ pub fn shape_path(
     // States per waypoint: the fixed elbow, then the grid.
     let step = TAU / opts.grid as f64;
     let mut states: Vec<Vec<WaypointShape>> = Vec::with_capacity(n);
+    // The c last found at each grid angle, warm-starting the same angle at the next waypoint.
+    let mut grid_c: Vec<Option<Vector4<f64>>> = vec![None; opts.grid];
     for (k, p) in path.points.iter().enumerate() {
         let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
         let t = unit_tangent(&t)?;
@@ -467,8 +511,8 @@ pub fn shape_path(
         if let Some(r) = reference.get(k) {
             s.push(*r);
         }
-        for g in 0..opts.grid {
-            if let Some(w) = shape_psi(
+        for (g, slot) in grid_c.iter_mut().enumerate() {
+            let shaped = shape_psi(
                 robot,
                 p,
                 -PI + step * g as f64,
@@ -476,7 +520,10 @@ pub fn shape_path(
                 objective,
                 bounds,
                 opts.branch,
-            ) {
+                slot.as_ref(),
+            );
+            *slot = shaped.map(|w| w.c);
+            if let Some(w) = shaped {
                 if w.cost.is_finite() {
                     s.push(w);
                 }
@@ -556,14 +603,30 @@ pub fn shape_path(
                 };
                 let base = local(&cur);
                 let mut f = |psi: f64| {
-                    shape_psi(robot, p, wrap(psi), &t, objective, bounds, opts.branch)
-                        .map_or(f64::INFINITY, |w| local(&w))
+                    shape_psi(
+                        robot,
+                        p,
+                        wrap(psi),
+                        &t,
+                        objective,
+                        bounds,
+                        opts.branch,
+                        Some(&cur.c),
+                    )
+                    .map_or(f64::INFINITY, |w| local(&w))
                 };
                 let (psi, v) = golden(&mut f, cur.psi - step, cur.psi + step, 14);
                 if v < base - 1e-12 {
-                    if let Some(w) =
-                        shape_psi(robot, p, wrap(psi), &t, objective, bounds, opts.branch)
-                    {
+                    if let Some(w) = shape_psi(
+                        robot,
+                        p,
+                        wrap(psi),
+                        &t,
+                        objective,
+                        bounds,
+                        opts.branch,
+                        Some(&cur.c),
+                    ) {
                         if local(&w) < base {
                             if let Some(slot) = waypoints.get_mut(k) {
                                 *slot = w;

@@ -65,6 +65,20 @@ pub enum Method {
     ClosedForm,
 }
 
+/// How the fast isotropy solver was started ([`shape_isotropy_from`](super::shape_isotropy_from)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Start {
+    /// From the analytic-centre-like cold start (no previous solution given, or not the fast solver).
+    #[default]
+    Cold,
+    /// Warm-started from the previous solution, and certified from there.
+    Warm,
+    /// A warm start was asked for but did not certify (or the previous point was unusable), so the
+    /// solve was repeated from the cold start; `iterations` counts both.
+    WarmFellBack,
+}
+
 /// The compliance ellipsoid of C_g = J diag(c) Jᵀ: eigenvalues ascending and their unit axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EigenStructure {
@@ -150,6 +164,8 @@ pub struct IsotropyResult {
     pub method: Method,
     /// Iterations taken (Newton steps or interior-point iterations).
     pub iterations: u32,
+    /// Cold, warm, or a warm start that fell back to a cold one.
+    pub start: Start,
 }
 
 impl IsotropyResult {
