@@ -21,6 +21,8 @@ pub enum Val {
     S(String),
     /// A float64 array of the given shape (row-major data).
     A(Vec<usize>, Vec<f64>),
+    /// A nested PRBM state (a `VsmState` object).
+    State(Box<Record>),
 }
 
 impl Val {
@@ -55,6 +57,9 @@ impl Val {
             Val::B(x) => x.into_pyobject(py)?.to_owned().into_any().unbind(),
             Val::I(x) => x.into_pyobject(py)?.into_any().unbind(),
             Val::S(x) => x.into_pyobject(py)?.into_any().unbind(),
+            Val::State(r) => {
+                pyo3::Py::new(py, crate::vsm::PyVsmState { rec: (**r).clone() })?.into_any()
+            }
             Val::A(shape, data) => {
                 let a = ArrayD::from_shape_vec(IxDyn(shape), data.clone()).map_err(|e| {
                     crate::errors::err(crate::errors::Kind::Internal, e.to_string())
@@ -76,6 +81,7 @@ impl Val {
             }
             Val::I(x) => x.to_string(),
             Val::S(x) => format!("{x:?}"),
+            Val::State(_) => "VsmState(…)".into(),
             Val::A(_, data) if data.len() <= 4 => format!(
                 "[{}]",
                 data.iter()

@@ -52,6 +52,7 @@ record_class!(
         prbm_tip_force,
         prbm_idler,
         prbm_moment,
+        prbm,
         iterations,
         status
     ]
@@ -315,7 +316,8 @@ impl PyBeltIdlerVsm {
     /// Returns:
     ///     ExactState: `.theta0` (tip slope change), `.n`, `.phi_f`, `.idler` (2,), `.tip_force`,
     ///     `.moment`, …, `.prbm_error` (relative tip-force error of the PRBM), `.prbm_idler_error`,
-    ///     and the PRBM's own `.prbm_tip_force`, `.prbm_idler`, `.prbm_moment`.
+    ///     the PRBM's own `.prbm_tip_force`, `.prbm_idler`, `.prbm_moment`, and `.prbm`, the whole
+    ///     PRBM `VsmState` at the same dl (for the PRBM-only quantities Θ, γ, K, α, K_app).
     ///
     /// Raises:
     ///     InputError: wrong type.
@@ -338,6 +340,7 @@ impl PyBeltIdlerVsm {
             .with("prbm_tip_force", Val::F(s.prbm.tip_force))
             .with("prbm_idler", Val::a1(s.prbm.idler.to_vec()))
             .with("prbm_moment", Val::F(s.prbm.moment))
+            .with("prbm", Val::State(Box::new(state_rec(&s.prbm))))
             .with("iterations", Val::I(i64::from(s.iterations)))
             .with("status", Val::S(s.status.to_string()));
         Ok(PyExactState { rec })

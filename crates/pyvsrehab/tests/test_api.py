@@ -243,6 +243,8 @@ def test_state_exact_close_to_prbm():
     e = vsm.state_exact(0.5 * (lo + hi))
     assert e.prbm_error < 0.1 and e.status == "converged"
     assert math.isclose(e.prbm_tip_force, vsm.state(0.5 * (lo + hi)).tip_force, rel_tol=1e-12)
+    assert isinstance(e.prbm, vs.VsmState) and e.prbm.k_app == vsm.state(0.5 * (lo + hi)).k_app
+    assert isinstance(e.to_dict()["prbm"], vs.VsmState)
 
 
 def test_quad_spring_eqs_5_6():
