@@ -25,7 +25,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use robot_kin::nalgebra::Matrix3x4;
 use robot_kin::shaping::{
-    shape_isotropy_with, shape_path, Bounds, Elbow, IsotropySolver, Objective, RedundancyOptions,
+    shape_isotropy_from, shape_isotropy_with, shape_path, Bounds, Elbow, IsotropySolver, Objective,
+    RedundancyOptions, Start,
 };
 use robot_kin::{paper_helix, paper_line, PinvOptions, Robot, Space};
 use std::hint::black_box;
@@ -71,11 +72,32 @@ fn isotropy(c: &mut Criterion) {
         }
         certified
     };
+    // Along the path: each waypoint warm-started from the previous one's c (as `shape_path` does).
+    let run_warm = |js: &[Matrix3x4<f64>]| {
+        let (mut certified, mut warm) = (0, 0);
+        let mut prev = None;
+        for j in js {
+            let r = match prev {
+                Some(c) => shape_isotropy_from(black_box(j), &b, &c),
+                None => shape_isotropy_with(black_box(j), &b, IsotropySolver::Auto),
+            };
+            if let Ok(r) = r {
+                certified += usize::from(r.certified());
+                warm += usize::from(r.start == Start::Warm);
+                prev = Some(r.c);
+            }
+        }
+        (certified, warm)
+    };
     assert_eq!(
         run(&line, IsotropySolver::Fast),
         11,
         "every fast solve certified"
     );
+    assert_eq!(run_warm(&line), (11, 10), "every warm solve certified");
+    assert_eq!(run_warm(&helix), (100, 99), "every warm solve certified");
+    g.bench_function("line11_warm", |bch| bch.iter(|| run_warm(&line)));
+    g.bench_function("helix100_warm", |bch| bch.iter(|| run_warm(&helix)));
     g.bench_function("line11_fast", |bch| {
         bch.iter(|| run(&line, IsotropySolver::Fast))
     });

@@ -1,6 +1,7 @@
 //! The compliance box c ∈ [c_min, c_max] and the checks every shaping call runs on its input.
 
 use super::error::ShapingError;
+use super::fast_isotropy::sym3_max_eig;
 use nalgebra::{Matrix3x4, Vector3};
 
 /// Bounds on the four actuator compliances: c_min ≤ cᵢ ≤ c_max. Unit: \[rad/(N·m)\].
@@ -79,9 +80,17 @@ pub(crate) fn normalised_jacobian(j: &Matrix3x4<f64>) -> Result<Matrix3x4<f64>, 
     let scaled = j / amax;
     let norm = amax * scaled.norm();
     let a = scaled / scaled.norm();
-    let ev = (a * a.transpose()).symmetric_eigenvalues();
-    let lo = ev.min().max(0.0);
-    let hi = ev.max();
+    let gram = a * a.transpose();
+    let gram = (gram + gram.transpose()) * 0.5;
+    // Closed-form extremes when well conditioned (absolute error ~ε‖M‖, far from the threshold);
+    // near it, the QR iteration decides.
+    let mut hi = sym3_max_eig(&gram);
+    let mut lo = -sym3_max_eig(&(-gram));
+    if !(lo > 1e-6 * hi && hi.is_finite()) {
+        let ev = gram.symmetric_eigenvalues();
+        (lo, hi) = (ev.min(), ev.max());
+    }
+    let lo = lo.max(0.0);
     let ratio = (lo / hi).sqrt();
     if ratio.is_nan() || ratio < RANK_TOL {
         return Err(ShapingError::RankDeficient {

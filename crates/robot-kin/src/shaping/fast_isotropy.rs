@@ -133,10 +133,15 @@ pub(crate) fn dual_bound(
 
 /// A strictly feasible start: every x at the log-centre of the box, scaled so λmin(C) = 2.
 fn start(a: &Matrix3x4<f64>, rho: f64) -> Option<Vector6<f64>> {
-    let gram = a * a.transpose();
-    let ev = gram.symmetric_eigenvalues();
-    let lo = ev.min();
-    let hi = ev.max();
+    let gram = sym(&(a * a.transpose()));
+    // Closed-form extremes (the start only needs to be strictly feasible; λmin is checked).
+    let mut hi = sym3_max_eig(&gram);
+    let mut lo = -sym3_max_eig(&(-gram));
+    if lo.is_nan() || lo <= 1e-6 * hi {
+        // Badly conditioned: the closed form's absolute error ~ε‖M‖ matters, use the QR iteration.
+        let ev = gram.symmetric_eigenvalues();
+        (lo, hi) = (ev.min(), ev.max());
+    }
     if lo.is_nan() || lo <= 0.0 || !hi.is_finite() {
         return None;
     }
@@ -189,7 +194,7 @@ fn lin_coef(l: usize, m: usize, rho: f64) -> f64 {
 
 /// Largest eigenvalue of a symmetric 3×3 matrix, closed form (trigonometric method).
 #[inline]
-fn sym3_max_eig(m: &Matrix3<f64>) -> f64 {
+pub(crate) fn sym3_max_eig(m: &Matrix3<f64>) -> f64 {
     let p1 = m[(0, 1)].powi(2) + m[(0, 2)].powi(2) + m[(1, 2)].powi(2);
     let q = m.trace() / 3.0;
     let p2 = (m[(0, 0)] - q).powi(2) + (m[(1, 1)] - q).powi(2) + (m[(2, 2)] - q).powi(2) + 2.0 * p1;
@@ -231,22 +236,23 @@ fn chol_inv(x: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     Some(Matrix3::new(i00, 0.0, 0.0, i10, i11, 0.0, i20, i21, i22))
 }
 
-/// An upper bound on the largest eigenvalue of a symmetric 3×3 matrix, tight to ~1e-4 relative: Newton on the characteristic polynomial of the trace-free part, started at the
-/// bound q + 2p of the trigonometric method, descends monotonically onto the largest root (the
-/// polynomial is convex and increasing there), so every iterate is a valid bound. Cheaper than the
-/// closed form's acos/cos, and all a step length needs.
+/// An upper bound on the largest eigenvalue of the symmetric 3×3 matrix with diagonal (d0, d1, d2)
+/// and off-diagonal (o10, o20, o21), tight to ~1e-3 relative: Newton on the characteristic
+/// polynomial of the trace-free part, started at the bound q + 2p of the trigonometric method,
+/// descends monotonically onto the largest root (the polynomial is convex and increasing there),
+/// so every iterate is a valid bound. Cheaper than the closed form's acos/cos, and all a step
+/// length needs.
 #[inline]
-fn sym3_max_eig_upper(m: &Matrix3<f64>) -> f64 {
-    let q = m.trace() / 3.0;
-    let (b00, b11, b22) = (m[(0, 0)] - q, m[(1, 1)] - q, m[(2, 2)] - q);
-    let (b01, b02, b12) = (m[(0, 1)], m[(0, 2)], m[(1, 2)]);
+fn sym3_max_eig_upper(d0: f64, d1: f64, d2: f64, o10: f64, o20: f64, o21: f64) -> f64 {
+    let q = (d0 + d1 + d2) / 3.0;
+    let (b00, b11, b22) = (d0 - q, d1 - q, d2 - q);
     // f(μ) = μ³ − βμ − γ with β = tr(B²)/2, γ = det B.
-    let beta = 0.5 * (b00 * b00 + b11 * b11 + b22 * b22) + b01 * b01 + b02 * b02 + b12 * b12;
+    let beta = 0.5 * (b00 * b00 + b11 * b11 + b22 * b22) + o10 * o10 + o20 * o20 + o21 * o21;
     if beta.is_nan() || beta <= 0.0 {
         return q;
     }
-    let gamma = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
-        + b02 * (b01 * b12 - b11 * b02);
+    let gamma = b00 * (b11 * b22 - o21 * o21) - o10 * (o10 * b22 - o21 * o20)
+        + o20 * (o10 * o21 - b11 * o20);
     let mut mu = 2.0 * (beta / 3.0).sqrt();
     let floor = 1e-13 * mu;
     for _ in 0..16 {
@@ -255,10 +261,10 @@ fn sym3_max_eig_upper(m: &Matrix3<f64>) -> f64 {
         if !(f > 0.0 && fp > 0.0) {
             break;
         }
-        let d = f / fp;
-        mu -= d;
+        let step = f / fp;
+        mu -= step;
         // Relative to the eigenvalue itself, so a step length near a boundary stays accurate.
-        if d <= 1e-4 * (q + mu).abs() + floor {
+        if step <= 1e-3 * (q + mu).abs() + floor {
             break;
         }
     }
@@ -266,11 +272,31 @@ fn sym3_max_eig_upper(m: &Matrix3<f64>) -> f64 {
 }
 
 /// Largest α with X + αD ≻ 0, given L⁻¹ of X = LLᵀ: X + αD = L(I + αM)Lᵀ with M = L⁻¹DL⁻ᵀ, so the
-/// boundary is at α = −1/λmin(M). Never overestimates α (an upper bound on λmax(−M) is used).
+/// boundary is at α = −1/λmin(M). Never overestimates α (an upper bound on λmax(−M) is used). `d`
+/// must be symmetric; M is formed from the triangular structure of L⁻¹ (lower triangle only).
 #[inline]
 fn psd_step(li: &Matrix3<f64>, d: &Matrix3<f64>) -> f64 {
-    let m = li * d * li.transpose();
-    let lmax = sym3_max_eig_upper(&((m + m.transpose()) * -0.5));
+    let (l00, l10, l11, l20, l21, l22) = (
+        li[(0, 0)],
+        li[(1, 0)],
+        li[(1, 1)],
+        li[(2, 0)],
+        li[(2, 1)],
+        li[(2, 2)],
+    );
+    // P = L⁻¹D (lower-triangular times full), then the lower triangle of M = P L⁻ᵀ.
+    let row = |r: usize| Vector3::new(d[(r, 0)], d[(r, 1)], d[(r, 2)]);
+    let (r0, r1, r2) = (row(0), row(1), row(2));
+    let p0 = r0 * l00;
+    let p1 = r0 * l10 + r1 * l11;
+    let p2 = r0 * l20 + r1 * l21 + r2 * l22;
+    let m00 = p0.x * l00;
+    let m10 = p1.x * l00;
+    let m11 = p1.x * l10 + p1.y * l11;
+    let m20 = p2.x * l00;
+    let m21 = p2.x * l10 + p2.y * l11;
+    let m22 = p2.x * l20 + p2.y * l21 + p2.z * l22;
+    let lmax = sym3_max_eig_upper(-m00, -m11, -m22, -m10, -m20, -m21);
     if lmax > 0.0 {
         1.0 / lmax
     } else {
@@ -660,6 +686,50 @@ mod tests {
                 "{ours} vs {exact}"
             );
         }
+    }
+
+    #[test]
+    fn newton_max_eigenvalue_is_a_tight_upper_bound() {
+        let ms = [
+            Matrix3::new(2.0, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 3.0),
+            Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+            Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0),
+            Matrix3::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0),
+            Matrix3::new(4.0, -2.0, 1.0, -2.0, 3.0, 0.5, 1.0, 0.5, -1.0),
+            Matrix3::new(-10.0, 0.0, 0.0, 0.0, -10.0, 0.0, 0.0, 0.0, 1e-3),
+            Matrix3::new(-5.0, 1.0, 0.3, 1.0, -4.0, 0.2, 0.3, 0.2, -1e-4),
+        ];
+        for m in ms {
+            let exact = m.symmetric_eigenvalues().max();
+            let ours = sym3_max_eig_upper(
+                m[(0, 0)],
+                m[(1, 1)],
+                m[(2, 2)],
+                m[(1, 0)],
+                m[(2, 0)],
+                m[(2, 1)],
+            );
+            let spread = m.symmetric_eigenvalues().amax();
+            assert!(ours >= exact - 1e-14 * spread, "{ours} vs {exact}");
+            assert!(
+                ours - exact <= 2e-3 * exact.abs() + 1e-12 * spread,
+                "{ours} vs {exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn psd_step_stops_at_the_boundary() {
+        let x = Matrix3::new(2.0, 0.5, 0.1, 0.5, 1.0, 0.2, 0.1, 0.2, 0.5);
+        let d = Matrix3::new(-1.0, 0.3, 0.0, 0.3, -0.2, 0.1, 0.0, 0.1, 0.4);
+        let li = chol_inv(&x).unwrap_or_else(Matrix3::zeros);
+        assert!((li * x * li.transpose() - Matrix3::identity()).amax() < 1e-12);
+        let a = psd_step(&li, &d);
+        assert!(a.is_finite() && a > 0.0);
+        let min_eig = |t: f64| (x + d * t).symmetric_eigenvalues().min();
+        assert!(min_eig(a) >= -1e-12, "step {a} overshoots");
+        assert!(min_eig(a * 1.01) < 0.0, "step {a} is not tight");
+        assert_eq!(psd_step(&li, &Matrix3::identity()), f64::INFINITY);
     }
 
     #[test]
