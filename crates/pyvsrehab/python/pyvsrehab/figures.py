@@ -264,7 +264,7 @@ def nelson_fig16(path: str) -> str:
     ax2.legend()
     ax2.set_title("interference check")
     fig.suptitle(
-        "Nelson et al. 2020 Fig. 16: robot vs a human arm along the line — SYNTHETIC arm "
+        "Nelson et al. 2020 Fig. 16: robot vs a human arm along the line — SYNTHETIC arm\n"
         f"(shoulder {SHOULDER}, segments {UPPER_ARM}/{FOREARM}, elbow hanging lowest; the paper's Vicon data is unpublished)",
         fontsize=9,
     )
