@@ -4,8 +4,12 @@
 //! `control_loop.cpp`): every tick the loop passes the controller's proposed command through
 //! [`Safety::step`]. The measured state is checked (finite, position limits over the 600 mm stroke,
 //! coil spring length ≤ l_s,max, force and speed limits, device fault and e-stop, homing before motion),
-//! the command is checked (finite) and clamped (position limits, pretension range, rate limit). Any trip
-//! yields the safe command (hold the measured carriage positions, motors disabled), a latched
+//! the command is checked (finite) and clamped (position limits, pretension range, rate limit).
+//! While enabled, a plausibility check catches a frozen handle encoder on the host
+//! ([`check_handle_moves`], tracked by [`HandleWatch`]): the handle count unchanged while the
+//! spring's estimated force on the handle changed more than the stiffest plausible hold allows (the
+//! firmware only catches it at the next index crossing, if the handle crosses the index at all).
+//! Any trip yields the safe command (hold the measured carriage positions, motors disabled), a latched
 //! [`Fault`], and the supervisor stays [`SafetyState::Faulted`] until an explicit
 //! [`Safety::clear_and_enable`]: never an automatic resume. A watchdog on the state stream
 //! ([`Safety::watch_state_age`]) trips when the device stops talking.
@@ -45,6 +49,19 @@ pub struct Limits {
     /// Largest distance between a closed end-stroke switch and the position where it sits (a
     /// closed switch far from it is stuck or miswired). Unit: \[m\].
     pub switch_tolerance: Option<f64>,
+    /// Handle encoder resolution (one count: 0.95 mm on the prototype). Unit: \[m\].
+    pub handle_resolution: f64,
+    /// The stiffest hold of the handle by the patient's arm the frozen-handle check allows for
+    /// ([`check_handle_moves`], [`frozen_handle_force`]); `None` disables the check. Unit: \[N/m\].
+    pub max_hold_stiffness: Option<f64>,
+    /// Force the spring must build up before a held handle is expected to move at all (static
+    /// friction of the handle slide, both directions), for the frozen-handle check. Unit: \[N\].
+    pub hold_force_margin: f64,
+    /// How long the handle count must stay unchanged before the frozen-handle check judges it: a
+    /// handle turning round (velocity through zero) stands within one count for tens of ms while
+    /// its inertia and the arm's damping, not its stiffness, take up the changing spring force.
+    /// Unit: \[s\].
+    pub min_still_time: f64,
 }
 
 impl Limits {
@@ -53,6 +70,17 @@ impl Limits {
     /// b = 44.4 mm, gearmotor-limited carriages (80 RPM × 180 mm ≈ 0.24 m/s), a 50 N force limit,
     /// 1 m/s handle speed, and a state watchdog of 2.5 periods of a 1 kHz stream (it trips when the
     /// newest state is 3 periods old: the third missing state).
+    ///
+    /// The frozen-handle check assumes a hold no stiffer than 5 kN/m: the end-point stiffness of a
+    /// human arm is of the order of 10² – 10³ N/m even co-contracted (Mussa-Ivaldi, Hogan & Bizzi
+    /// 1985; Gomi & Osu 1998), so 5 kN/m leaves a wide margin; a rig that clamps the handle harder
+    /// must raise it or switch the check off. The force margin is 2 N: the handle's 0.3 N Coulomb
+    /// friction both ways, plus the force estimate's own quantisation swing (half a handle count
+    /// either side at the stiffest spring, 0.95 mm × 0.98 N/mm ≈ 0.93 N), rounded up. The check
+    /// trips when the force estimate moves by more than 0.95 mm × 5 kN/m + 2 N = 6.75 N with the
+    /// handle count unchanged for at least 100 ms (a handle turning round is still for a few tens
+    /// of ms; 100 ms is also the firmware's following-error time). Reaching sessions over the pty
+    /// (all four modes, k_d 100–500 N/m, free hand or a 300 N/m arm) peak at 4.2 N.
     pub fn linarm_prototype() -> Self {
         let b: f64 = 0.0444;
         let l_s_max: f64 = 0.1504;
@@ -70,6 +98,10 @@ impl Limits {
             state_timeout: Some(2.5e-3),
             require_homing: true,
             switch_tolerance: Some(0.005),
+            handle_resolution: crate::protocol::units::HANDLE_M_PER_COUNT,
+            max_hold_stiffness: Some(5000.0),
+            hold_force_margin: 2.0,
+            min_still_time: 0.1,
         }
     }
 
@@ -190,6 +222,15 @@ pub enum Fault {
         /// The tolerance. Unit: \[m\].
         tolerance: f64,
     },
+    /// The handle encoder did not change while the spring's force on the handle changed more than
+    /// any plausible hold of the handle allows ([`check_handle_moves`]): a frozen or slipping handle
+    /// encoder (or a broken handle belt).
+    HandleEncoderFrozen {
+        /// Change of the estimated handle force since the handle count last changed. Unit: \[N\].
+        force_change: f64,
+        /// The largest change allowed. Unit: \[N\].
+        max_force_change: f64,
+    },
     /// The link reported an error (I/O, protocol): treated as a disconnect.
     Link,
     /// The operator or the program stopped the session with an error.
@@ -210,6 +251,7 @@ impl Fault {
             Fault::DeviceFault { .. } => "device_fault",
             Fault::EStop => "estop",
             Fault::SwitchInconsistent { .. } => "switch_inconsistent",
+            Fault::HandleEncoderFrozen { .. } => "handle_encoder_frozen",
             Fault::Link => "link",
             Fault::Aborted => "aborted",
         }
@@ -229,6 +271,7 @@ impl Fault {
             Fault::Link => 10,
             Fault::Aborted => 11,
             Fault::SwitchInconsistent { .. } => 12,
+            Fault::HandleEncoderFrozen { .. } => 13,
         }
     }
 }
@@ -273,6 +316,13 @@ impl std::fmt::Display for Fault {
             } => write!(
                 f,
                 "switch {switch} closed at {position} m, {expected} m ± {tolerance} m expected"
+            ),
+            Fault::HandleEncoderFrozen {
+                force_change,
+                max_force_change,
+            } => write!(
+                f,
+                "handle encoder unchanged while its spring force changed by {force_change} N (> {max_force_change} N): frozen handle encoder"
             ),
             Fault::Link => write!(f, "link error"),
             Fault::Aborted => write!(f, "aborted"),
@@ -437,6 +487,100 @@ pub fn check_switches(m: &Measured, limits: &Limits) -> Result<(), Fault> {
     Ok(())
 }
 
+/// The largest change of the spring's force on the handle \[N\] that a handle held still by the
+/// patient can take without its encoder changing by one count: `resolution` · `max_hold_stiffness`
+/// \+ `force_margin`.
+///
+/// Model (static): the patient's arm holds the handle with stiffness at most k_p
+/// (`max_hold_stiffness` \[N/m\]) about where the hand is, against `force_margin` \[N\] of static
+/// friction. A change ΔF of the spring's force on the handle (the carriages moving the equilibrium
+/// x_e, or the pretension l_q) moves the handle by at least (|ΔF| − F_margin)/k_p; a move of one
+/// `resolution` \[m\] always changes a rounded encoder count, so the count must change once
+/// |ΔF| > resolution · k_p + F_margin. A frozen handle encoder shows the opposite: the force
+/// estimate, computed from the frozen reading and the moving carriages, changes while the count
+/// does not.
+pub fn frozen_handle_force(resolution: f64, max_hold_stiffness: f64, force_margin: f64) -> f64 {
+    resolution.abs() * max_hold_stiffness.max(0.0) + force_margin.max(0.0)
+}
+
+/// The frozen handle encoder check: `force_change` \[N\] (how far the estimated handle force has
+/// moved since the handle count last changed, `still_for` \[s\] ago) at most [`frozen_handle_force`]
+/// of `limits.handle_resolution`, `limits.max_hold_stiffness` (`None` = no check) and
+/// `limits.hold_force_margin`, once the handle has been still for `limits.min_still_time`.
+/// Both bounds are inclusive (still exactly `min_still_time` is judged; a change exactly at the
+/// limit passes).
+pub fn check_handle_moves(force_change: f64, still_for: f64, limits: &Limits) -> Result<(), Fault> {
+    let Some(k_p) = limits.max_hold_stiffness else {
+        return Ok(());
+    };
+    if still_for < limits.min_still_time {
+        return Ok(());
+    }
+    let max_force_change =
+        frozen_handle_force(limits.handle_resolution, k_p, limits.hold_force_margin);
+    if force_change.abs() > max_force_change || force_change.is_nan() {
+        Err(Fault::HandleEncoderFrozen {
+            force_change,
+            max_force_change,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// Tracks how far the estimated handle force has moved since the handle encoder last changed (the
+/// input of [`check_handle_moves`]). A change of at least half a count, or a closed handle
+/// end-stroke switch (the handle is against its stop and cannot move), restarts it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct HandleWatch {
+    /// (handle position, force, device time) when the count last changed.
+    reference: Option<(f64, f64, f64)>,
+    change: f64,
+    still_for: f64,
+}
+
+impl HandleWatch {
+    /// Feed one state and the force estimate `force` \[N\] computed from it; returns the largest
+    /// |force − force when the handle count last changed| \[N\] and how long ago that was \[s\]
+    /// (on the device's clock, `m.t`).
+    pub fn update(&mut self, m: &Measured, force: f64, resolution: f64) -> (f64, f64) {
+        let at_stop = m.switches.get(switch::HANDLE_MIN).copied().unwrap_or(false)
+            || m.switches.get(switch::HANDLE_MAX).copied().unwrap_or(false);
+        match self.reference {
+            Some((x_m, _, _)) if !at_stop && (m.x_m - x_m).abs() < 0.5 * resolution.abs() => {}
+            _ => {
+                self.reference = Some((m.x_m, force, m.t));
+                self.change = 0.0;
+            }
+        }
+        if let Some((_, f0, t0)) = self.reference {
+            let d = (force - f0).abs();
+            // NaN propagates (a non-finite force is the finite check's business, but never hidden).
+            self.change = if d.is_nan() { d } else { self.change.max(d) };
+            // Device time wraps after 71.6 min: a negative span restarts the count.
+            self.still_for = m.t - t0;
+            if self.still_for < 0.0 {
+                self.reference = Some((m.x_m, force, m.t));
+                self.change = 0.0;
+                self.still_for = 0.0;
+            }
+        }
+        (self.change, self.still_for)
+    }
+    /// How long the handle count has been unchanged. Unit: \[s\].
+    pub fn still_for(&self) -> f64 {
+        self.still_for
+    }
+    /// The force change so far. Unit: \[N\].
+    pub fn force_change(&self) -> f64 {
+        self.change
+    }
+    /// Forget the history (after a disable or a trip).
+    pub fn reset(&mut self) {
+        *self = Self::default();
+    }
+}
+
 /// Motion (`enable`) only once the device is homed, when homing is required.
 pub fn check_homed(status: &DeviceStatus, enable: bool, required: bool) -> Result<(), Fault> {
     if required && enable && !status.homed {
@@ -599,6 +743,7 @@ pub struct Safety {
     limits: Limits,
     state: SafetyState,
     prev: Option<Command>,
+    handle: HandleWatch,
     counters: SafetyCounters,
 }
 
@@ -609,6 +754,7 @@ impl Safety {
             limits,
             state: SafetyState::Disabled,
             prev: None,
+            handle: HandleWatch::default(),
             counters: SafetyCounters::default(),
         }
     }
@@ -638,6 +784,7 @@ impl Safety {
             _ => {
                 if self.state != SafetyState::Enabled {
                     self.prev = None;
+                    self.handle.reset();
                 }
                 self.state = SafetyState::Enabled;
                 Ok(())
@@ -650,6 +797,7 @@ impl Safety {
         let cleared = self.latched();
         self.state = SafetyState::Enabled;
         self.prev = None;
+        self.handle.reset();
         cleared
     }
     /// Stop motion (no fault).
@@ -665,6 +813,7 @@ impl Safety {
             self.counters.trips += 1;
         }
         self.prev = None;
+        self.handle.reset();
     }
     /// The state-stream watchdog: trips (and returns the fault) if the newest state is older than
     /// the limit. `age` \[s\] is measured on the loop's clock.
@@ -711,9 +860,18 @@ impl Safety {
             rate_limited: false,
         };
         let enabled = self.state == SafetyState::Enabled;
-        let checked = self
-            .check_state(m, tel, enabled)
-            .and_then(|()| check_finite_command(proposed));
+        if !enabled {
+            self.handle.reset();
+        }
+        let checked = self.check_state(m, tel, enabled).and_then(|()| {
+            if enabled {
+                let (change, still_for) =
+                    self.handle
+                        .update(m, tel.force, self.limits.handle_resolution);
+                check_handle_moves(change, still_for, &self.limits)?;
+            }
+            check_finite_command(proposed)
+        });
         if let Err(f) = checked {
             // Out-of-range states while disabled are still reported, but a disabled device that is
             // merely not homed is not a fault.

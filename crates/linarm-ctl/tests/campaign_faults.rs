@@ -1,7 +1,13 @@
 //! The fault campaign: every fault the simulator can inject, repeatedly, during a reaching session
 //! over the pty in lockstep. For every run: no panic, no command outside the limits, the log complete
 //! up to the fault; for link losses, detection within 3 state periods and the simulated device safe
-//! (disabled) within its command watchdog; every trip latched until the explicit re-enable.
+//! (disabled) within its command watchdog; every trip latched until the explicit re-enable; a frozen
+//! handle encoder latched within [`FROZEN_HANDLE_BOUND_NS`] of the fault, by the host's own
+//! plausibility check where the firmware cannot see it (a handle that never crosses the index).
+//!
+//! CI time: homing (≈ 6.8 s of simulated time per run, pure waiting) is polled every 10 ms instead
+//! of every 1 ms, and the runs go in parallel threads (each has its own simulator and pty); every
+//! run and every assertion is unchanged. `LINARM_CAMPAIGN_THREADS` overrides the thread count.
 
 // Tests: a failed unwrap is a failed test (clippy.toml allows it inside #[test] fns only).
 #![allow(
@@ -12,16 +18,30 @@
 )]
 
 use linarm_ctl::{
-    read_log, Controller, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
+    read_log, Controller, Device, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
     LogOptions, Mode, PatientModel, PointToPoint, ReachingProfile, Safety, Session, SessionConfig,
     SessionEnd, SessionLog, SimClock, SimConfig, SimDevice, SimFault, Status, Switches,
 };
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Duration;
 
 const PERIOD_NS: u64 = 1_000_000;
 /// The firmware's default command watchdog (docs/protocol.md). Unit: [ns].
 const DEVICE_WATCHDOG_NS: u64 = 50_000_000;
+/// A frozen handle encoder is latched within this of the fault, as long as the exercise moves the
+/// spring after it (k_d = 250 N/m, 150 mm minimum-jerk reaches of 1.5 s): the host's check trips once
+/// the force estimate has moved by 6.75 N (27 mm of anchor travel at k_d = 250 N/m) with the count
+/// unchanged for ≥ 100 ms; the worst case is a fault during the 0.3 s hold, which waits for the
+/// return movement to start. Unit: [ns].
+const FROZEN_HANDLE_BOUND_NS: u64 = 800_000_000;
+/// The exercise's (and the patient's) reach on the rail, crossing the handle index at 0.4 m. Unit: [m].
+const REACH: (f64, f64) = (0.33, 0.48);
+/// A reach that never crosses the handle index: the firmware cannot see a frozen handle encoder.
+const REACH_NO_INDEX: (f64, f64) = (0.45, 0.60);
+/// Homing poll period: heartbeats every 10 ms keep the 50 ms device watchdog fed. Unit: [ms].
+const HOMING_POLL_MS: u64 = 10;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Expect {
@@ -31,9 +51,47 @@ enum Expect {
     Trip,
     /// Either outcome is fine (a corrupted byte may cost a state or nothing).
     Either,
+    /// A latched fault named one of these, detected within `within_ns` of the injection.
+    TripWithin {
+        faults: &'static [&'static str],
+        within_ns: u64,
+    },
 }
 
-fn scenarios() -> Vec<(&'static str, SimFault, Expect)> {
+struct Scenario {
+    name: &'static str,
+    fault: SimFault,
+    expect: Expect,
+    reach: (f64, f64),
+}
+
+fn scenarios() -> Vec<Scenario> {
+    let mut v: Vec<Scenario> = basic_scenarios()
+        .into_iter()
+        .map(|(name, fault, expect)| Scenario {
+            name,
+            fault,
+            expect,
+            reach: REACH,
+        })
+        .collect();
+    v.push(Scenario {
+        name: "frozen handle, no index",
+        fault: SimFault::FrozenEncoder {
+            encoder: Encoder::Handle,
+            duration: None,
+        },
+        // Only the host can catch it here.
+        expect: Expect::TripWithin {
+            faults: &["handle_encoder_frozen"],
+            within_ns: FROZEN_HANDLE_BOUND_NS,
+        },
+        reach: REACH_NO_INDEX,
+    });
+    v
+}
+
+fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
     use Direction::{ToDevice, ToHost};
     vec![
         (
@@ -130,7 +188,11 @@ fn scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 encoder: Encoder::Handle,
                 duration: None,
             },
-            Expect::Either,
+            // The host's plausibility check or the firmware at the index crossing, whichever first.
+            Expect::TripWithin {
+                faults: &["handle_encoder_frozen", "device_fault"],
+                within_ns: FROZEN_HANDLE_BOUND_NS,
+            },
         ),
         (
             "busy firmware rx",
@@ -148,15 +210,40 @@ struct Outcome {
     commands_outside: u64,
 }
 
-fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: usize) -> Outcome {
-    let dev = SimDevice::new(SimConfig::default(), LinkConfig::new).unwrap();
+/// Home in lockstep, polling every [`HOMING_POLL_MS`] (homing is pure waiting; the session's own
+/// `Session::home` is tested at 1 kHz elsewhere). Returns once the device reports homed.
+fn home(dev: &mut SimDevice) {
+    Device::home(dev).unwrap();
+    let mut t = dev.now();
+    for _ in 0..60_000 / HOMING_POLL_MS {
+        t += Duration::from_millis(HOMING_POLL_MS);
+        let m = dev.poll_state(t).unwrap();
+        if let Some(m) = m {
+            assert!(
+                !m.status.fault,
+                "fault while homing: {:#06x}",
+                m.status.fault_code
+            );
+            if m.status.homed {
+                return;
+            }
+        }
+        Device::heartbeat(dev).unwrap();
+    }
+    panic!("homing did not finish");
+}
+
+fn run_one(sc: &Scenario, fault_at_s: f64, rep: usize) -> Outcome {
+    let (name, fault, expect) = (sc.name, &sc.fault, sc.expect);
+    let (start, goal) = sc.reach;
+    let mut dev = SimDevice::new(SimConfig::default(), LinkConfig::new).unwrap();
+    home(&mut dev);
     let clock = SimClock::new();
     clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap());
     let mut clock = clock;
     let ctl = Controller::linarm_prototype().unwrap();
     let limits = Limits::linarm_prototype();
-    let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default()).unwrap();
-    s.home(&mut clock, 60.0).unwrap();
+    let s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default()).unwrap();
     let path = std::env::temp_dir().join(format!(
         "linarm-campaign-{}-{rep}-{}.csv",
         std::process::id(),
@@ -168,8 +255,8 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
 
     let t_start = s.device().now();
     let profile = ReachingProfile {
-        start_m: 0.33,
-        end_m: 0.48,
+        start_m: start,
+        end_m: goal,
         duration_s: 1.5,
         rest_s: 0.3,
         t0_s: t_start.as_secs_f64() + 0.5,
@@ -191,7 +278,7 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
         lead_in: 0.5,
         ..Default::default()
     };
-    let mut ex = PointToPoint::reaching(0.33, 0.48, 1.5, 0.3, params).unwrap();
+    let mut ex = PointToPoint::reaching(start, goal, 1.5, 0.3, params).unwrap();
 
     let lim = *s.safety().limits();
     let mut outside = 0u64;
@@ -262,11 +349,21 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
             summary.end
         ),
         Expect::Either => {}
+        Expect::TripWithin { faults, within_ns } => {
+            let f = summary.fault();
+            assert!(
+                f.is_some_and(|f| faults.contains(&f.name())),
+                "{name}: {:?}, expected one of {faults:?}",
+                summary.end
+            );
+            let det = detect_ns.unwrap();
+            assert!(det <= within_ns, "{name}: detected after {det} ns");
+        }
     }
 
     // Latched: a new run is refused until the explicit re-enable.
     if let SessionEnd::Faulted(_) = summary.end {
-        let mut again = PointToPoint::reaching(0.33, 0.48, 1.5, 0.3, params).unwrap();
+        let mut again = PointToPoint::reaching(start, goal, 1.5, 0.3, params).unwrap();
         let refused = s.run(&mut again, &mut clock, |_, _| {});
         assert!(
             matches!(refused, Err(linarm_ctl::LinarmError::FaultLatched { .. })),
@@ -293,12 +390,50 @@ fn run_one(name: &str, fault: &SimFault, expect: Expect, fault_at_s: f64, rep: u
 
 #[test]
 fn fault_campaign() {
+    let scenarios = scenarios();
+    let jobs: Vec<(usize, usize, f64)> = (0..scenarios.len())
+        .flat_map(|i| {
+            [1.1, 1.537, 2.203]
+                .into_iter()
+                .enumerate()
+                .map(move |(rep, at)| (i, rep, at))
+        })
+        .collect();
+    let threads = std::env::var("LINARM_CAMPAIGN_THREADS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .unwrap_or(4)
+        .clamp(1, jobs.len());
+    // Each run has its own simulator, pty and log file: they are independent, so they run in
+    // parallel; the table is printed in the scenarios' order.
+    let next = AtomicUsize::new(0);
+    let results = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(i, rep, at)) = jobs.get(k) else {
+                    break;
+                };
+                let sc = &scenarios[i];
+                let r = catch_unwind(AssertUnwindSafe(|| run_one(sc, at, rep)));
+                results
+                    .lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push((k, r));
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    results.sort_by_key(|(k, _)| *k);
+    assert_eq!(results.len(), jobs.len(), "every run reported");
     let mut panics = 0;
     let mut outside = 0;
     let mut table = Vec::new();
-    for (name, fault, expect) in scenarios() {
-        for (rep, at) in [1.1, 1.537, 2.203].into_iter().enumerate() {
-            let r = catch_unwind(AssertUnwindSafe(|| run_one(name, &fault, expect, at, rep)));
+    for (k, r) in results {
+        let (i, _, at) = jobs[k];
+        let name = scenarios[i].name;
+        {
             match r {
                 Ok(o) => {
                     outside += o.commands_outside;

@@ -17,6 +17,10 @@ use linarm_ctl::{
 use vsm_core::{EncoderResolution, QuadSpring};
 
 fn session(patient: PatientModel) -> (Session<SimDevice>, SimClock) {
+    session_with(patient, Limits::linarm_prototype())
+}
+
+fn session_with(patient: PatientModel, limits: Limits) -> (Session<SimDevice>, SimClock) {
     let dev = SimDevice::new(
         SimConfig {
             patient,
@@ -28,13 +32,17 @@ fn session(patient: PatientModel) -> (Session<SimDevice>, SimClock) {
     let clock = SimClock::new();
     clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap());
     let ctl = Controller::linarm_prototype().unwrap();
-    let safety = Safety::new(Limits::linarm_prototype());
+    let safety = Safety::new(limits);
     let s = Session::new(dev, ctl, safety, SessionConfig::default()).unwrap();
     (s, clock)
 }
 
 fn homed_session(patient: PatientModel) -> (Session<SimDevice>, SimClock) {
-    let (mut s, mut clock) = session(patient);
+    homed_session_with(patient, Limits::linarm_prototype())
+}
+
+fn homed_session_with(patient: PatientModel, limits: Limits) -> (Session<SimDevice>, SimClock) {
+    let (mut s, mut clock) = session_with(patient, limits);
     let m = s.home(&mut clock, 60.0).unwrap();
     assert!(m.status.homed);
     (s, clock)
@@ -155,13 +163,22 @@ fn rendered_stiffness_within_5_percent_and_force_within_fig15_bound() {
         (650.0, 0.045),
         (800.0, 0.04),
     ] {
-        // The hand holds the handle firmly at x0 + offset.
+        // The hand holds the handle firmly at x0 + offset: a 20 kN/m clamp, far stiffer than an arm,
+        // so the frozen-handle plausibility check (which assumes at most 5 kN/m) is switched off:
+        // a clamped handle is indistinguishable from a frozen encoder.
         let hand = x0 + offset;
-        let (mut s, mut clock) = homed_session(PatientModel::Held {
-            x_m: hand,
-            k: 20_000.0,
-            c: 200.0,
-        });
+        let limits = Limits {
+            max_hold_stiffness: None,
+            ..Limits::linarm_prototype()
+        };
+        let (mut s, mut clock) = homed_session_with(
+            PatientModel::Held {
+                x_m: hand,
+                k: 20_000.0,
+                c: 200.0,
+            },
+            limits,
+        );
         assert!(k_d < s.controller().k_d_max(), "feasible");
         let mut ex = HoldFor {
             x: x0,

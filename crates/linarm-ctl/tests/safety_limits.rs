@@ -13,6 +13,7 @@ use linarm_ctl::safety::{
     check_position, check_positions, check_speed, check_spring_elongation, check_state_age,
     check_switches, clamp_opt, clamp_targets, rate_limit, safe_command, switch, Quantity,
 };
+use linarm_ctl::safety::{check_handle_moves, frozen_handle_force, HandleWatch};
 use linarm_ctl::{
     coil_length, Command, DeviceStatus, Fault, Limits, Measured, Safety, SafetyState, Telemetry,
 };
@@ -504,4 +505,130 @@ proptest::proptest! {
 
 fn homed_at(x1: f64, x2: f64, x_m: f64) -> Measured {
     homed(x1, x2, x_m)
+}
+
+/// Binary-exact frozen-handle limits: 2⁻¹⁰ m × 4096 N/m + 0.5 N = 4.5 N, judged after 0.125 s.
+fn frozen_limits() -> Limits {
+    Limits {
+        handle_resolution: 0.000_976_562_5,
+        max_hold_stiffness: Some(4096.0),
+        hold_force_margin: 0.5,
+        min_still_time: 0.125,
+        ..Limits::linarm_prototype()
+    }
+}
+
+#[test]
+fn frozen_handle_force_is_one_count_of_the_stiffest_hold_plus_the_margin() {
+    assert_eq!(frozen_handle_force(0.000_976_562_5, 4096.0, 0.5), 4.5);
+    // The prototype: 0.95 mm × 5 kN/m + 2 N.
+    let l = Limits::linarm_prototype();
+    let f = frozen_handle_force(
+        l.handle_resolution,
+        l.max_hold_stiffness.unwrap(),
+        l.hold_force_margin,
+    );
+    assert!((f - 6.75).abs() < 1e-12, "{f}");
+    // Nonsense inputs never make the bound smaller than the margin.
+    assert_eq!(frozen_handle_force(-0.000_976_562_5, -1.0, -3.0), 0.0);
+}
+
+#[test]
+fn frozen_handle_check_inside_at_and_beyond() {
+    let l = frozen_limits();
+    assert!(check_handle_moves(4.0, 0.25, &l).is_ok(), "inside");
+    assert!(check_handle_moves(-4.5, 0.25, &l).is_ok(), "at");
+    assert_eq!(
+        check_handle_moves(4.5 + 1e-9, 0.25, &l),
+        Err(Fault::HandleEncoderFrozen {
+            force_change: 4.5 + 1e-9,
+            max_force_change: 4.5
+        }),
+        "beyond"
+    );
+    assert!(check_handle_moves(f64::NAN, 0.25, &l).is_err(), "NaN");
+    // The still time: below it nothing is judged, at it the force is judged.
+    assert!(check_handle_moves(100.0, 0.124_999, &l).is_ok());
+    assert!(check_handle_moves(100.0, 0.125, &l).is_err());
+    // No limit, no check.
+    let off = Limits {
+        max_hold_stiffness: None,
+        ..l
+    };
+    assert!(check_handle_moves(100.0, 10.0, &off).is_ok());
+}
+
+#[test]
+fn handle_watch_measures_the_force_change_since_the_count_last_changed() {
+    let r = 0.000_976_562_5;
+    let mut w = HandleWatch::default();
+    let mut m = homed(0.35, 0.45, 0.4);
+    assert_eq!(w.update(&m, 1.0, r), (0.0, 0.0));
+    // Still handle (less than half a count), the force moves: the largest |ΔF| is kept.
+    m.t = 1.1;
+    m.x_m = 0.4 + 0.4 * r;
+    assert_eq!(w.update(&m, 4.0, r), (3.0, m.t - 1.0));
+    m.t = 1.2;
+    assert_eq!(w.update(&m, 2.0, r).0, 3.0);
+    // One count: the reference restarts there.
+    m.t = 1.3;
+    m.x_m = 0.4 + r;
+    assert_eq!(w.update(&m, 9.0, r), (0.0, 0.0));
+    m.t = 1.4;
+    assert_eq!(w.update(&m, 10.0, r).0, 1.0);
+    // Against an end stop the handle cannot move: every state restarts the reference.
+    m.switches[switch::HANDLE_MAX] = true;
+    m.t = 1.5;
+    assert_eq!(w.update(&m, 30.0, r), (0.0, 0.0));
+    m.t = 1.6;
+    assert_eq!(w.update(&m, 60.0, r), (0.0, 0.0));
+    // A device-time wrap restarts it too.
+    m.switches[switch::HANDLE_MAX] = false;
+    m.t = 0.001;
+    assert_eq!(w.update(&m, 61.0, r), (0.0, 0.0));
+    w.reset();
+    assert_eq!((w.force_change(), w.still_for()), (0.0, 0.0));
+}
+
+#[test]
+fn a_frozen_handle_trips_the_supervisor_only_while_enabled_and_latches() {
+    let l = frozen_limits();
+    let cmd = Command {
+        x1: 0.35,
+        x2: 0.45,
+        enable: true,
+    };
+    let run = |s: &mut Safety, from_ms: u32, ticks: u32, df_per_tick: f64| {
+        let mut tripped = None;
+        for i in 0..ticks {
+            let mut m = homed(0.35, 0.45, 0.4);
+            m.t = f64::from(from_ms + i) * 1e-3;
+            let tel = Telemetry {
+                force: df_per_tick * f64::from(i),
+                ..Telemetry::default()
+            };
+            let out = s.step(&m, &tel, &cmd, 1e-3);
+            if out.tripped.is_some() {
+                tripped = out.tripped.map(|f| (i, f));
+                break;
+            }
+        }
+        tripped
+    };
+    // Disabled: never judged.
+    let mut s = Safety::new(l);
+    assert_eq!(run(&mut s, 0, 500, 0.1), None);
+    // Enabled, 0.1 N per ms with the count frozen: 4.5 N after 45 ms, but judged only from
+    // 125 ms of stillness on.
+    s.enable().unwrap();
+    let (at, f) = run(&mut s, 1000, 500, 0.1).unwrap();
+    assert_eq!(at, 125);
+    assert!(
+        matches!(f, Fault::HandleEncoderFrozen { max_force_change, .. } if max_force_change == 4.5)
+    );
+    assert!(matches!(s.state(), SafetyState::Faulted(_)));
+    // Latched until the explicit re-enable; then the watch starts afresh (a slow drift is fine).
+    assert_eq!(s.enable(), Err(f));
+    s.clear_and_enable();
+    assert_eq!(run(&mut s, 2000, 500, 0.005), None);
 }
