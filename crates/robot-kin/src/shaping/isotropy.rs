@@ -80,9 +80,12 @@ pub fn shape_isotropy_from(
     isotropy(j, bounds, IsotropySolver::Auto, Some(previous))
 }
 
-/// Relative gap the fast solver is asked for: a margin under [`CERTIFIED_GAP`] for the κ of the
-/// reported (box-centred, fully eigen-decomposed) c.
-const FAST_GAP: f64 = CERTIFIED_GAP * 0.1;
+/// Relative gap at which the fast solver stops: as soon as its closed-form certificate proves half
+/// of [`CERTIFIED_GAP`] (the other half is margin for the closed-form κ, accurate to ~√ε near a
+/// double eigenvalue, against the reported κ of the fully eigen-decomposed c). A tenth, as before,
+/// cost 7 % more iterations for nothing: over 9 000 random Jacobians the worst reported gap was the
+/// same 7.7e-8 either way.
+const FAST_GAP: f64 = CERTIFIED_GAP * 0.5;
 
 fn isotropy(
     j: &Matrix3x4<f64>,
@@ -148,7 +151,10 @@ fn isotropy(
                 spent + out.iterations,
             );
             r.start = start;
-            return Ok(r);
+            // Auto never returns an uncertified fast answer: Clarabel is the last resort.
+            if r.certified() || solver == IsotropySolver::Fast {
+                return Ok(r);
+            }
         }
     }
     let mut r = clarabel_isotropy(j, &a, bounds);
