@@ -290,21 +290,27 @@ def _on(valid: np.ndarray, f: Callable[[np.ndarray, np.ndarray], np.ndarray], D:
 
 
 def malosio_fig05(path: str) -> str:
-    """Malosio Fig 5: force of the quadrangular spring vs handle displacement."""
+    """Malosio Fig 5: normalised force f_t* and stiffness k_t* of the triangular spring vs l_t* = l_t/b.
+
+    The paper's normalisation: k_s = 1, l_s0 = b (here b = 1). The triangular spring is half of the
+    quadrangular one at zero pretension: with l_q = 0, f_q(d) = f_t(-d) - f_t(d) = -2 f_t(d) and
+    k_q,d(d) = 2 k_t(d) (Malosio eqs 5-6), so the curves come from the bound QuadSpring model.
+    """
     plt = _plt()
-    s = vs.QuadSpring.linarm_prototype()
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
-    for lq in np.linspace(0.0, s.l_q_max, 6):
-        lim = max(0.0, s.l_t_max - lq / 2) * (1 - 1e-9)
-        d = np.linspace(-lim, lim, 101)
-        axs[0].plot(d * 1e3, s.force(d, np.full_like(d, lq)), label=f"l_q = {lq * 1e3:.0f} mm")
-        axs[1].plot(d * 1e3, s.stiffness(d, np.full_like(d, lq)), label=f"l_q = {lq * 1e3:.0f} mm")
-    axs[0].set_xlabel("d_q [mm]")
-    axs[0].set_ylabel("f_q [N] (eq 5)")
-    axs[0].legend(fontsize=7)
-    axs[1].set_xlabel("d_q [mm]")
-    axs[1].set_ylabel("k_q,d [N/m] (eq 6)")
-    fig.suptitle("Malosio et al. Fig. 5: LINarm quadrangular spring force and stiffness vs displacement (prototype springs)")
+    s = vs.QuadSpring(1.0, 1.0, 1.0, 10.0)
+    lt = np.linspace(0.0, 3.0, 301)
+    zero = np.zeros_like(lt)
+    f_t = -np.asarray(s.force(lt, zero)) / 2.0
+    k_t = np.asarray(s.stiffness(lt, zero)) / 2.0
+    fig, ax = plt.subplots(1, 1, figsize=(6.5, 4.2))
+    ax.plot(lt, f_t, label="f_t* (eq 2)")
+    ax.plot(lt, k_t, label="k_t* = df_t*/dl_t* (eq 3)")
+    ax.plot(lt[1:], f_t[1:] / lt[1:], "--", label="average stiffness f_t*/l_t* (eq 4)")
+    ax.set_xlabel("normalised elongation l_t* = l_t / b")
+    ax.set_ylabel("normalised force / stiffness")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.suptitle("Malosio et al. Fig. 5: triangular spring, normalised (k_s = 1, l_s0 = b)")
     return _save(fig, path)
 
 
@@ -475,7 +481,7 @@ FIGURES: Dict[str, Tuple[Callable[[str], str], str]] = {
     "nelson_fig16": (nelson_fig16, "Nelson Fig 16: robot vs a synthetic human arm along the line, clearance"),
     "nelson_fig17": (nelson_fig17, "Nelson Fig 17: helix tracking — poses, joint angles, cond(J)"),
     "nelson_fig18": (nelson_fig18, "Nelson Fig 18: isotropy-optimal compliances and aspect ratio along the helix"),
-    "malosio_fig05": (malosio_fig05, "Malosio Fig 5: quadrangular spring force and stiffness vs displacement"),
+    "malosio_fig05": (malosio_fig05, "Malosio Fig 5: normalised triangular spring force f_t* and stiffness k_t* vs l_t*"),
     "malosio_fig07": (malosio_fig07, "Malosio Fig 7: spring force map over (d_q, l_q)"),
     "malosio_fig08": (malosio_fig08, "Malosio Fig 8: stiffness maps k_q,d and k_q,l over (d_q, l_q)"),
     "malosio_fig15": (malosio_fig15, "Malosio Fig 15: worst-case force/stiffness estimation error from encoder resolution"),
