@@ -170,6 +170,13 @@ pub enum LinarmError {
         /// How long the host waited. Unit: \[s\].
         waited_s: f64,
     },
+    /// The operator stopped the session (its stop flag, e.g. from Ctrl-C) before a run started
+    /// (session.rs: homing); the device was left disabled.
+    #[error("stopped by the operator during {during} (device disabled)")]
+    Stopped {
+        /// What was interrupted.
+        during: &'static str,
+    },
     /// Real-time set-up (SCHED_FIFO, mlockall) failed under an enforcing policy.
     #[error("real-time set-up: {what} failed (errno {errno})")]
     Realtime {

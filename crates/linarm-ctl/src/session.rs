@@ -452,9 +452,16 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     pub fn last_state(&self) -> Option<Measured> {
         self.last_state
     }
-    /// A flag that stops [`Session::run`] safely at the next tick when set (e.g. from Ctrl-C).
+    /// A flag that stops [`Session::run`] safely at the next tick when set (e.g. from Ctrl-C), and
+    /// [`Session::home`] with [`LinarmError::Stopped`].
     pub fn stop_flag(&self) -> Arc<AtomicBool> {
         Arc::clone(&self.stop)
+    }
+    /// Use `flag` as the stop flag (one flag shared by several sessions, or set by a signal
+    /// handler that exists before the session does).
+    pub fn with_stop_flag(mut self, flag: Arc<AtomicBool>) -> Self {
+        self.stop = flag;
+        self
     }
     /// Finish the log (end line, fsync) and return its statistics.
     pub fn finish_log(&mut self) -> Result<Option<LogStats>> {
@@ -530,6 +537,9 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         let n = (timeout / self.cfg.period).ceil().max(1.0) as u64;
         for _ in 0..n {
             let tick = sched.wait(clock);
+            if self.stop.load(Ordering::Relaxed) {
+                return Err(LinarmError::Stopped { during: "homing" });
+            }
             if let Some(m) = self.device.poll_state(Duration::from_nanos(tick.woke_ns))? {
                 self.last_state = Some(m);
                 if m.status.fault || m.status.estop {
@@ -567,7 +577,18 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         if let Some(log) = self.log.as_mut() {
             match fault {
                 Some(f) => log.fault(t, f),
-                None => log.sync(),
+                None => {
+                    let why = if self.stop.load(Ordering::Relaxed) {
+                        "operator stop"
+                    } else {
+                        "end of run"
+                    };
+                    log.note(format!(
+                        "safe stop ({why}) at t={t}: hold x1={} x2={}, disable sent",
+                        safe.x1, safe.x2
+                    ));
+                    log.sync();
+                }
             }
         }
     }

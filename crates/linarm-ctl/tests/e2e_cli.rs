@@ -78,3 +78,99 @@ fn bad_arguments_are_refused_with_a_message() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("reps"));
 }
+
+/// Start `linarm run` on its embedded lockstep simulator, wait until it reports the run started,
+/// send `sig`, and return (exit status, stdout, stderr, log path).
+fn interrupt_a_run(
+    sig: libc::c_int,
+    tag: &str,
+) -> (std::process::ExitStatus, String, String, std::path::PathBuf) {
+    use std::io::{BufRead, BufReader, Read};
+    use std::process::Stdio;
+    let log = std::env::temp_dir().join(format!("linarm-cli-{tag}-{}.csv", std::process::id()));
+    let mut child = linarm()
+        .args(["run", "--lockstep", "--reps", "10", "--log"])
+        .arg(&log)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut err = String::new();
+    // Event-driven, no timing: the run has started once this line is out (homing is over).
+    loop {
+        let mut line = String::new();
+        if stderr.read_line(&mut line).unwrap() == 0 {
+            break;
+        }
+        err.push_str(&line);
+        if line.starts_with("running ") {
+            break;
+        }
+    }
+    // Wait (event, not time: the log's own content) until the run has logged a few hundred ticks,
+    // so that the stop lands mid-exercise; stop waiting if the child is gone.
+    let mut exited = child.try_wait().unwrap();
+    while exited.is_none() && linarm_ctl::read_log(&log).map_or(true, |d| d.records.len() < 200) {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+        exited = child.try_wait().unwrap();
+    }
+    assert!(
+        exited.is_none(),
+        "linarm exited before the signal: {exited:?}\n{err}"
+    );
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: signalling our own child process, which has not been reaped.
+    assert_eq!(unsafe { libc::kill(pid, sig) }, 0);
+    let status = child.wait().unwrap();
+    stderr.read_to_string(&mut err).unwrap();
+    let mut out = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut out)
+        .unwrap();
+    (status, out, err, log)
+}
+
+fn check_interrupted_run(sig: libc::c_int, tag: &str) {
+    let (status, out, err, log) = interrupt_a_run(sig, tag);
+    assert!(err.contains("running "), "the run never started:\n{err}");
+    assert_eq!(status.code(), Some(128 + sig), "{status:?}\n{out}\n{err}");
+    // The summary is printed, with the log path.
+    assert!(out.contains("end: Stopped"), "{out}\n{err}");
+    assert!(out.contains(&format!("log: {}", log.display())), "{out}");
+    assert!(err.contains("interrupted (signal"), "{err}");
+    // The log is complete (end line after an fsync), has the ticks up to the stop, no fault, and
+    // its last note is the safe stop: hold and disable sent.
+    let d = linarm_ctl::read_log(&log).unwrap();
+    assert!(d.complete && !d.torn_tail);
+    assert!(d.faults.is_empty(), "{:?}", d.faults);
+    assert!(d.records.len() >= 200, "{} records", d.records.len());
+    assert!(d
+        .records
+        .iter()
+        .rev()
+        .take(10)
+        .all(|r| r.enable && r.fault == 0));
+    let last_note = d.notes.last().unwrap();
+    assert!(
+        last_note.contains("safe stop (operator stop)") && last_note.contains("disable sent"),
+        "{:?}",
+        d.notes
+    );
+    // Stopped early: fewer reps than asked.
+    assert!(d.records.iter().all(|r| r.rep < 10));
+    let _ = std::fs::remove_file(&log);
+}
+
+#[test]
+fn ctrl_c_stops_a_run_safely_prints_the_summary_and_syncs_the_log() {
+    check_interrupted_run(libc::SIGINT, "sigint");
+}
+
+#[test]
+fn sigterm_stops_a_run_safely_too() {
+    check_interrupted_run(libc::SIGTERM, "sigterm");
+}

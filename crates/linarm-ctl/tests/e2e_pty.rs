@@ -483,3 +483,18 @@ fn force_estimate_during_reaching_stays_within_the_fig15_bound() {
     eprintln!("force estimate within the Fig. 15 bound on {:.2} % of {n} ticks; worst excess {worst:.3} N", frac * 100.0);
     assert!(frac > 0.99, "{frac}");
 }
+
+#[test]
+fn a_raised_stop_flag_ends_homing_with_the_device_disabled() {
+    let (mut s, mut clock) = session(PatientModel::Free);
+    s.stop_flag()
+        .store(true, std::sync::atomic::Ordering::Relaxed);
+    match s.home(&mut clock, 60.0) {
+        Err(linarm_ctl::LinarmError::Stopped { during: "homing" }) => {}
+        other => panic!("expected Stopped, got {other:?}"),
+    }
+    let t = s.device().now() + std::time::Duration::from_millis(5);
+    s.device_mut().advance(t).unwrap();
+    let st = s.device().sim().status();
+    assert!(!st.contains(linarm_ctl::Status::HOMING) && !st.contains(linarm_ctl::Status::ENABLED));
+}

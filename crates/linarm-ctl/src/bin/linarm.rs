@@ -5,19 +5,52 @@
 //!   (real time; `--lockstep` runs it on simulated time, as fast as the machine goes).
 //! * `linarm home` homes the device; `linarm status` prints its handshake and state.
 //!
-//! An interrupted `run` (Ctrl-C) leaves the device to its command watchdog, which disables it.
+//! An interrupted `run` (Ctrl-C = SIGINT, or SIGTERM) stops safely: the signal handler only raises
+//! the session's stop flag; the loop then sends the safe command (hold the measured carriage
+//! positions), disables the device, notes the stop in the log, flushes and fsyncs it, prints the
+//! summary and exits with 128 + the signal number (130 for Ctrl-C). A second signal exits at once
+//! (status 128 + signal); the device's command watchdog then disables it.
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use linarm_ctl::{
     Clock, Controller, Device, Exercise, ExerciseParams, Limits, LinarmError, Link, LinkConfig,
     LogOptions, Measured, Mode, MonotonicClock, PatientModel, PointToPoint, ReachingProfile,
-    RtPolicy, Safety, Session, SessionConfig, SessionLog, SessionSummary, SimClock, SimConfig,
-    SimDevice, Simulator, TickReport,
+    RtPolicy, Safety, Session, SessionConfig, SessionEnd, SessionLog, SessionSummary, SimClock,
+    SimConfig, SimDevice, Simulator, TickReport,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
+
+/// The stop flag the signal handler raises (shared with the session).
+static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+/// The signal that raised it (0 = none).
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_signal(sig: libc::c_int) {
+    // Async-signal-safe: atomics only, and `_exit` on the second signal.
+    if SIGNAL.swap(sig, Ordering::SeqCst) != 0 {
+        // SAFETY: `_exit` is async-signal-safe; the device's watchdog disables it.
+        unsafe { libc::_exit(128 + sig) };
+    }
+    if let Some(flag) = STOP.get() {
+        flag.store(true, Ordering::SeqCst);
+    }
+}
+
+/// Install the SIGINT/SIGTERM handler once; returns the stop flag it raises.
+fn stop_on_signals() -> Arc<AtomicBool> {
+    let flag = Arc::clone(STOP.get_or_init(|| Arc::new(AtomicBool::new(false))));
+    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: installing a handler that only touches atomics (and `_exit`).
+        unsafe { libc::signal(sig, handler) };
+    }
+    flag
+}
 
 #[derive(Parser)]
 #[command(
@@ -137,7 +170,10 @@ fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("linarm: {e}");
-            ExitCode::FAILURE
+            match SIGNAL.load(Ordering::SeqCst) {
+                0 => ExitCode::FAILURE,
+                sig => ExitCode::from(u8::try_from(128 + sig).unwrap_or(130)),
+            }
         }
     }
 }
@@ -351,6 +387,12 @@ fn run_session<D: Device, C: Clock>(
     let log = SessionLog::create(&log_path, &meta, LogOptions::default())?;
     let mut s = s.with_log(log);
     let mut live = Live::new(ex.duration(), ex.params().reps);
+    eprintln!(
+        "running {} ({} reps, log {}); Ctrl-C stops safely",
+        ex.name(),
+        ex.params().reps,
+        log_path.display()
+    );
     let summary = s.run(ex, clock, |r, _| live.tick(r));
     live.bar.finish_and_clear();
     let stats = s.finish_log()?;
@@ -439,6 +481,7 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             c: 10.0,
         },
     };
+    let stop = stop_on_signals();
     let rt = linarm_ctl::setup_realtime(RtPolicy::BestEffort, 80)?;
     let summary = match (&port.port, lockstep) {
         (None, true) => {
@@ -455,7 +498,8 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             )?;
             let mut clock = SimClock::new();
             clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(0));
-            let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default())?;
+            let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default())?
+                .with_stop_flag(Arc::clone(&stop));
             s.home(&mut clock, 60.0)?;
             let t0 = s.device().now().as_secs_f64() + params.lead_in;
             s.device_mut().sim_mut().set_patient(patient_model(t0));
@@ -470,7 +514,8 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             eprintln!("embedded simulator at {}", rt_sim.port_path().display());
             let link = connect(rt_sim.port_path().to_path_buf(), port.baud)?;
             let mut clock = MonotonicClock;
-            let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?;
+            let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?
+                .with_stop_flag(Arc::clone(&stop));
             eprintln!("homing…");
             s.home(&mut clock, 60.0)?;
             let t0 = rt_sim.with(|sim| sim.now().as_secs_f64()).unwrap_or(0.0) + params.lead_in;
@@ -483,7 +528,8 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             meta.push(("device", format!("{} at {} baud", p.display(), port.baud)));
             let link = connect(p.clone(), port.baud)?;
             let mut clock = MonotonicClock;
-            let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?;
+            let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?
+                .with_stop_flag(Arc::clone(&stop));
             eprintln!("homing…");
             s.home(&mut clock, 60.0)?;
             run_session(s, &mut clock, &mut ex, log_path, meta)?
@@ -496,8 +542,12 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         );
     }
     print_summary(&summary);
+    let sig = SIGNAL.load(Ordering::SeqCst);
     Ok(if summary.fault().is_some() {
         ExitCode::from(2)
+    } else if summary.end == SessionEnd::Stopped || sig != 0 {
+        eprintln!("interrupted (signal {sig}): safe command sent, device disabled, log synced");
+        ExitCode::from(u8::try_from(128 + sig).unwrap_or(130))
     } else {
         ExitCode::SUCCESS
     })
