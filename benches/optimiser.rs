@@ -1,9 +1,11 @@
 //! The stiffness-shaping optimiser (robot_kin::shaping, Nelson et al. 2020 §8).
 //!
-//! * `isotropy/line11_fast` — certified isotropy (fixed-size HKM primal-dual + closed-form dual
-//!   certificate) over the paper's 11-waypoint line, z = 0 elbow (Figs. 12, 15). Target ≤ 20 µs per
-//!   waypoint.
-//! * `isotropy/helix100_fast` — the same over a 100-waypoint pseudoinverse helix (Figs. 17–18).
+//! * `isotropy/line11_warm`, `isotropy/helix100_warm` — certified isotropy (fixed-size HKM
+//!   primal-dual + closed-form dual certificate) along the paper's 11-waypoint line, z = 0 elbow
+//!   (Figs. 12, 15), and a 100-waypoint pseudoinverse helix (Figs. 17–18), each waypoint
+//!   warm-started from the previous one's c (`shape_isotropy_from`, as `shape_path` does); every
+//!   solve certified (gap ≤ 1e-7), none fell back. Target ≤ 20 µs per waypoint.
+//! * `isotropy/line11_fast`, `isotropy/helix100_fast` — the same, every waypoint cold.
 //! * `isotropy/line11_clarabel` — Clarabel (PSD cones) on the same SDPs, for comparison.
 //! * `free_psi/helix100_grid72` — the free-ψ path plan: 72-angle ψ grid × 100 waypoints, DP with
 //!   smoothness, golden-section refinement. Target ≤ 0.5 s.
@@ -12,15 +14,39 @@
 //! `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser -- --warm-up-time 1 --measurement-time 3`
 //! (OpenBLAS's idle worker threads otherwise spin in sched_yield and steal the second core).
 //!
-//! Results (2026-12-12, vsrehab 0.1.0, robot-kin with the HKM fast solver; the 2-core rust-pyo3
-//! machine shared with three other engineers' builds, load average 6–8, so wall times are inflated
-//! about 2× — Clarabel alone, ~0.2 ms per SDP on an idle machine, measured 0.37 ms here):
-//! * isotropy/line11_fast       301 µs per 11 waypoints = 27 µs/waypoint wall (every solve certified,
-//!   ~10 interior-point iterations). CPU time of the same solver over 20 000 random Jacobians
-//!   (`perf stat -e task-clock`): 17.5 µs/solve, including the result's eigen-decomposition.
-//! * isotropy/helix100_fast     3.56 ms per 100 waypoints = 36 µs/waypoint wall
-//! * isotropy/line11_clarabel   4.09 ms per 11 waypoints = 372 µs/waypoint wall (≈ 14× slower)
-//! * free_psi/helix100_grid72   457 ms (7 300 certified isotropy solves + DP + refinement), target 0.5 s
+//! Instruction counts (repeatable on this noisy machine, unlike wall times): callgrind on this
+//! binary, counting only inside `shape_isotropy_{with,from}` (normalisation, solve, certificate and
+//! the result's eigen-decomposition), divided by the number of calls:
+//! `valgrind --tool=callgrind --toggle-collect='*shape_isotropy_with*'
+//!  --toggle-collect='*shape_isotropy_from*' target/release/deps/optimiser-… --bench
+//!  --profile-time 1 'isotropy/helix100_warm$'`.
+//!
+//! Results, 2026-12-12, vsrehab 0.1.0, the 2-core AMD EPYC rust-pyo3 machine shared with other
+//! engineers' builds (wall times inflated and noisy; criterion's ranges below are ±5–10 %).
+//!
+//! Before (commit 8fefb76: cold starts only, nalgebra Cholesky + inverses of S every iteration,
+//! trigonometric eigenvalues for every step length, stop at a tenth of the certified gap):
+//! * callgrind: 101 800 Ir per solve on the line, 100 600 on the helix (~9.7 iterations).
+//! * line11_fast 301 µs (27 µs/waypoint) and helix100_fast 3.56 ms (36 µs/waypoint) at load 6–8;
+//!   re-run at load 3.3–4.3 (12:09 UTC): line11_fast 283 µs, helix100_fast 4.30 ms,
+//!   line11_clarabel 4.09 ms, free_psi/helix100_grid72 290 ms (457 ms at load 6–8).
+//!
+//! After (warm start along the path; Cholesky factors of S kept with the iterate, S⁻¹ = L⁻ᵀL⁻¹,
+//! a written-out 3×3 Cholesky; step lengths from a Newton upper bound on λmax of L⁻¹ΔL⁻ᵀ formed
+//! from the triangular factor; closed-form extremes for the start and the rank check; stop as
+//! soon as the certificate proves half the certified gap):
+//! * callgrind: line11_fast 74 400 Ir/solve, line11_warm 69 800, helix100_fast 75 800,
+//!   helix100_warm 53 900 (−46 % against before). Iterations (tests/shaping_warm_start.rs):
+//!   helix 99 warm solves 592 iterations against 898 cold (6.0 vs 9.1), line 10 warm 80 vs 88.
+//! * `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser -- --warm-up-time 1 --measurement-time 3`
+//!   at load 3.3–3.9 (12:12 UTC):
+//!   - isotropy/line11_warm        138 µs per 11 = 12.6 µs/waypoint
+//!   - isotropy/helix100_warm      1.11 ms per 100 = 11.1 µs/waypoint
+//!   - isotropy/line11_fast        139 µs = 12.6 µs/waypoint
+//!   - isotropy/helix100_fast      1.28 ms = 12.8 µs/waypoint
+//!   - isotropy/line11_clarabel    4.02 ms = 366 µs/waypoint (≈ 30× the fast solver)
+//!   - free_psi/helix100_grid72    128 ms (7 300 certified isotropy solves, warm-started along
+//!     the ψ grid and the path, + DP + refinement), target 0.5 s
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use robot_kin::nalgebra::Matrix3x4;
