@@ -2,9 +2,10 @@
 //! the bounds and the tangent give a typed error or a result.
 
 use proptest::prelude::*;
-use robot_kin::nalgebra::{Matrix3x4, Vector3};
+use robot_kin::nalgebra::{Matrix3x4, Vector3, Vector4};
 use robot_kin::shaping::{
-    shape_alignment, shape_isotropy, shape_isotropy_with, shape_mode, Bounds, IsotropySolver, Mode,
+    shape_alignment, shape_isotropy, shape_isotropy_from, shape_isotropy_with, shape_mode, Bounds,
+    IsotropySolver, Mode, Start,
 };
 
 fn hostile() -> impl Strategy<Value = f64> {
@@ -53,6 +54,24 @@ proptest! {
         if let Ok(r) = shape_isotropy(&j, &b) {
             prop_assert!(r.certified(), "{r:?}");
             prop_assert!(r.certificate.bound <= r.kappa * (1.0 + 1e-12));
+        }
+    }
+
+    #[test]
+    fn warm_start_from_hostile_previous_never_panics(v in proptest::collection::vec(hostile(), 12), p in proptest::collection::vec(hostile(), 4)) {
+        let j = Matrix3x4::from_iterator(v);
+        let _ = shape_isotropy_from(&j, &Bounds::paper(), &Vector4::from_iterator(p));
+    }
+
+    #[test]
+    fn warm_start_from_any_previous_is_certified(v in proptest::collection::vec(-1.0..1.0f64, 12), p in proptest::collection::vec(hostile(), 4), e in -3.0..0.0f64) {
+        let j = Matrix3x4::from_iterator(v);
+        let b = Bounds::new(10f64.powf(e), 10.0).unwrap();
+        let prev = Vector4::from_iterator(p);
+        if let (Ok(cold), Ok(r)) = (shape_isotropy(&j, &b), shape_isotropy_from(&j, &b, &prev)) {
+            prop_assert!(r.certified(), "{r:?}");
+            prop_assert!(r.start != Start::Cold, "{r:?}");
+            prop_assert!(r.kappa >= cold.certificate.bound && cold.kappa >= r.certificate.bound);
         }
     }
 }
