@@ -377,14 +377,19 @@ fn print_summary(s: &SessionSummary) {
     }
 }
 
+/// The session log, created (header fsynced) before homing: an fsync can take longer than the
+/// device's 50 ms command watchdog on a busy disk, so it must not sit between homing and the run.
+fn create_log(path: &PathBuf, meta: &[(&str, String)]) -> Result<SessionLog, LinarmError> {
+    SessionLog::create(path, meta, LogOptions::default())
+}
+
 fn run_session<D: Device, C: Clock>(
     s: Session<D>,
     clock: &mut C,
     ex: &mut PointToPoint,
-    log_path: PathBuf,
-    meta: Vec<(&str, String)>,
+    log: SessionLog,
 ) -> Result<SessionSummary, LinarmError> {
-    let log = SessionLog::create(&log_path, &meta, LogOptions::default())?;
+    let log_path = log.path().to_path_buf();
     let mut s = s.with_log(log);
     let mut live = Live::new(ex.duration(), ex.params().reps);
     eprintln!(
@@ -500,10 +505,11 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(0));
             let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default())?
                 .with_stop_flag(Arc::clone(&stop));
+            let log = create_log(&log_path, &meta)?;
             s.home(&mut clock, 60.0)?;
             let t0 = s.device().now().as_secs_f64() + params.lead_in;
             s.device_mut().sim_mut().set_patient(patient_model(t0));
-            run_session(s, &mut clock, &mut ex, log_path, meta)?
+            run_session(s, &mut clock, &mut ex, log)?
         }
         (None, false) => {
             meta.push((
@@ -517,10 +523,11 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?
                 .with_stop_flag(Arc::clone(&stop));
             eprintln!("homing…");
+            let log = create_log(&log_path, &meta)?;
             s.home(&mut clock, 60.0)?;
             let t0 = rt_sim.with(|sim| sim.now().as_secs_f64()).unwrap_or(0.0) + params.lead_in;
             let _ = rt_sim.with(|sim| sim.set_patient(patient_model(t0)));
-            let r = run_session(s, &mut clock, &mut ex, log_path, meta);
+            let r = run_session(s, &mut clock, &mut ex, log);
             let _ = rt_sim.stop();
             r?
         }
@@ -531,8 +538,9 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?
                 .with_stop_flag(Arc::clone(&stop));
             eprintln!("homing…");
+            let log = create_log(&log_path, &meta)?;
             s.home(&mut clock, 60.0)?;
-            run_session(s, &mut clock, &mut ex, log_path, meta)?
+            run_session(s, &mut clock, &mut ex, log)?
         }
     };
     if !rt.sched_fifo {
