@@ -11,15 +11,71 @@
 //!   [`Link`], or the lockstep [`SimDevice`]) with a crash-safe [`SessionLog`]; [`PointToPoint`]
 //!   gives the reaching and hand-to-mouth exercises, [`run_bilateral`] couples two devices.
 //!
+//! # Model (Malosio et al., §II–IV)
+//! Two belt carriages carry the vertices V1, V2 of the quadrangular variable-stiffness spring at
+//! x1 ≤ x2; the handle sits between them at x_m. The equilibrium is x_e = (x1 + x2)/2, the
+//! pretension l_q = x2 − x1, the handle's deflection d_q = x_m − x_e. The spring's stiffness k_q
+//! grows with l_q (Fig. 8); a desired stiffness k_d < k_q is rendered by a virtual spring k_c in
+//! series (eq 7: 1/k_d = 1/k_c + 1/k_q), moving x_e from the force estimate f_m = −f_q(d_q, l_q)
+//! (Fig. 10). Details and the modes: [`Controller`].
+//!
+//! # Frames, units and signs
+//! * SI everywhere (m, s, N, N/m); each physical field's doc says its unit.
+//! * The rail frame: x along the rail, x = 0 at carriage 1's home switch, x = 0.8 m at carriage
+//!   2's; the handle's 600 mm stroke is [0.1, 0.7] m, its encoder index at 0.4 m.
+//! * Forces are positive toward +x; f_m is the force the patient applies to the handle.
+//! * Encoder counts (0.02 mm per motor count, 0.95 mm per handle count) exist only in the protocol
+//!   types ([`DeviceState::x1_m`], [`MotorTargets::from_m`], the [`protocol units`](MOTOR_M_PER_COUNT)).
+//! * Times: the loop's clock in ns ([`Clock`]), session and device time in s.
+//!
+//! # Examples
+//! The pure controller, one tick:
 //! ```
 //! use linarm_ctl::{Controller, Measured, Setpoint};
 //! let mut ctl = Controller::linarm_prototype()?;
 //! ctl.set_setpoint(Setpoint::hold(0.40, 300.0)); // equilibrium 0.40 m, k_d = 300 N/m
 //! let m = Measured { x1: 0.35, x2: 0.45, x_m: 0.41, ..Default::default() };
-//! let cmd = ctl.update(&m, 1e-3); // carriage targets \[m\]
+//! let cmd = ctl.update(&m, 1e-3); // carriage targets [m]
 //! assert!(cmd.is_finite() && ctl.telemetry().k_q > 300.0);
 //! # Ok::<(), linarm_ctl::LinarmError>(())
 //! ```
+//!
+//! A whole session on the simulated device, in lockstep over a real pty (what the tests do):
+//! homing, then one reaching repetition in assistive mode, on a simulated clock.
+//! ```
+//! use linarm_ctl::{
+//!     Controller, ExerciseParams, Limits, Mode, PointToPoint, Safety, Session, SessionConfig,
+//!     SessionEnd, SimClock, SimDevice,
+//! };
+//! let dev = SimDevice::linarm_prototype()?; // simulator + Link over a pty, handshaken
+//! let mut clock = SimClock::new();
+//! clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(u64::MAX));
+//! let safety = Safety::new(Limits::linarm_prototype());
+//! let ctl = Controller::linarm_prototype()?;
+//! let mut s = Session::new(dev, ctl, safety, SessionConfig::default())?;
+//! s.home(&mut clock, 60.0)?; // about 7 s of simulated time
+//! let params = ExerciseParams { mode: Mode::Assistive, k_d: 200.0, reps: 1, ..Default::default() };
+//! let mut ex = PointToPoint::reaching(0.33, 0.48, 1.5, 0.3, params)?;
+//! let summary = s.run(&mut ex, &mut clock, |_, _| {})?;
+//! assert_eq!(summary.end, SessionEnd::Completed);
+//! assert_eq!(summary.reps, 1);
+//! # Ok::<(), linarm_ctl::LinarmError>(())
+//! ```
+//!
+//! # Testing (`TESTING.md` levels)
+//! * **Pure**: the controller, the safety checks (inside, at and beyond each bound), framing and
+//!   the protocol vectors of `docs/protocol.md`: `cargo test -p linarm-ctl --test controller_pure
+//!   --test safety_limits --test protocol_vectors --test protocol_fuzz`.
+//! * **Simulated device, lockstep** (simulated clock, no wall-clock assertion):
+//!   `sim_*.rs`, `e2e_pty.rs`, `session_*.rs`.
+//! * **Pseudo-terminal**: real serial I/O through `serialport` over a pty — `link_*.rs`,
+//!   `fault_link.rs`, the fault campaign `campaign_faults.rs`, the CLI `e2e_cli.rs`. All of the
+//!   above: `cargo test -p linarm-ctl` (any Linux machine; no privileges).
+//! * **Real device**, behind the `hardware-tests` feature, port from the environment (no motion:
+//!   handshake and state stream only):
+//!   `LINARM_PORT=/dev/serial/by-id/... cargo test -p linarm-ctl --features hardware-tests --test link_hardware`
+//!   (optional `LINARM_BAUD`, default 1 000 000; 1200 is refused).
+//! * Timing is measured by benchmarks, never asserted: `cargo bench -p linarm-ctl`.
 #![deny(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 #![deny(
     clippy::unwrap_used,
