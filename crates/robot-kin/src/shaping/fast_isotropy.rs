@@ -334,7 +334,7 @@ fn certify(a: &Matrix3x4<f64>, rho: f64, it: &Iterate) -> (f64, f64) {
 /// Weight θ of the cold start in a warm start y₀ = (1 − θ)·y_prev + θ·y_cold: enough to push the
 /// previous optimum (which sits on the boundary: some xᵢ at a bound, λmin and λmax active) back into
 /// the interior, small enough to start at a far smaller barrier parameter than a cold start.
-const WARM_THETA: f64 = 0.005;
+const WARM_THETA: f64 = 0.01;
 
 /// Solves the normalised isotropy SDP by a primal-dual interior-point method (HKM direction,
 /// Mehrotra predictor–corrector) on fixed-size types, started dual-feasible on the central path;
