@@ -498,3 +498,24 @@ fn a_raised_stop_flag_ends_homing_with_the_device_disabled() {
     let st = s.device().sim().status();
     assert!(!st.contains(linarm_ctl::Status::HOMING) && !st.contains(linarm_ctl::Status::ENABLED));
 }
+
+#[test]
+fn a_free_hand_in_every_mode_never_looks_like_a_frozen_handle_encoder() {
+    // The frozen-handle check's false-positive guard: a free handle follows the spring (static
+    // friction only), so its count changes before the force estimate moves by 6.75 N. Stiff k_d
+    // gives the largest swings (4.2 N in the resistive mode at 500 N/m when the bound was chosen).
+    for mode in Mode::ALL {
+        let (mut s, mut clock) = homed_session(PatientModel::Free);
+        let params = ExerciseParams {
+            mode,
+            k_d: 500.0,
+            corridor: 0.02,
+            reps: 2,
+            rest: T_HOLD,
+            lead_in: LEAD_IN,
+        };
+        let mut ex = PointToPoint::reaching(START, GOAL, T_MOVE, T_HOLD, params).unwrap();
+        let summary = s.run(&mut ex, &mut clock, |_, _| {}).unwrap();
+        assert_eq!(summary.end, SessionEnd::Completed, "{mode:?}: {summary:?}");
+    }
+}
