@@ -608,21 +608,18 @@ fn solve_from(a: &Matrix3x4<f64>, rho: f64, gap: f64, y0: &Vector6<f64>) -> Fast
         if sl.iter().any(|v| v.is_nan() || *v <= 0.0) {
             break;
         }
-        let mut xl = it.xl;
+        // In place: the iterate is ~600 bytes, not worth a copy per iteration.
         for l in 0..8 {
-            xl[l] += ap * dxl[l];
+            it.xl[l] += ap * dxl[l];
         }
-        it = Iterate {
-            y,
-            s1,
-            s2,
-            sl,
-            ls1,
-            ls2,
-            x1: it.x1 + dx1 * ap,
-            x2: it.x2 + dx2 * ap,
-            xl,
-        };
+        it.x1 += dx1 * ap;
+        it.x2 += dx2 * ap;
+        it.y = y;
+        it.s1 = s1;
+        it.s2 = s2;
+        it.sl = sl;
+        it.ls1 = ls1;
+        it.ls2 = ls2;
         // Certify only once the complementarity says the gap may be small (the check costs two
         // closed-form eigenvalues and the dual bound).
         if NU * mu > 100.0 * gap * it.y[5] && iter < MAX_ITER {
