@@ -144,11 +144,22 @@ fn watchdog_trips_when_the_host_goes_silent_and_stays_latched() {
     assert!((r.sim.truth().x1 - x1).abs() < 1e-9);
     // Targets are refused until the operator re-enables.
     r.link.send_targets(r.target).unwrap();
-    r.tick().unwrap();
-    assert!(r
-        .events()
-        .iter()
-        .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::Faulted)));
+    // The NACK comes back within a few device ticks (byte time plus the firmware's receive service;
+    // one tick was not always enough on a loaded machine, where the pty hands bytes over late).
+    let mut nacked = false;
+    for _ in 0..5 {
+        r.tick().unwrap();
+        if r
+            .events()
+            .iter()
+            .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::Faulted))
+        {
+            nacked = true;
+            break;
+        }
+    }
+    assert!(nacked, "targets sent while faulted were not refused");
+    assert!((r.sim.truth().x1 - x1).abs() < 1e-9, "no motion while faulted");
     r.link.enable().unwrap();
     r.run_until(|r| r.status().contains(Status::ENABLED), 10);
     assert_eq!(r.sim.faults(), Faults::EMPTY);
