@@ -149,8 +149,7 @@ fn watchdog_trips_when_the_host_goes_silent_and_stays_latched() {
     let mut nacked = false;
     for _ in 0..5 {
         r.tick().unwrap();
-        if r
-            .events()
+        if r.events()
             .iter()
             .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::Faulted))
         {
@@ -159,7 +158,10 @@ fn watchdog_trips_when_the_host_goes_silent_and_stays_latched() {
         }
     }
     assert!(nacked, "targets sent while faulted were not refused");
-    assert!((r.sim.truth().x1 - x1).abs() < 1e-9, "no motion while faulted");
+    assert!(
+        (r.sim.truth().x1 - x1).abs() < 1e-9,
+        "no motion while faulted"
+    );
     r.link.enable().unwrap();
     r.run_until(|r| r.status().contains(Status::ENABLED), 10);
     assert_eq!(r.sim.faults(), Faults::EMPTY);
