@@ -1,5 +1,5 @@
-//! The hot-loop isotropy solver: a barrier interior-point method on fixed-size nalgebra types, and
-//! the closed-form dual certificate that makes its answer certified without Clarabel.
+//! The hot-loop isotropy solver: a primal-dual interior-point method on fixed-size nalgebra types
+//! (no heap), and the closed-form dual certificate that makes its answer certified without Clarabel.
 //!
 //! Both work on the *normalised* problem: Ĵ = J/‖J‖_F and the bounds scaled to [1, ρ] with
 //! ρ = c_max/c_min (κ is invariant under both scalings). With aᵢ the columns of Ĵ, Aᵢ = aᵢaᵢᵀ and the
@@ -10,9 +10,20 @@
 //!                   gᵢ = xᵢ − t ≥ 0,      hᵢ = ρt − xᵢ ≥ 0.
 //! ```
 //!
-//! **Barrier path.** For growing s the solver minimises s·k − log det F₁ − log det F₂ − Σ log gᵢ −
-//! Σ log hᵢ by damped Newton steps (6×6 Cholesky, no heap). On the central path
-//! Z₁ = F₁⁻¹/s, Z₂ = F₂⁻¹/s, μᵢ = 1/(s gᵢ), νᵢ = 1/(s hᵢ) is exactly dual feasible with gap 14/s.
+//! **Iteration.** HKM direction with Mehrotra's predictor–corrector, kept exactly feasible in y
+//! (the slacks F are recomputed from y; X is driven to feasibility by the residual). Per iteration:
+//! one 6×6 Schur complement and its Cholesky factor, shared by both solves; the 3×3 Cholesky
+//! factors of F₁, F₂ are computed once, when an iterate is accepted (they are its positive-definiteness
+//! check), and give F⁻¹ = L⁻ᵀL⁻¹ and the step lengths; step lengths come from an upper bound on
+//! λmax(−L⁻¹ΔL⁻ᵀ), never overestimating the step. The certificate below takes its directions
+//! W₁, Z₂ from X₁, X₂ (gap ≈ 14µ near the central path) and the iteration stops as soon as it
+//! proves the gap asked for.
+//!
+//! **Warm start** ([`solve_fast_warm`]). Along a path the previous waypoint's c is made feasible for
+//! the new Jacobian (scaled so λmin = 1, k = λmax) and blended with the cold start,
+//! y₀ = (1 − θ)y_prev + θy_cold, θ = [`WARM_THETA`]: strictly interior, at a much smaller µ, and
+//! centred (X = µF⁻¹). It only changes where the iteration starts: the stopping rule and the
+//! certificate are the same as a cold start's.
 //!
 //! **Certificate.** The dual is: maximise tr Z₁ over Z₁, Z₂ ≽ 0, μ, ν ≥ 0 with tr Z₂ = 1,
 //! aᵢᵀ(Z₁ − Z₂)aᵢ = νᵢ − μᵢ and Σμᵢ = ρ Σνᵢ. For *any* PSD directions W₁ (tr 1) and Z₂ (tr 1), with
