@@ -28,24 +28,28 @@
 //! trigonometric eigenvalues for every step length, stop at a tenth of the certified gap):
 //! * callgrind: 101 800 Ir per solve on the line, 100 600 on the helix (~9.7 iterations).
 //! * line11_fast 301 µs (27 µs/waypoint) and helix100_fast 3.56 ms (36 µs/waypoint) at load 6–8;
-//!   re-run at load 3.3–4.3 (12:09 UTC): line11_fast 283 µs, helix100_fast 4.30 ms,
-//!   line11_clarabel 4.09 ms, free_psi/helix100_grid72 290 ms (457 ms at load 6–8).
+//!   the same binary re-run at load 3.2–3.4 (12:22 UTC, right after the "after" run below):
+//!   line11_fast 230 µs (20.9 µs/waypoint), helix100_fast 2.09 ms (20.9 µs/waypoint),
+//!   line11_clarabel 2.81 ms, free_psi/helix100_grid72 243 ms (457 ms at load 6–8).
 //!
 //! After (warm start along the path; Cholesky factors of S kept with the iterate, S⁻¹ = L⁻ᵀL⁻¹,
-//! a written-out 3×3 Cholesky; step lengths from a Newton upper bound on λmax of L⁻¹ΔL⁻ᵀ formed
-//! from the triangular factor; closed-form extremes for the start and the rank check; stop as
-//! soon as the certificate proves half the certified gap):
-//! * callgrind: line11_fast 74 400 Ir/solve, line11_warm 69 800, helix100_fast 75 800,
-//!   helix100_warm 53 900 (−46 % against before). Iterations (tests/shaping_warm_start.rs):
-//!   helix 99 warm solves 592 iterations against 898 cold (6.0 vs 9.1), line 10 warm 80 vs 88.
+//! a written-out 3×3 Cholesky; corrector step lengths from a Newton upper bound on λmax of
+//! L⁻¹ΔL⁻ᵀ formed from the triangular factor, predictor step lengths from the bare bound q + 2p;
+//! closed-form extremes for the start and the rank check; stop as soon as the certificate proves
+//! half the certified gap; the iterate updated in place):
+//! * callgrind: line11_fast 66 800 Ir/solve, line11_warm 57 600, helix100_fast 68 300,
+//!   helix100_warm 48 100 (−43 % on the line, −52 % on the helix against before). Iterations
+//!   (tests/shaping_warm_start.rs): the helix's 99 warm solves take 563 against 846 cold (5.7 vs
+//!   8.5 per solve), the line's 10 take 69 against 84. (A written-out 6×6 Cholesky was tried: +3 %
+//!   instructions against nalgebra's, dropped.)
 //! * `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser -- --warm-up-time 1 --measurement-time 3`
-//!   at load 3.3–3.9 (12:12 UTC):
-//!   - isotropy/line11_warm        138 µs per 11 = 12.6 µs/waypoint
-//!   - isotropy/helix100_warm      1.11 ms per 100 = 11.1 µs/waypoint
-//!   - isotropy/line11_fast        139 µs = 12.6 µs/waypoint
-//!   - isotropy/helix100_fast      1.28 ms = 12.8 µs/waypoint
-//!   - isotropy/line11_clarabel    4.02 ms = 366 µs/waypoint (≈ 30× the fast solver)
-//!   - free_psi/helix100_grid72    128 ms (7 300 certified isotropy solves, warm-started along
+//!   at load 3.3–3.4 (12:21 UTC):
+//!   - isotropy/line11_warm        129 µs per 11 = 11.7 µs/waypoint
+//!   - isotropy/helix100_warm      956 µs per 100 = 9.6 µs/waypoint
+//!   - isotropy/line11_fast        151 µs = 13.7 µs/waypoint
+//!   - isotropy/helix100_fast      1.27 ms = 12.7 µs/waypoint
+//!   - isotropy/line11_clarabel    2.98 ms = 271 µs/waypoint (≈ 23× the warm fast solver)
+//!   - free_psi/helix100_grid72    132 ms (7 300 certified isotropy solves, warm-started along
 //!     the ψ grid and the path, + DP + refinement), target 0.5 s
 
 use criterion::{criterion_group, criterion_main, Criterion};
