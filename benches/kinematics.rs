@@ -13,7 +13,7 @@
 //!     instructions per call, loop included. In an isolated loop, `robot_kin`'s vectorisable
 //!     four-angle sin/cos took 337 instructions per four angles against 530 for four libm
 //!     `sin_cos` calls (−37 %).
-//!   Re-run on a quiet machine for clean wall-clock figures.
+//!   - Re-run on a quiet machine for clean wall-clock figures.
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
