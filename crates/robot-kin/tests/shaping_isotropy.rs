@@ -136,3 +136,20 @@ fn paper_jacobians_fast_matches_clarabel() {
         assert!((f.kappa - c.kappa).abs() / c.kappa < 1e-6);
     }
 }
+
+#[test]
+fn huge_finite_jacobian_gives_the_scale_free_kappa_not_nan() {
+    let j = robot_kin::nalgebra::Matrix3x4::new(
+        1.0, 0.2, 0.0, -0.3, 0.1, 1.0, 0.4, 0.2, 0.0, -0.2, 1.0, 0.5,
+    );
+    let small = shape_isotropy(&j, &Bounds::paper()).unwrap();
+    let huge = shape_isotropy(&(j * 1e154), &Bounds::paper()).unwrap();
+    assert!(huge.kappa.is_finite(), "κ = {}", huge.kappa);
+    assert!(
+        (huge.kappa - small.kappa).abs() <= 1e-6 * small.kappa,
+        "{} vs {}",
+        huge.kappa,
+        small.kappa
+    );
+    assert!(huge.certified());
+}

@@ -255,7 +255,14 @@ fn finish(
 ) -> IsotropyResult {
     let c = centre_in_box(x, bounds);
     let eigen = EigenStructure::of(j, &c);
-    let kappa = eigen.aspect_ratio();
+    let mut kappa = eigen.aspect_ratio();
+    if !kappa.is_finite() {
+        // C_g of a huge (finite) J overflows f64 although κ, scale-invariant, does not: take κ from
+        // the normalised Jacobian the solvers worked on.
+        if let Ok(a) = normalised_jacobian(j) {
+            kappa = kappa_of(&weighted_gram(&a, &c));
+        }
+    }
     let certificate = if bound.is_finite() && bound > 0.0 {
         Certificate::from_bound(kappa, bound)
     } else {
