@@ -187,16 +187,13 @@ def test_nonfinite_angles_are_kinematics_errors(th):
        lo=st.one_of(finite, weird_floats), hi=st.one_of(finite, weird_floats))
 def test_shaping_random_jacobians(j, lo, hi):
     J = np.array(j).reshape(3, 4)
-    # Known robot-kin issue (reported): finite entries near 1e154 overflow C_g = J diag(c) Jᵀ and
-    # give kappa = NaN with status "optimal"; only VsRehabError-or-result is checked for them.
-    huge = bool(np.any(np.abs(J[np.isfinite(J)]) > 1e150))
     try:
         r = vs.shape_isotropy(J, lo, hi)
     except vs.ShapingError:
         return
     assert r.c.shape == (4,)
-    if not huge:
-        assert r.kappa >= 1.0 - 1e-9 or r.status != "optimal"
+    # Huge finite entries (C_g itself overflows f64) still give the scale-free kappa.
+    assert r.kappa >= 1.0 - 1e-9 or r.status != "optimal"
 
 
 def test_error_messages_name_the_shape():

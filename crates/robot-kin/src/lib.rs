@@ -65,5 +65,5 @@ pub use pinv::{pseudoinverse, PinvOptions, PinvPath, TrackStatus};
 pub use robot::Robot;
 pub use tracking::TrackedPoint;
 pub use trajectory::{
-    helix, line, min_jerk, min_jerk_samples, paper_helix, paper_line, polyline, Path,
+    helix, line, min_jerk, min_jerk_samples, paper_helix, paper_line, polyline, Path, MAX_WAYPOINTS,
 };

@@ -7,6 +7,9 @@ use crate::jacobian::{null_space, Space};
 use crate::robot::Robot;
 use nalgebra::{Matrix3, Matrix3x4, Matrix4x3, Vector3, Vector4};
 
+/// Most predictor steps one segment may take (a bound on the work a tiny `max_step` can ask for).
+const MAX_SUBSTEPS: f64 = 1e6;
+
 /// Options of the pseudoinverse tracker.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PinvOptions {
@@ -139,7 +142,15 @@ impl Robot {
         for target in points {
             if let Some(from) = prev {
                 let seg = target - from;
-                let n = (seg.norm() / opts.max_step).ceil().max(1.0) as usize;
+                let steps = (seg.norm() / opts.max_step).ceil().max(1.0);
+                if steps > MAX_SUBSTEPS {
+                    return Err(KinError::InvalidArgument {
+                        name: "max_step",
+                        value: opts.max_step,
+                        reason: "a segment would need more than 10⁶ predictor steps",
+                    });
+                }
+                let n = steps as usize;
                 for _ in 0..n {
                     // Predictor: Δθ = J⁺ ΔP (eq. 4).
                     let (_, j) = self.fk_jacobian(&theta, opts.space)?;

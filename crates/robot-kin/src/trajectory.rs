@@ -26,12 +26,23 @@ impl Path {
     }
 }
 
+/// Most waypoints a generated path may have (a path is held in memory: asking for more must be an
+/// error, not an allocation failure that aborts the process).
+pub const MAX_WAYPOINTS: usize = 10_000_000;
+
 fn check_count(n: usize, min: usize) -> Result<(), KinError> {
     if n < min {
         return Err(KinError::InvalidArgument {
             name: "n",
             value: n as f64,
             reason: "too few waypoints (a line needs 2, a helix 2)",
+        });
+    }
+    if n > MAX_WAYPOINTS {
+        return Err(KinError::InvalidArgument {
+            name: "n",
+            value: n as f64,
+            reason: "more than MAX_WAYPOINTS = 10 000 000 waypoints",
         });
     }
     Ok(())

@@ -409,3 +409,34 @@ fn clearance_beyond_contact_ignores_the_handle_but_sees_the_links() {
         .unwrap()
         .is_none());
 }
+
+#[test]
+fn absurd_sizes_are_errors_not_allocation_aborts() {
+    let (a, b) = (Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0));
+    assert!(matches!(
+        line(&a, &b, 1 << 40),
+        Err(KinError::InvalidArgument { name: "n", .. })
+    ));
+    assert!(matches!(
+        helix(&a, 0.2, 0.1, 1.0, usize::MAX),
+        Err(KinError::InvalidArgument { name: "n", .. })
+    ));
+    assert!(matches!(
+        polyline(&[a, b], MAX_WAYPOINTS + 1),
+        Err(KinError::InvalidArgument { name: "n", .. })
+    ));
+    let robot = Robot::paper();
+    let pts = [Vector3::new(0.3, 0.3, 0.3), Vector3::new(0.6, 0.3, 0.3)];
+    let t0 = robot.ik(&pts[0], 0.0, IkBranch::PRIMARY).unwrap();
+    let opts = PinvOptions {
+        max_step: 1e-300,
+        ..PinvOptions::default()
+    };
+    assert!(matches!(
+        robot.ik_pinv_path(&pts, &t0, &opts),
+        Err(KinError::InvalidArgument {
+            name: "max_step",
+            ..
+        })
+    ));
+}
