@@ -405,8 +405,11 @@ impl Link {
     /// `Err(Disconnected)` on any I/O error (the port is closed); `Err(Stale)` when no new state arrived
     /// for `liveness_periods` state periods after the handshake (the port stays open; polling on is fine).
     pub fn poll(&mut self, now: Duration) -> Result<usize> {
+        /// Bounds one poll's work when a device streams faster than it is read (256 KiB).
+        const MAX_READS_PER_POLL: usize = 512;
         let mut new_states = 0usize;
         let mut buf = [0u8; 512];
+        let mut reads = 0usize;
         loop {
             let Some(port) = self.port.as_mut() else {
                 return Err(LinarmError::Disconnected {
@@ -424,7 +427,11 @@ impl Link {
                             }
                         }
                     }
-                    if n < buf.len() {
+                    // No early exit on a short read: on a pty the rest of a burst may still sit in
+                    // the kernel's flip buffer, and only a further poll/read (finding the line
+                    // discipline empty) flushes it through. Read until the port says "nothing".
+                    reads += 1;
+                    if reads >= MAX_READS_PER_POLL {
                         break;
                     }
                 }

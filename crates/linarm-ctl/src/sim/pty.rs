@@ -45,12 +45,17 @@ impl Pty {
     /// Reads what the host wrote (non-blocking).
     pub fn read_into(&mut self, out: &mut Vec<u8>) -> Result<()> {
         let mut buf = [0u8; 256];
+        let mut reads = 0usize;
         loop {
             match self.master.read(&mut buf) {
                 Ok(0) => return Ok(()),
                 Ok(n) => {
                     out.extend_from_slice(buf.get(..n).unwrap_or(&[]));
-                    if n < buf.len() {
+                    // Read on after a short read: the rest of what the host wrote may still be in the
+                    // kernel's flip buffer, flushed only by a read that finds the line discipline
+                    // empty (the next iteration, which then ends on WouldBlock/TimedOut).
+                    reads += 1;
+                    if reads >= 1024 {
                         return Ok(());
                     }
                 }
