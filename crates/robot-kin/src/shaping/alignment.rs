@@ -216,18 +216,7 @@ fn deflection_bound(a: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds) -> f6
     let mut sv = vec![0.0; 6];
     sv[5] = 1.0;
     p.soc(&[(sv, 0.0), (o1, 0.0), (o2, 0.0)]);
-    let mut rows = Vec::with_capacity(8);
-    for i in 0..4 {
-        let mut lo = vec![0.0; 6];
-        lo[i] = -1.0;
-        lo[4] = 1.0;
-        rows.push((lo, 0.0));
-        let mut hi = vec![0.0; 6];
-        hi[i] = 1.0;
-        hi[4] = -rho;
-        rows.push((hi, 0.0));
-    }
-    p.le(&rows);
+    p.homogenised_box(rho);
     let sol = p.solve(1e-10);
     if !sol.status.has_solution() || !sol.dual.is_finite() {
         return 0.0;

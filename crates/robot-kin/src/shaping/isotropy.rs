@@ -178,18 +178,7 @@ fn clarabel_isotropy(j: &Matrix3x4<f64>, a: &Matrix3x4<f64>, bounds: &Bounds) ->
     let mut t2: Vec<Matrix3<f64>> = outer.iter().map(|m| -m).collect();
     t2.extend([Matrix3::zeros(), Matrix3::identity()]);
     p.lmi(&Matrix3::zeros(), &t2);
-    let mut rows = Vec::with_capacity(8);
-    for i in 0..4 {
-        let mut lo = vec![0.0; 6];
-        lo[i] = -1.0;
-        lo[4] = 1.0;
-        rows.push((lo, 0.0));
-        let mut hi = vec![0.0; 6];
-        hi[i] = 1.0;
-        hi[4] = -rho;
-        rows.push((hi, 0.0));
-    }
-    p.le(&rows);
+    p.homogenised_box(rho);
     let sol = p.solve(1e-10);
     let x = Vector4::from_iterator(sol.x.iter().take(4).copied());
     if !sol.status.has_solution() || x.iter().any(|v| !v.is_finite()) {

@@ -100,18 +100,7 @@ pub(crate) fn solve_axis(
         };
         p.eq(&[row(&o1), row(&o2)]);
     }
-    let mut rows = Vec::with_capacity(8);
-    for i in 0..4 {
-        let mut lo = vec![0.0; 5];
-        lo[i] = -1.0;
-        lo[4] = 1.0;
-        rows.push((lo, 0.0));
-        let mut hi = vec![0.0; 5];
-        hi[i] = 1.0;
-        hi[4] = -rho;
-        rows.push((hi, 0.0));
-    }
-    p.le(&rows);
+    p.homogenised_box(rho);
     let mut terms: Vec<Matrix2<f64>> = Vec::with_capacity(5);
     match kind {
         // I − N(x) ≽ 0.

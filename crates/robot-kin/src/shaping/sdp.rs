@@ -122,6 +122,31 @@ impl ConicProblem {
     }
 
     /// Inequalities aᵀx ≤ b, one per row.
+    /// The homogenised compliance box of every shaping problem: c_min t ≤ xᵢ ≤ c_max t, scaled by
+    /// c_min, i.e. t ≤ xᵢ ≤ ρ t for x₁..x₄ (variables 0..4) with t the variable at index 4.
+    pub(crate) fn homogenised_box(&mut self, rho: f64) {
+        let mut rows = Vec::with_capacity(8);
+        for i in 0..4 {
+            let mut lo = vec![0.0; self.n];
+            if let Some(v) = lo.get_mut(i) {
+                *v = -1.0;
+            }
+            if let Some(v) = lo.get_mut(4) {
+                *v = 1.0;
+            }
+            rows.push((lo, 0.0));
+            let mut hi = vec![0.0; self.n];
+            if let Some(v) = hi.get_mut(i) {
+                *v = 1.0;
+            }
+            if let Some(v) = hi.get_mut(4) {
+                *v = -rho;
+            }
+            rows.push((hi, 0.0));
+        }
+        self.le(&rows);
+    }
+
     pub(crate) fn le(&mut self, rows: &[(Vec<f64>, f64)]) {
         for (a, b) in rows {
             self.push_row(a, *b);
