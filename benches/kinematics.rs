@@ -3,6 +3,9 @@
 //! Target: ≤ 60 ns per FK + ϕ-Jacobian call on the 2-core project machine.
 //!
 //! Results log (newest first; `cargo bench --bench kinematics -- --warm-up-time 1 --measurement-time 3`):
+//! * 2026-12-12 12:42 UTC, v0.1.0, same machine quiet (load 0.6–1.0): `fk_jacobian_input/call`
+//!   **35.4 ns** (target ≤ 60 ns: met), `fk/call` 27.9 ns, `ik_closed_form/call` 197 ns,
+//!   batch of 100 000 in 4.19 ms = 41.9 ns per configuration.
 //! * 2026-12-12, v0.1.0, 2-core shared VM (rust-pyo3 kind) while four other engineers were compiling
 //!   (load average 3.5–9, so criterion's wall clock is inflated 2–3×):
 //!   - criterion wall clock, median: `fk_jacobian_input/call` 112 ns (load 3.5, before the four-angle

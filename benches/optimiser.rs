@@ -21,6 +21,11 @@
 //!  --toggle-collect='*shape_isotropy_from*' target/release/deps/optimiser-… --bench
 //!  --profile-time 1 'isotropy/helix100_warm$'`.
 //!
+//! Quiet-machine figures (2026-12-12 12:44 UTC, load ≈ 1, `OPENBLAS_NUM_THREADS=1`, criterion medians):
+//! isotropy/line11_warm 93.1 µs = **8.5 µs/waypoint**, helix100_warm 706 µs = **7.1 µs/waypoint**
+//! (target ≤ 20 µs: met), line11_fast (cold) 106 µs = 9.7 µs/waypoint, helix100_fast 1.03 ms,
+//! line11_clarabel 2.02 ms = 184 µs/waypoint, free_psi/helix100_grid72 103 ms (≤ 0.5 s: met).
+//!
 //! Results, 2026-12-12, vsrehab 0.1.0, the 2-core AMD EPYC rust-pyo3 machine shared with other
 //! engineers' builds (wall times inflated and noisy; criterion's ranges below are ±5–10 %).
 //!

@@ -4,6 +4,9 @@
 //! Targets: PRBM equilibrium ≤ 2 µs per dl, exact ≤ 50 µs per dl, LINarm force + stiffness ≤ 20 ns.
 //!
 //! Results log (newest first; `cargo bench --bench vsm -- --warm-up-time 1 --measurement-time 3`):
+//! * 2026-12-12 12:43 UTC, v0.1.0, same machine quiet (load ≈ 1), criterion medians: PRBM state
+//!   1.01 µs/dl (≤ 2 µs: met), exact state 13.1 µs/dl (≤ 50 µs: met), joint stiffness 1.14 µs/dl,
+//!   LINarm `eval` 17.4 ns/call (≤ 20 ns: met), `force` then `stiffness` 25.4 ns.
 //! * 2026-12-12, v0.1.0, 2-core shared VM (rust-pyo3 kind) with other engineers' builds running
 //!   (load average ≈ 8, so wall-clock figures are inflated about 2–4×). Criterion (wall clock, median):
 //!   PRBM state 1.0–2.1 µs/dl, exact state 14.6–32.5 µs/dl, joint stiffness 1.6–2.2 µs/dl,
