@@ -84,6 +84,7 @@
     clippy::indexing_slicing
 )]
 
+mod connect;
 mod controller;
 mod error;
 mod exercise;
@@ -95,6 +96,7 @@ mod session;
 mod session_log;
 mod sim;
 
+pub use connect::{connect_realtime, HANDSHAKE_TIMEOUT_S};
 pub use controller::{
     coil_length, Command, Controller, ControllerConfig, DeviceStatus, Measured, Mode, Setpoint,
     SpringModel, Telemetry, VelocityFilter, SWITCH_COUNT,

@@ -9,10 +9,9 @@ use crate::errors::{detached, input};
 use crate::record::{Record, Val};
 use crate::record_class;
 use linarm_ctl::{
-    Clock, Controller, ExerciseParams, Limits, LinarmError, Link, LinkConfig, LogOptions,
-    MonotonicClock, PatientModel, PointToPoint, ReachingProfile, RealtimeSim, Safety, Session,
-    SessionConfig, SessionLog, SessionSummary, SimClock, SimConfig, SimDevice, Simulator,
-    TickReport,
+    Controller, ExerciseParams, Limits, LinarmError, Link, LinkConfig, LogOptions, MonotonicClock,
+    PatientModel, PointToPoint, ReachingProfile, RealtimeSim, Safety, Session, SessionConfig,
+    SessionLog, SessionSummary, SimClock, SimConfig, SimDevice, Simulator, TickReport,
 };
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -64,33 +63,12 @@ fn check_baud(baud: usize) -> PyResult<u32> {
     }
 }
 
-fn now(clock: &mut impl Clock) -> Duration {
-    Duration::from_nanos(clock.now_ns())
-}
-
-/// Opens and handshakes a link in real time.
+/// Opens and handshakes a link in real time (`linarm_ctl::connect_realtime`).
 fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
-    let mut clock = MonotonicClock;
-    let cfg = LinkConfig {
+    linarm_ctl::connect_realtime(LinkConfig {
         baud,
         ..LinkConfig::new(path)
-    };
-    let mut link = Link::connect(cfg, now(&mut clock))?;
-    let start = clock.now_ns();
-    let mut resent = false;
-    while clock.now_ns() - start < 2_000_000_000 {
-        let t = clock.now_ns() + 1_000_000;
-        clock.sleep_until(t);
-        let _ = link.poll(now(&mut clock));
-        if link.is_handshaken() {
-            return Ok(link);
-        }
-        if !resent && clock.now_ns() - start > 500_000_000 {
-            resent = true;
-            let _ = link.send_hello(now(&mut clock));
-        }
-    }
-    Err(LinarmError::HandshakeTimeout { waited_s: 2.0 })
+    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

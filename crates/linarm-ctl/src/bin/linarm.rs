@@ -178,34 +178,12 @@ fn main() -> ExitCode {
     }
 }
 
-fn now(clock: &mut impl Clock) -> Duration {
-    Duration::from_nanos(clock.now_ns())
-}
-
 /// Open and handshake a link in real time.
 fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
-    let mut clock = MonotonicClock;
-    let cfg = LinkConfig {
+    linarm_ctl::connect_realtime(LinkConfig {
         baud,
         ..LinkConfig::new(path)
-    };
-    let mut link = Link::connect(cfg, now(&mut clock))?;
-    let start = clock.now_ns();
-    let mut next_hello = start + 200_000_000;
-    while clock.now_ns() - start < 2_000_000_000 {
-        let t = clock.now_ns() + 1_000_000;
-        clock.sleep_until(t);
-        let _ = link.poll(now(&mut clock));
-        if link.is_handshaken() {
-            return Ok(link);
-        }
-        // No answer yet: say hello again every 200 ms.
-        if clock.now_ns() >= next_hello {
-            next_hello = clock.now_ns() + 200_000_000;
-            let _ = link.send_hello(now(&mut clock));
-        }
-    }
-    Err(LinarmError::HandshakeTimeout { waited_s: 2.0 })
+    })
 }
 
 fn embedded_sim(baud: u32, patient: PatientModel) -> Result<linarm_ctl::RealtimeSim, LinarmError> {
