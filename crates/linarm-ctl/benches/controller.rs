@@ -13,6 +13,11 @@
 //!   Never a test: wall-clock timing depends on the machine.
 //!
 //! # Results log (newest first)
+//! * 2026-12-12 13:00 UTC, v0.1.0, the same machine quiet (load ≈ 1.2), SCHED_FIFO + mlockall granted:
+//!   - `controller_tick` 66 ns (median), `safety_step` 55 ns, `controller_tick_plus_safety` 131 ns.
+//!   - real time, 30 s, 1 kHz, 460 800 baud, `Clocking::Deadline`: 30 160 ticks, 29 992 states,
+//!     168 ticks without a new state, completed. Period error p50 5 µs, p99 142 µs, max 1.91 ms;
+//!     lateness p50 34 µs, p99 119 µs, max 1.96 ms; 11 missed deadlines (0.04 %).
 //! * 2026-12-12, v0.1.0 (commit after 670e955), shared 2-core VM with 4 engineers compiling at the
 //!   same time, rustc 1.95, `bench` profile; the process ran as root in its container, so
 //!   `setup_realtime(BestEffort)` obtained SCHED_FIFO (priority 80) and mlockall:
