@@ -344,22 +344,10 @@ pub fn shape_waypoint(
         }
     }
     if let (true, Some(bg)) = (opts.refine, best_grid) {
+        // Keep the best shape the search evaluates, so the winner is not solved twice.
+        let mut found: Option<WaypointShape> = None;
         let mut f = |psi: f64| {
-            shape_psi(
-                robot,
-                p,
-                psi,
-                &t,
-                objective,
-                bounds,
-                opts.branch,
-                Some(&bg.c),
-            )
-            .map_or(f64::INFINITY, |s| s.cost)
-        };
-        let (psi, cost) = golden(&mut f, bg.psi - step, bg.psi + step, 20);
-        if cost < bg.cost {
-            best_grid = shape_psi(
+            let Some(w) = shape_psi(
                 robot,
                 p,
                 wrap(psi),
@@ -368,8 +356,19 @@ pub fn shape_waypoint(
                 bounds,
                 opts.branch,
                 Some(&bg.c),
-            )
-            .or(best_grid);
+            ) else {
+                return f64::INFINITY;
+            };
+            if found.is_none_or(|b| w.cost < b.cost) {
+                found = Some(w);
+            }
+            w.cost
+        };
+        golden(&mut f, bg.psi - step, bg.psi + step, 20);
+        if let Some(w) = found {
+            if w.cost < bg.cost {
+                best_grid = Some(w);
+            }
         }
     }
     if let Some(bg) = best_grid {
@@ -602,8 +601,10 @@ pub fn shape_path(
                         + next.map_or(0.0, |b| transition(w, &b, opts))
                 };
                 let base = local(&cur);
+                // Keep the best shape the search evaluates, so the winner is not solved twice.
+                let mut found: Option<(f64, WaypointShape)> = None;
                 let mut f = |psi: f64| {
-                    shape_psi(
+                    let Some(w) = shape_psi(
                         robot,
                         p,
                         wrap(psi),
@@ -612,25 +613,20 @@ pub fn shape_path(
                         bounds,
                         opts.branch,
                         Some(&cur.c),
-                    )
-                    .map_or(f64::INFINITY, |w| local(&w))
+                    ) else {
+                        return f64::INFINITY;
+                    };
+                    let v = local(&w);
+                    if found.is_none_or(|(best, _)| v < best) {
+                        found = Some((v, w));
+                    }
+                    v
                 };
-                let (psi, v) = golden(&mut f, cur.psi - step, cur.psi + step, 14);
-                if v < base - 1e-12 {
-                    if let Some(w) = shape_psi(
-                        robot,
-                        p,
-                        wrap(psi),
-                        &t,
-                        objective,
-                        bounds,
-                        opts.branch,
-                        Some(&cur.c),
-                    ) {
-                        if local(&w) < base {
-                            if let Some(slot) = waypoints.get_mut(k) {
-                                *slot = w;
-                            }
+                golden(&mut f, cur.psi - step, cur.psi + step, 14);
+                if let Some((v, w)) = found {
+                    if v < base - 1e-12 {
+                        if let Some(slot) = waypoints.get_mut(k) {
+                            *slot = w;
                         }
                     }
                 }
