@@ -89,12 +89,12 @@ mod controller;
 mod error;
 mod exercise;
 mod link;
-mod protocol;
+pub mod protocol;
 pub mod rt_loop;
 pub mod safety;
 mod session;
 mod session_log;
-mod sim;
+pub mod sim;
 
 pub use connect::{connect_realtime, HANDSHAKE_TIMEOUT_S};
 pub use controller::{
