@@ -40,10 +40,11 @@
 #![allow(clippy::panic)]
 
 use criterion::Criterion;
+use linarm_ctl::exercise::Progress;
+use linarm_ctl::sim::PatientModel;
 use linarm_ctl::{
     Clocking, Command, Controller, DeviceStatus, Exercise, Limits, Link, LinkConfig, Measured,
-    MonotonicClock, PatientModel, Progress, Safety, Session, SessionConfig, Setpoint, SimConfig,
-    Simulator, Telemetry,
+    MonotonicClock, Safety, Session, SessionConfig, Setpoint, SimConfig, Simulator, Telemetry,
 };
 use std::hint::black_box;
 use std::time::Duration;
@@ -117,7 +118,7 @@ impl Exercise for HoldFor {
 }
 
 fn rt_run(seconds: f64, baud: u32, clocking: Clocking) -> Result<(), linarm_ctl::LinarmError> {
-    let rt = linarm_ctl::setup_realtime(linarm_ctl::RtPolicy::BestEffort, 80)?;
+    let rt = linarm_ctl::rt_loop::setup_realtime(linarm_ctl::rt_loop::RtPolicy::BestEffort, 80)?;
     let patient = PatientModel::Held {
         x_m: 0.42,
         k: 2000.0,

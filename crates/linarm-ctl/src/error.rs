@@ -130,6 +130,53 @@ pub enum LinarmError {
         /// Its value.
         value: f64,
     },
+    /// A parameter outside its documented range (the runner's, the CLI's and Python's input
+    /// validation): names the value and the limits.
+    #[error("{name} = {value} {unit} is outside [{min}, {max}] {unit}: {why}")]
+    OutOfRange {
+        /// The parameter's name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// Lowest accepted.
+        min: f64,
+        /// Highest accepted.
+        max: f64,
+        /// The unit of all three.
+        unit: &'static str,
+        /// Why the range is what it is.
+        why: &'static str,
+    },
+    /// A baud rate too low for the state stream the controller needs.
+    #[error(
+        "baud rate {baud} carries at most {max_rate_hz:.0} states/s of {frame_bytes} bytes; the \
+         controller needs {needed_hz:.0} states/s: use {min_baud} baud or more"
+    )]
+    BaudTooLow {
+        /// The requested baud rate. Unit: \[bit/s\].
+        baud: u32,
+        /// A state frame on the wire. Unit: \[byte\].
+        frame_bytes: u32,
+        /// The most states per second it carries (8N1, 50 % margin). Unit: \[Hz\].
+        max_rate_hz: f64,
+        /// The state rate needed. Unit: \[Hz\].
+        needed_hz: f64,
+        /// The lowest baud rate that carries it. Unit: \[bit/s\].
+        min_baud: u32,
+    },
+    /// A path the program would have to replace is already there (it never deletes a file it did
+    /// not create).
+    #[error("{path:?} already exists: remove it or choose another path")]
+    PathExists {
+        /// The path.
+        path: PathBuf,
+    },
+    /// An unknown exercise name.
+    #[error("unknown exercise {name:?}: expected reaching or hand_to_mouth")]
+    UnknownExercise {
+        /// The name given.
+        name: String,
+    },
     /// An unknown exercise mode name.
     #[error("unknown mode {name:?} (passive, assistive, resistive, corrective)")]
     UnknownMode {
@@ -140,13 +187,13 @@ pub enum LinarmError {
     #[error("safety stop: {fault}")]
     SafetyTrip {
         /// The fault.
-        fault: crate::safety::Fault,
+        fault: crate::fault::Fault,
     },
     /// Enable refused: a fault is latched until the operator re-enables explicitly.
     #[error("fault latched ({fault}): explicit re-enable required")]
     FaultLatched {
         /// The latched fault.
-        fault: crate::safety::Fault,
+        fault: crate::fault::Fault,
     },
     /// The session log could not be written or read.
     #[error("session log {path:?}: {reason}")]

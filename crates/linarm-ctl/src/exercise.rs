@@ -10,8 +10,8 @@
 //!
 //! [`Exercise::setpoint`] does not allocate: the segments are built once at construction.
 
-use crate::controller::{Measured, Mode, Setpoint};
 use crate::error::{LinarmError, Result};
+use crate::types::{Measured, Mode, Setpoint};
 
 /// Minimum-jerk position between `x0` and `x1` \[m\] at normalised time `tau` (clamped to [0, 1]).
 pub fn min_jerk(x0: f64, x1: f64, tau: f64) -> f64 {

@@ -84,58 +84,45 @@
     clippy::indexing_slicing
 )]
 
+pub mod answers;
+mod bilateral;
 mod connect;
 mod controller;
+mod device;
 mod error;
-mod exercise;
-mod link;
+pub mod exercise;
+mod fault;
+pub mod link;
 pub mod protocol;
 pub mod rt_loop;
+pub mod runner;
 pub mod safety;
 mod session;
-mod session_log;
+pub mod session_log;
 pub mod sim;
+mod sim_device;
+mod types;
 
+pub use bilateral::run_bilateral;
 pub use connect::{connect_realtime, HANDSHAKE_TIMEOUT_S};
-pub use controller::{
-    coil_length, Command, Controller, ControllerConfig, DeviceStatus, Measured, Mode, Setpoint,
-    SpringModel, Telemetry, VelocityFilter, SWITCH_COUNT,
-};
+pub use controller::{Controller, ControllerConfig, SpringModel, VelocityFilter};
+pub use device::{measured_from_state, Device};
 pub use error::{LinarmError, Result};
-pub use exercise::{
-    bilateral_setpoints, min_jerk, min_jerk_velocity, Coupling, Exercise, ExerciseParams,
-    PointToPoint, Progress, Segment,
-};
-pub use link::{Link, LinkConfig, LinkEvent, LinkPhase, LinkStats, FORBIDDEN_BAUD};
+pub use exercise::{Exercise, ExerciseParams, PointToPoint};
+pub use fault::{device_fault_text, Fault};
+pub use link::{Link, LinkConfig, LinkEvent};
 pub use protocol::units::{
-    handle_counts_to_m, m_to_motor_counts, motor_counts_to_m, HANDLE_INDEX_M, HANDLE_M_PER_COUNT,
-    HANDLE_STROKE_M, MOTOR_M_PER_COUNT, RAIL_LENGTH_M, V2_HOME_COUNTS,
+    HANDLE_INDEX_M, HANDLE_M_PER_COUNT, HANDLE_STROKE_M, MOTOR_M_PER_COUNT, RAIL_LENGTH_M,
 };
-pub use protocol::{
-    decode_body, msg_type, DeviceState, EncodedFrame, FaultReport, Faults, FrameDecoder,
-    FrameFault, Hello, HelloAck, Message, MotorTargets, Nack, NackReason, Packet, PacketDecoder,
-    Status, Switches, DEFAULT_STATE_PERIOD_US, DEFAULT_WATCHDOG_MS, HEADER_LEN, MAX_BODY,
-    MAX_FRAME, PROTOCOL_VERSION, WATCHDOG_RANGE_MS,
+pub use rt_loop::{Clock, MonotonicClock, SimClock};
+pub use runner::{
+    check_baud, run_exercise, ExerciseKind, ExerciseSpec, PatientSpec, RunOptions, RunOutcome,
 };
-pub use rt_loop::{
-    setup_realtime, Clock, DeviceClocked, JitterStats, JitterSummary, MonotonicClock, Periodic,
-    RtPolicy, RtReport, SimClock, Tick,
-};
-pub use safety::{Fault, Limits, Safety, SafetyCounters, SafetyOutcome, SafetyState};
+pub use safety::{Limits, Safety};
 pub use session::{
-    measured_from_state, run_bilateral, Clocking, Device, Run, Session, SessionConfig, SessionEnd,
-    SessionSummary, SimDevice, TickReport,
+    ActiveRun, Clocking, Session, SessionConfig, SessionEnd, SessionSummary, TickReport,
 };
-pub use session_log::{
-    read_log, LogData, LogOptions, LogRecord, LogStats, LoggedFault, SessionLog, LOG_MAGIC,
-};
-pub use sim::{
-    Direction, Encoder, FirmwareParams, FirmwareStats, PatientModel, PlantParams, ReachingProfile,
-    RealtimeSim, SimConfig, SimFault, SimStats, Simulator, TrueState,
-};
-/// Framing primitives (COBS, CRC-16/XMODEM), public for test vectors and fuzzing.
-pub mod framing {
-    pub use crate::protocol::framing::{
-        cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats,
-    };
-}
+pub use session_log::{read_log, SessionLog};
+pub use sim::{SimConfig, Simulator};
+pub use sim_device::{RealtimeSimDevice, SimDevice};
+pub use types::{Command, DeviceStatus, Measured, Mode, Setpoint, Telemetry, SWITCH_COUNT};

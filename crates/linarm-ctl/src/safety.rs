@@ -17,7 +17,9 @@
 //! Every check is also a free pure function, tested inside, at and beyond its bound; a bound equal to
 //! the limit passes (limits are inclusive).
 
-use crate::controller::{coil_length, Command, DeviceStatus, Measured, Telemetry};
+pub use crate::fault::{Fault, Quantity};
+pub use crate::types::coil_length;
+use crate::types::{Command, DeviceStatus, Measured, Telemetry};
 
 /// Safety limits. Every field is data with a unit; `None` means "no limit".
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -40,8 +42,21 @@ pub struct Limits {
     pub max_force: Option<f64>,
     /// Largest filtered handle speed. Unit: \[m/s\].
     pub max_handle_speed: Option<f64>,
-    /// Largest rate of change of each carriage target. Unit: \[m/s\].
+    /// Largest rate of change of each carriage target, in real elapsed time between two commands.
+    /// Unit: \[m/s\].
     pub max_target_rate: Option<f64>,
+    /// Largest change of a carriage target from one command to the next, however long the tick
+    /// (a host stall): after a stall the target ramps, it never jumps. Unit: \[m\].
+    pub max_target_step: Option<f64>,
+    /// Consecutive `StaleState`/`OutOfRange` refusals of targets that end the session
+    /// ([`Fault::Nacked`]); any other refusal while enabled ends it at once.
+    pub max_consecutive_nacks: Option<u32>,
+    /// Largest number of device frames lost in one sequence gap before the session stops
+    /// ([`Fault::SeqGap`]).
+    pub max_seq_gap: Option<u32>,
+    /// Largest amount by which device time may advance beyond the host time elapsed between two
+    /// states ([`Fault::DeviceTime`]; device time must also strictly increase). Unit: \[s\].
+    pub max_device_time_skew: Option<f64>,
     /// Largest age of the newest state before the watchdog trips. Unit: \[s\].
     pub state_timeout: Option<f64>,
     /// Refuse motion until the device reports it is homed.
@@ -95,6 +110,10 @@ impl Limits {
             max_force: Some(50.0),
             max_handle_speed: Some(1.0),
             max_target_rate: Some(0.3),
+            max_target_step: Some(1e-3),
+            max_consecutive_nacks: Some(20),
+            max_seq_gap: Some(50),
+            max_device_time_skew: Some(0.05),
             state_timeout: Some(2.5e-3),
             require_homing: true,
             switch_tolerance: Some(0.005),
@@ -120,213 +139,6 @@ impl Limits {
     pub fn with_state_period(mut self, period: f64, periods: f64) -> Self {
         self.state_timeout = Some(period * periods);
         self
-    }
-}
-
-/// The quantity a limit applies to, for fault reports.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Quantity {
-    /// Device time stamp \[s\].
-    Time,
-    /// Carriage 1 position \[m\].
-    Carriage1,
-    /// Carriage 2 position \[m\].
-    Carriage2,
-    /// Handle position \[m\].
-    Handle,
-    /// Carriage 1 target \[m\].
-    Target1,
-    /// Carriage 2 target \[m\].
-    Target2,
-}
-
-impl Quantity {
-    /// Name for messages and logs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Quantity::Time => "time",
-            Quantity::Carriage1 => "x1",
-            Quantity::Carriage2 => "x2",
-            Quantity::Handle => "x_m",
-            Quantity::Target1 => "target x1",
-            Quantity::Target2 => "target x2",
-        }
-    }
-}
-
-/// Why the safety stage tripped. Each variant carries the offending value and the limit.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[non_exhaustive]
-pub enum Fault {
-    /// A non-finite value in the state or the command.
-    NonFinite {
-        /// Which value.
-        quantity: Quantity,
-    },
-    /// A measured position outside its limits.
-    PositionLimit {
-        /// Which position.
-        quantity: Quantity,
-        /// Its value. Unit: \[m\].
-        value: f64,
-        /// Lower limit, if any. Unit: \[m\].
-        min: Option<f64>,
-        /// Upper limit, if any. Unit: \[m\].
-        max: Option<f64>,
-    },
-    /// A coil spring longer than l_s,max.
-    SpringElongation {
-        /// The longest coil's length. Unit: \[m\].
-        length: f64,
-        /// The limit. Unit: \[m\].
-        max: f64,
-    },
-    /// The estimated handle force beyond its limit.
-    ForceLimit {
-        /// The force. Unit: \[N\].
-        force: f64,
-        /// The limit on its magnitude. Unit: \[N\].
-        max: f64,
-    },
-    /// The handle speed beyond its limit.
-    SpeedLimit {
-        /// The filtered speed. Unit: \[m/s\].
-        speed: f64,
-        /// The limit on its magnitude. Unit: \[m/s\].
-        max: f64,
-    },
-    /// Motion requested before the device was homed.
-    NotHomed,
-    /// The state stream went silent.
-    StateTimeout {
-        /// Age of the newest state. Unit: \[s\].
-        age: f64,
-        /// The watchdog timeout. Unit: \[s\].
-        timeout: f64,
-    },
-    /// The device reported a fault.
-    DeviceFault {
-        /// The firmware's fault code.
-        code: u16,
-    },
-    /// The e-stop is active.
-    EStop,
-    /// A closed switch inconsistent with the encoders (stuck switch, or lost counts).
-    SwitchInconsistent {
-        /// The switch's index in `Measured::switches`.
-        switch: usize,
-        /// The position the encoders report. Unit: \[m\].
-        position: f64,
-        /// Where the switch sits. Unit: \[m\].
-        expected: f64,
-        /// The tolerance. Unit: \[m\].
-        tolerance: f64,
-    },
-    /// The handle encoder did not change while the spring's force on the handle changed more than
-    /// any plausible hold of the handle allows ([`check_handle_moves`]): a frozen or slipping handle
-    /// encoder (or a broken handle belt).
-    HandleEncoderFrozen {
-        /// Change of the estimated handle force since the handle count last changed. Unit: \[N\].
-        force_change: f64,
-        /// The largest change allowed. Unit: \[N\].
-        max_force_change: f64,
-    },
-    /// The link reported an error (I/O, protocol): treated as a disconnect.
-    Link,
-    /// The operator or the program stopped the session with an error.
-    Aborted,
-}
-
-impl Fault {
-    /// Short stable name for logs.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Fault::NonFinite { .. } => "non_finite",
-            Fault::PositionLimit { .. } => "position_limit",
-            Fault::SpringElongation { .. } => "spring_elongation",
-            Fault::ForceLimit { .. } => "force_limit",
-            Fault::SpeedLimit { .. } => "speed_limit",
-            Fault::NotHomed => "not_homed",
-            Fault::StateTimeout { .. } => "state_timeout",
-            Fault::DeviceFault { .. } => "device_fault",
-            Fault::EStop => "estop",
-            Fault::SwitchInconsistent { .. } => "switch_inconsistent",
-            Fault::HandleEncoderFrozen { .. } => "handle_encoder_frozen",
-            Fault::Link => "link",
-            Fault::Aborted => "aborted",
-        }
-    }
-    /// Small stable code for logs (0 = no fault).
-    pub fn code(&self) -> u8 {
-        match self {
-            Fault::NonFinite { .. } => 1,
-            Fault::PositionLimit { .. } => 2,
-            Fault::SpringElongation { .. } => 3,
-            Fault::ForceLimit { .. } => 4,
-            Fault::SpeedLimit { .. } => 5,
-            Fault::NotHomed => 6,
-            Fault::StateTimeout { .. } => 7,
-            Fault::DeviceFault { .. } => 8,
-            Fault::EStop => 9,
-            Fault::Link => 10,
-            Fault::Aborted => 11,
-            Fault::SwitchInconsistent { .. } => 12,
-            Fault::HandleEncoderFrozen { .. } => 13,
-        }
-    }
-}
-
-impl std::fmt::Display for Fault {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let opt = |v: Option<f64>| v.map_or_else(|| "none".to_owned(), |v| format!("{v}"));
-        match self {
-            Fault::NonFinite { quantity } => write!(f, "{} is not finite", quantity.name()),
-            Fault::PositionLimit {
-                quantity,
-                value,
-                min,
-                max,
-            } => {
-                write!(
-                    f,
-                    "{} = {value} m outside [{}, {}] m",
-                    quantity.name(),
-                    opt(*min),
-                    opt(*max)
-                )
-            }
-            Fault::SpringElongation { length, max } => {
-                write!(f, "coil spring length {length} m > {max} m")
-            }
-            Fault::ForceLimit { force, max } => write!(f, "handle force {force} N beyond ±{max} N"),
-            Fault::SpeedLimit { speed, max } => {
-                write!(f, "handle speed {speed} m/s beyond ±{max} m/s")
-            }
-            Fault::NotHomed => write!(f, "motion requested before homing"),
-            Fault::StateTimeout { age, timeout } => {
-                write!(f, "no state for {age} s (watchdog {timeout} s)")
-            }
-            Fault::DeviceFault { code } => write!(f, "device fault code {code:#06x}"),
-            Fault::EStop => write!(f, "e-stop"),
-            Fault::SwitchInconsistent {
-                switch,
-                position,
-                expected,
-                tolerance,
-            } => write!(
-                f,
-                "switch {switch} closed at {position} m, {expected} m ± {tolerance} m expected"
-            ),
-            Fault::HandleEncoderFrozen {
-                force_change,
-                max_force_change,
-            } => write!(
-                f,
-                "handle encoder unchanged while its spring force changed by {force_change} N (> {max_force_change} N): frozen handle encoder"
-            ),
-            Fault::Link => write!(f, "link error"),
-            Fault::Aborted => write!(f, "aborted"),
-        }
     }
 }
 
@@ -671,13 +483,27 @@ pub fn clamp_targets(c: &Command, limits: &Limits) -> (Command, bool) {
     )
 }
 
-/// Limit each target's change from `prev` to `max_rate·dt` (`max_rate` \[m/s\], `dt` \[s\]).
-/// Returns the command and whether it changed.
-pub fn rate_limit(prev: &Command, c: &Command, max_rate: Option<f64>, dt: f64) -> (Command, bool) {
-    let Some(rate) = max_rate else {
-        return (*c, false);
+/// Limit each target's change from `prev` to min(`max_rate`·`dt`, `max_step`) (`max_rate`
+/// \[m/s\], `dt` \[s\] the real time elapsed since `prev` was sent, `max_step` \[m\]): the rate
+/// holds in absolute time, and a long tick (a host stall) never scales the step up beyond
+/// `max_step`, so the target ramps after a stall instead of jumping. Returns the command and
+/// whether it changed.
+pub fn rate_limit(
+    prev: &Command,
+    c: &Command,
+    max_rate: Option<f64>,
+    max_step: Option<f64>,
+    dt: f64,
+) -> (Command, bool) {
+    let by_rate = max_rate.map(|rate| (rate * dt).max(0.0));
+    let step = match (by_rate, max_step) {
+        (None, None) => return (*c, false),
+        (Some(a), Some(b)) => a.min(b.max(0.0)),
+        (Some(a), None) => a,
+        (None, Some(b)) => b.max(0.0),
     };
-    let step = (rate * dt).max(0.0);
+    // A NaN dt (or rate) gives no motion at all, never an unlimited one.
+    let step = if step.is_nan() { 0.0 } else { step };
     let (x1, a) = clamp_opt(c.x1, Some(prev.x1 - step), Some(prev.x1 + step));
     let (x2, b) = clamp_opt(c.x2, Some(prev.x2 - step), Some(prev.x2 + step));
     (
@@ -891,7 +717,13 @@ impl Safety {
         let (c, pos) = clamp_targets(proposed, &self.limits);
         let prev = self.prev.unwrap_or(Command::hold(m));
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
-        let (c, rate) = rate_limit(&prev, &c, self.limits.max_target_rate, dt);
+        let (c, rate) = rate_limit(
+            &prev,
+            &c,
+            self.limits.max_target_rate,
+            self.limits.max_target_step,
+            dt,
+        );
         // The rate limit may undo a position clamp only toward the inside; clamp again to be sure.
         let (c, pos2) = clamp_targets(&c, &self.limits);
         let c = Command { enable: true, ..c };

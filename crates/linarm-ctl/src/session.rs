@@ -3,10 +3,12 @@
 //! path safe: on completion, on a trip, on a link error and on an operator stop the loop sends the
 //! safe command and disables the device before it returns.
 //!
-//! * [`Device`] is the small hardware trait the loop needs; [`Link`] implements it (a real or a
-//!   real-time simulated device over a serial port), and so does [`SimDevice`], the lockstep pair of
-//!   a [`Simulator`] and a [`Link`] over a real pty, which advances the simulator to the loop's clock
-//!   before each read (deterministic tests, and the CLI's embedded simulator).
+//! * [`Device`] is the small hardware trait the loop needs ([`crate::device`]); [`crate::Link`]
+//!   implements it, and so do [`crate::SimDevice`] (lockstep) and [`crate::RealtimeSimDevice`].
+//! * The host checks every answer of the device ([`crate::answers`]): NACKs, the status bits,
+//!   the carriages' order, device time and sequence gaps, every tick.
+//! * [`Session::begin`] returns an [`ActiveRun`] guard: if it is dropped without
+//!   [`ActiveRun::end`] (left by `?` or a panic) it runs the safe stop itself.
 //! * Timing: [`Clocking::Deadline`] sleeps to absolute deadlines on the loop's [`Clock`];
 //!   [`Clocking::DeviceClocked`] waits for each state (the state stream is the clock).
 //! * The state-stream watchdog runs on the loop's clock; a link error, a stale link or a safety trip
@@ -14,266 +16,20 @@
 //!   latched in the [`Safety`] supervisor until [`Session::clear_and_enable`].
 //! * Logging and the observer callback run after the write, outside the time-critical part.
 
-use crate::controller::{
-    Command, Controller, DeviceStatus, Measured, Setpoint, SpringModel, Telemetry, SWITCH_COUNT,
-};
+use crate::answers::{AnswerMonitor, AnswerStats};
+use crate::controller::{Controller, SpringModel};
+use crate::device::{switch_bits, Device};
 use crate::error::{LinarmError, Result};
-use crate::exercise::{bilateral_setpoints, Coupling, Exercise, Progress};
-use crate::link::{Link, LinkConfig};
-use crate::protocol::{DeviceState, MotorTargets, Status, Switches};
-use crate::rt_loop::{Clock, DeviceClocked, JitterSummary, Periodic, SimClock};
-use crate::safety::{safe_command, Fault, Safety, SafetyCounters, SafetyState};
+use crate::exercise::{Exercise, Progress};
+use crate::fault::Fault;
+use crate::rt_loop::{Clock, DeviceClocked, JitterSummary, Periodic};
+use crate::safety::{safe_command, Safety, SafetyCounters, SafetyState};
 use crate::session_log::{LogRecord, LogStats, SessionLog};
-use crate::sim::{SimConfig, Simulator};
+use crate::types::{Command, Measured, Setpoint, Telemetry};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
-
-/// The device as the loop sees it. All positions SI; the implementation owns the wire units.
-pub trait Device {
-    /// Read what arrived (never blocks) and return the newest state not returned before, if any.
-    /// `now` is the loop clock's time. `Err` = the link is down (treated as a disconnect).
-    fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>>;
-    /// Send motor targets (also feeds the device's command watchdog).
-    fn send_command(&mut self, cmd: &Command) -> Result<()>;
-    /// Ask the device to enable its motors (the operator's explicit enable).
-    fn enable(&mut self) -> Result<()>;
-    /// Disable the motors.
-    fn disable(&mut self) -> Result<()>;
-    /// Start the device's homing sequence.
-    fn home(&mut self) -> Result<()>;
-    /// Feed the device watchdog without moving.
-    fn heartbeat(&mut self) -> Result<()> {
-        Ok(())
-    }
-    /// Block until bytes are readable or `timeout` passes (device-clocked mode). Default: return.
-    fn wait_readable(&mut self, _timeout: Duration) -> Result<bool> {
-        Ok(true)
-    }
-    /// One reconnect step after a disconnect; `Ok(true)` once usable again (handshaken).
-    fn reconnect(&mut self, _now: Duration) -> Result<bool> {
-        Ok(true)
-    }
-}
-
-/// The protocol's state, in SI: positions from the encoders, switches and status decoded.
-pub fn measured_from_state(s: &DeviceState) -> Measured {
-    let bits = [
-        Switches::V1_HOME,
-        Switches::V2_HOME,
-        Switches::HANDLE_MIN,
-        Switches::HANDLE_MAX,
-        Switches::HANDLE_INDEX,
-        Switches::SPRING_END,
-    ];
-    let mut switches = [false; SWITCH_COUNT];
-    for (out, bit) in switches.iter_mut().zip(bits) {
-        *out = s.switches.contains(bit);
-    }
-    Measured {
-        t: s.device_time_s(),
-        x1: s.x1_m(),
-        x2: s.x2_m(),
-        x_m: s.handle_m(),
-        switches,
-        status: DeviceStatus {
-            homed: s.status.contains(Status::HOMED),
-            enabled: s.status.contains(Status::ENABLED),
-            fault: s.status.contains(Status::FAULTED),
-            estop: s.status.contains(Status::ESTOP),
-            fault_code: s.faults.0,
-        },
-    }
-}
-
-fn switch_bits(m: &Measured) -> u8 {
-    m.switches
-        .iter()
-        .enumerate()
-        .fold(0u8, |acc, (i, &on)| if on { acc | (1 << i) } else { acc })
-}
-
-impl Device for Link {
-    fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>> {
-        match self.latest_state(now) {
-            Ok(s) => Ok(s.map(|s| measured_from_state(&s))),
-            // Staleness is the loop's own watchdog's business (on the loop clock).
-            Err(LinarmError::Stale { .. }) => {
-                Ok(self.take_state().map(|s| measured_from_state(&s)))
-            }
-            Err(e) => Err(e),
-        }
-    }
-    fn send_command(&mut self, cmd: &Command) -> Result<()> {
-        let t = MotorTargets::from_m(cmd.x1, cmd.x2)?;
-        self.send_targets(t).map(|_| ())
-    }
-    fn enable(&mut self) -> Result<()> {
-        Link::enable(self).map(|_| ())
-    }
-    fn disable(&mut self) -> Result<()> {
-        Link::disable(self).map(|_| ())
-    }
-    fn home(&mut self) -> Result<()> {
-        Link::home(self).map(|_| ())
-    }
-    fn heartbeat(&mut self) -> Result<()> {
-        Link::heartbeat(self).map(|_| ())
-    }
-    fn wait_readable(&mut self, timeout: Duration) -> Result<bool> {
-        Link::wait_readable(self, timeout)
-    }
-    fn reconnect(&mut self, now: Duration) -> Result<bool> {
-        Link::reconnect(self, now)?;
-        Ok(self.is_handshaken())
-    }
-}
-
-/// A [`Simulator`] and a [`Link`] over its pty, stepped in lockstep with the loop's clock: each
-/// [`Device::poll_state`] first advances the simulator to `now`. Deterministic; no wall clock.
-pub struct SimDevice {
-    sim: Simulator,
-    link: Link,
-    max_step: Duration,
-    clock: Option<SimClock>,
-}
-
-impl std::fmt::Debug for SimDevice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SimDevice")
-            .field("sim", &self.sim)
-            .field("link", &self.link)
-            .finish()
-    }
-}
-
-impl SimDevice {
-    /// Start a simulator with `sim_cfg`, open a link on its port (`link_cfg` gets the port path), and
-    /// handshake in lockstep. The simulator's time starts at 0, like a fresh [`crate::SimClock`]; the
-    /// handshake advances it (by a few ms): advance the loop's clock to [`SimDevice::now`] before running.
-    pub fn new(sim_cfg: SimConfig, link_cfg: impl FnOnce(PathBuf) -> LinkConfig) -> Result<Self> {
-        let sim = Simulator::new(sim_cfg)?;
-        let cfg = link_cfg(sim.port_path().to_path_buf());
-        let link = Link::connect(cfg, sim.now())?;
-        let mut dev = Self {
-            sim,
-            link,
-            max_step: Duration::from_micros(500),
-            clock: None,
-        };
-        dev.handshake(Duration::from_millis(200))?;
-        Ok(dev)
-    }
-    /// The default simulator and link (1 Mbaud, 1 kHz states).
-    pub fn linarm_prototype() -> Result<Self> {
-        Self::new(SimConfig::default(), LinkConfig::new)
-    }
-    fn handshake(&mut self, timeout: Duration) -> Result<()> {
-        let end = self.sim.now() + timeout;
-        while self.sim.now() < end {
-            let t = self.sim.now() + Duration::from_millis(1);
-            self.sim.run_until(t, self.max_step)?;
-            let _ = self.link.poll(t);
-            if self.link.is_handshaken() {
-                return Ok(());
-            }
-            if !self.link.is_handshaken()
-                && self.link.phase() != crate::link::LinkPhase::Handshaking
-            {
-                let _ = self.link.reconnect(t);
-            }
-        }
-        Err(LinarmError::HandshakeTimeout {
-            waited_s: timeout.as_secs_f64(),
-        })
-    }
-    /// Device-clocked lockstep: let [`Device::wait_readable`] advance `clock` (and the simulator)
-    /// in 100 µs steps until a state arrives, as time passes for a host blocked on a read.
-    pub fn attach_clock(&mut self, clock: SimClock) {
-        clock.advance_to(u64::try_from(self.sim.now().as_nanos()).unwrap_or(u64::MAX));
-        self.clock = Some(clock);
-    }
-    /// The simulator's time.
-    pub fn now(&self) -> Duration {
-        self.sim.now()
-    }
-    /// The simulator.
-    pub fn sim(&self) -> &Simulator {
-        &self.sim
-    }
-    /// The simulator, mutably (fault injection, patient model).
-    pub fn sim_mut(&mut self) -> &mut Simulator {
-        &mut self.sim
-    }
-    /// The link.
-    pub fn link(&self) -> &Link {
-        &self.link
-    }
-    /// The link, mutably.
-    pub fn link_mut(&mut self) -> &mut Link {
-        &mut self.link
-    }
-    /// Advance the simulator to `now` without reading.
-    pub fn advance(&mut self, now: Duration) -> Result<()> {
-        self.sim.run_until(now, self.max_step)
-    }
-}
-
-impl Device for SimDevice {
-    fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>> {
-        self.sim.run_until(now, self.max_step)?;
-        self.link.poll_state(now)
-    }
-    fn send_command(&mut self, cmd: &Command) -> Result<()> {
-        self.link.send_command(cmd)
-    }
-    fn enable(&mut self) -> Result<()> {
-        Device::enable(&mut self.link)
-    }
-    fn disable(&mut self) -> Result<()> {
-        Device::disable(&mut self.link)
-    }
-    fn home(&mut self) -> Result<()> {
-        Device::home(&mut self.link)
-    }
-    fn heartbeat(&mut self) -> Result<()> {
-        Device::heartbeat(&mut self.link)
-    }
-    fn wait_readable(&mut self, timeout: Duration) -> Result<bool> {
-        let Some(clock) = self.clock.clone() else {
-            return Ok(true);
-        };
-        let end = clock
-            .get()
-            .saturating_add(u64::try_from(timeout.as_nanos()).unwrap_or(u64::MAX));
-        loop {
-            clock.advance(100_000);
-            let now = Duration::from_nanos(clock.get());
-            self.sim.run_until(now, self.max_step)?;
-            match self.link.poll(now) {
-                Ok(n) if n > 0 => return Ok(true),
-                Ok(_) | Err(LinarmError::Stale { .. }) => {}
-                Err(e) => return Err(e),
-            }
-            if clock.get() >= end {
-                return Ok(false);
-            }
-        }
-    }
-    fn reconnect(&mut self, now: Duration) -> Result<bool> {
-        self.sim.run_until(now, self.max_step)?;
-        let _ = self.link.poll(now);
-        if self.link.is_handshaken() && self.link.is_connected() {
-            return Ok(true);
-        }
-        match self.link.reconnect(now) {
-            Ok(_) => Ok(self.link.is_handshaken()),
-            Err(LinarmError::Open { .. }) | Err(LinarmError::Disconnected { .. }) => Ok(false),
-            Err(e) => Err(e),
-        }
-    }
-}
 
 /// What paces the loop.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -369,6 +125,11 @@ pub struct SessionSummary {
     pub log_path: Option<PathBuf>,
     /// Loop clock time at which the fault was detected. Unit: \[ns\].
     pub fault_at_ns: Option<u64>,
+    /// What the device answered: NACKs by reason, fault reports, sequence gaps, late states and
+    /// the worst state age.
+    pub answers: AnswerStats,
+    /// The link error behind a [`Fault::Link`] end, as the OS or the link said it.
+    pub link_error: Option<String>,
 }
 
 impl SessionSummary {
@@ -593,20 +354,50 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         }
     }
 
+    /// Latch the device's e-stop and the session's safety stage ([`Fault::EStop`]). Leaving it
+    /// takes [`Session::clear_estop`] (the device's challenge) and then
+    /// [`Session::clear_and_enable`]: two deliberate operator actions.
+    pub fn estop(&mut self) -> Result<()> {
+        self.safety.trip(Fault::EStop);
+        if let Some(log) = self.log.as_mut() {
+            log.note("e-stop commanded by the operator".to_owned());
+            log.sync();
+        }
+        self.device.estop().map(|_| ())
+    }
+
+    /// The operator's deliberate action to leave a latched e-stop: answers the device's current
+    /// challenge (never by ENABLE or HOME). The device stays disabled; re-enabling is
+    /// [`Session::clear_and_enable`].
+    pub fn clear_estop(&mut self) -> Result<()> {
+        if let Some(log) = self.log.as_mut() {
+            log.note("e-stop clear requested by the operator".to_owned());
+        }
+        self.device.clear_estop().map(|_| ())
+    }
+
     /// Start a run: enable the safety stage and the device (refused while a fault is latched:
-    /// call [`Session::clear_and_enable`]). Drive it with [`Session::tick`] and close it with
-    /// [`Session::end`]; [`Session::run`] does all three.
-    pub fn begin<C: Clock>(&mut self, clock: &mut C) -> Result<Run> {
+    /// call [`Session::clear_and_enable`]). Drive the returned guard with [`ActiveRun::wait`] and
+    /// [`ActiveRun::tick`] and close it with [`ActiveRun::end`]; [`Session::run`] does all three.
+    /// A guard dropped without `end` (an early return, a panic) runs the safe stop itself.
+    pub fn begin<C: Clock>(&mut self, clock: &mut C) -> Result<ActiveRun<'_, D, S>> {
         if let Err(fault) = self.safety.enable() {
             return Err(LinarmError::FaultLatched { fault });
         }
         self.controller.reset();
-        if let Err(e) = self.device.enable() {
-            self.safe_stop(0.0, Some(Fault::Link));
-            return Err(e);
+        let mut monitor = AnswerMonitor::new();
+        // Answers from before the run (homing) are not this run's.
+        self.device.drain_events(&mut |_| {});
+        match self.device.enable() {
+            Ok(seq) => monitor.on_enable_sent(seq),
+            Err(e) => {
+                self.safe_stop(0.0, Some(Fault::Link));
+                return Err(e);
+            }
         }
         let period = self.cfg.period;
-        Ok(Run {
+        let now = clock.now_ns();
+        let run = Run {
             sched: Periodic::new(period)?,
             devclk: DeviceClocked::new(period)?,
             summary: SessionSummary {
@@ -623,27 +414,115 @@ impl<D: Device, S: SpringModel> Session<D, S> {
                 max_force: 0.0,
                 log_path: self.log.as_ref().map(|l| l.path().to_path_buf()),
                 fault_at_ns: None,
+                answers: AnswerStats::default(),
+                link_error: None,
             },
-            last_state_ns: clock.now_ns(),
+            monitor,
+            last_state_ns: now,
+            last_update_ns: None,
             t: 0.0,
             first: true,
+        };
+        Ok(ActiveRun {
+            session: self,
+            run,
+            ended: false,
         })
     }
 
-    /// Wait for the next tick of `run` (a deadline, or the next state when device-clocked).
-    /// Returns the loop clock time and the tick's dt \[s\], or the end if the wait failed.
-    pub fn wait<C: Clock>(
+    /// Run `exercise` until it ends, a fault trips, the time limit passes, or the stop flag is set.
+    /// Enables the safety stage and the device first (refused while a fault is latched: call
+    /// [`Session::clear_and_enable`]). `observer` sees every tick after the write, with the device.
+    /// Every exit is a safe stop.
+    pub fn run<C: Clock, E: Exercise>(
         &mut self,
-        run: &mut Run,
+        exercise: &mut E,
         clock: &mut C,
-    ) -> std::result::Result<(u64, f64), SessionEnd> {
-        let period = self.cfg.period;
-        let dt = match self.cfg.clocking {
-            Clocking::Deadline => run.sched.wait(clock).dt(),
+        mut observer: impl FnMut(&TickReport, &D),
+    ) -> Result<SessionSummary> {
+        let mut run = self.begin(clock)?;
+        let end = loop {
+            let (now, dt) = match run.wait(clock) {
+                Ok(x) => x,
+                Err(end) => break end,
+            };
+            let setpoint =
+                |t: f64, m: &Measured| exercise.setpoint(t, m).map(|sp| (sp, exercise.progress()));
+            if let Some(end) = run.tick(now, dt, setpoint, &mut observer) {
+                break end;
+            }
+        };
+        Ok(run.end(end, clock))
+    }
+}
+
+/// The bookkeeping of a run between [`Session::begin`] and [`ActiveRun::end`].
+#[derive(Debug)]
+struct Run {
+    sched: Periodic,
+    devclk: DeviceClocked,
+    summary: SessionSummary,
+    monitor: AnswerMonitor,
+    last_state_ns: u64,
+    last_update_ns: Option<u64>,
+    t: f64,
+    first: bool,
+}
+
+/// A running session (from [`Session::begin`]): drive it with [`ActiveRun::wait`] and
+/// [`ActiveRun::tick`], close it with [`ActiveRun::end`]. Dropped without `end` — left by `?` or a
+/// panic — it runs the safe stop (safe command, disable, [`Fault::Aborted`] latched and logged),
+/// like libfranka's active-control guard.
+pub struct ActiveRun<'s, D: Device, S: SpringModel> {
+    session: &'s mut Session<D, S>,
+    run: Run,
+    ended: bool,
+}
+
+impl<D: Device, S: SpringModel> std::fmt::Debug for ActiveRun<'_, D, S> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ActiveRun")
+            .field("t", &self.run.t)
+            .field("summary", &self.run.summary)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<D: Device, S: SpringModel> Drop for ActiveRun<'_, D, S> {
+    fn drop(&mut self) {
+        if !self.ended {
+            self.ended = true;
+            self.session.safe_stop(self.run.t, Some(Fault::Aborted));
+        }
+    }
+}
+
+impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
+    /// Session time so far. Unit: \[s\].
+    pub fn t(&self) -> f64 {
+        self.run.t
+    }
+    /// The summary so far.
+    pub fn summary(&self) -> &SessionSummary {
+        &self.run.summary
+    }
+    /// The session.
+    pub fn session(&self) -> &Session<D, S> {
+        self.session
+    }
+
+    /// Wait for the next tick (a deadline, or the next state when device-clocked). Returns the
+    /// loop clock time and the time since the previous tick \[s\], or the end if the wait failed.
+    pub fn wait<C: Clock>(&mut self, clock: &mut C) -> std::result::Result<(u64, f64), SessionEnd> {
+        let s = &mut *self.session;
+        let period = s.cfg.period;
+        let dt = match s.cfg.clocking {
+            Clocking::Deadline => self.run.sched.wait(clock).dt(),
             Clocking::DeviceClocked => {
-                let timeout = self.safety.limits().state_timeout.unwrap_or(1.0);
+                let timeout = s.safety.limits().state_timeout.unwrap_or(1.0);
                 let wait = Duration::from_secs_f64(timeout.min(1.0).max(period));
-                if self.device.wait_readable(wait).is_err() {
+                if let Err(e) = s.device.wait_readable(wait) {
+                    self.run.summary.link_error = Some(e.to_string());
                     return Err(SessionEnd::Faulted(Fault::Link));
                 }
                 period
@@ -652,90 +531,122 @@ impl<D: Device, S: SpringModel> Session<D, S> {
         Ok((clock.now_ns(), dt))
     }
 
-    /// One tick at loop time `now` \[ns\]: read → setpoint → update → safety → write, then log and
-    /// observe. `setpoint` gives the exercise's setpoint at session time t \[s\] for the state (and
-    /// the progress to report), or `None` when the exercise is over. Returns the end, if this tick
-    /// ended the run.
+    /// One tick at loop time `now` \[ns\]: read (and check every answer) → setpoint → update →
+    /// safety → write, then log and observe. `setpoint` gives the exercise's setpoint at session
+    /// time t \[s\] for the state (and the progress to report), or `None` when the exercise is over.
+    /// The controller and the rate limit get the real time elapsed since the previous update
+    /// (whatever `_dt_clock` says: a long tick after a stall is not a licence for a long step).
+    /// Returns the end, if this tick ended the run.
     pub fn tick(
         &mut self,
-        run: &mut Run,
         now: u64,
-        dt_clock: f64,
+        _dt_clock: f64,
         setpoint: impl FnOnce(f64, &Measured) -> Option<(Setpoint, Progress)>,
         mut observer: impl FnMut(&TickReport, &D),
     ) -> Option<SessionEnd> {
-        let summary = &mut run.summary;
-        summary.ticks += 1;
-        if self.stop.load(Ordering::Relaxed) {
+        let s = &mut *self.session;
+        let run = &mut self.run;
+        run.summary.ticks += 1;
+        if s.stop.load(Ordering::Relaxed) {
             return Some(SessionEnd::Stopped);
         }
         // ---- read ----
-        let m = match self.device.poll_state(Duration::from_nanos(now)) {
+        let polled = s.device.poll_state(Duration::from_nanos(now));
+        // Every answer the device gave, before the state it precedes.
+        let limits = *s.safety.limits();
+        let mut answer_fault = None;
+        let monitor = &mut run.monitor;
+        s.device.drain_events(&mut |e| {
+            if let Err(f) = monitor.on_event(e, &limits) {
+                answer_fault.get_or_insert(f);
+            }
+        });
+        let age = now.saturating_sub(run.last_state_ns) as f64 * 1e-9;
+        let m = match polled {
             Ok(Some(m)) => m,
             Ok(None) => {
-                let device_clocked = self.cfg.clocking == Clocking::DeviceClocked;
+                let device_clocked = s.cfg.clocking == Clocking::DeviceClocked;
                 if device_clocked {
                     // Woken by part of a frame: not a tick (the state stream is the clock).
-                    summary.ticks -= 1;
+                    run.summary.ticks -= 1;
                 } else {
-                    summary.ticks_without_state += 1;
+                    run.summary.ticks_without_state += 1;
                 }
-                let age = now.saturating_sub(run.last_state_ns) as f64 * 1e-9;
-                if let Some(f) = self.safety.watch_state_age(age) {
+                run.monitor.on_no_state(age);
+                run.summary.answers = run.monitor.stats();
+                if let Some(f) = answer_fault {
+                    return Some(SessionEnd::Faulted(f));
+                }
+                if let Some(f) = s.safety.watch_state_age(age) {
                     return Some(SessionEnd::Faulted(f));
                 }
                 if device_clocked {
                     return None;
                 }
-                if let Some(log) = self.log.as_mut() {
+                if let Some(log) = s.log.as_mut() {
                     log.record(&LogRecord {
                         t: run.t,
-                        target1: self.last_command.x1,
-                        target2: self.last_command.x2,
-                        enable: self.last_command.enable,
+                        target1: s.last_command.x1,
+                        target2: s.last_command.x2,
+                        enable: s.last_command.enable,
                         flags: 1 << 4,
                         ..LogRecord::default()
                     });
                 }
                 return None;
             }
-            Err(_) => return Some(SessionEnd::Faulted(Fault::Link)),
+            Err(e) => {
+                run.summary.link_error = Some(e.to_string());
+                return Some(SessionEnd::Faulted(Fault::Link));
+            }
         };
-        summary.states += 1;
+        run.summary.states += 1;
+        let state_period = s.device.state_period().as_secs_f64();
+        let checked = run.monitor.on_state(&m, now, age, state_period, &limits);
+        run.summary.answers = run.monitor.stats();
         run.last_state_ns = now;
-        let dt = match self.cfg.clocking {
-            Clocking::Deadline => dt_clock,
+        s.last_state = Some(m);
+        if let Some(f) = answer_fault.or(checked.err()) {
+            return Some(SessionEnd::Faulted(f));
+        }
+        // The real time since the previous update (device time when device-clocked).
+        let dt = match s.cfg.clocking {
+            Clocking::Deadline => match run.last_update_ns {
+                Some(prev) => now.saturating_sub(prev) as f64 * 1e-9,
+                None => s.cfg.period,
+            },
             Clocking::DeviceClocked => run.devclk.on_state(m.t, now),
         };
+        run.last_update_ns = Some(now);
         if run.first {
             run.first = false;
         } else {
             run.t += dt;
         }
         let t = run.t;
-        self.last_state = Some(m);
         // ---- exercise + update ----
         let Some((sp, progress)) = setpoint(t, &m) else {
             return Some(SessionEnd::Completed);
         };
-        self.controller.set_setpoint(sp);
-        let proposed = self.controller.update(&m, dt);
-        let tel = *self.controller.telemetry();
+        s.controller.set_setpoint(sp);
+        let proposed = s.controller.update(&m, dt);
+        let tel = *s.controller.telemetry();
         // ---- safety ----
-        let out = self.safety.step(&m, &tel, &proposed, dt);
+        let out = s.safety.step(&m, &tel, &proposed, dt);
         // ---- write ----
-        let write_failed = self.device.send_command(&out.command).is_err();
-        self.last_command = out.command;
+        let written = s.device.send_command(&out.command);
+        s.last_command = out.command;
+        if let Ok(seq) = written {
+            run.monitor.on_targets_sent(seq);
+        }
         // ---- outside the time-critical part ----
+        let summary = &mut run.summary;
         summary.reps = summary.reps.max(progress.rep);
         summary.max_force = summary.max_force.max(tel.force.abs());
         summary.stiffness_clamped_ticks += u64::from(tel.stiffness_clamped);
         summary.reach_clamped_ticks += u64::from(tel.reach_clamped);
-        let fault_code = out
-            .tripped
-            .or(self.safety.latched())
-            .map_or(0, |f| f.code());
-        if let Some(log) = self.log.as_mut() {
+        let fault_code = out.tripped.or(s.safety.latched()).map_or(0, |f| f.code());
+        if let Some(log) = s.log.as_mut() {
             let flags = u8::from(tel.stiffness_clamped)
                 | (u8::from(tel.reach_clamped) << 1)
                 | (u8::from(out.position_clamped) << 2)
@@ -771,162 +682,47 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             x_ref: sp.x_ref,
             tripped: out.tripped,
         };
-        observer(&report, &self.device);
+        observer(&report, &s.device);
         if let Some(f) = out.tripped {
             return Some(SessionEnd::Faulted(f));
         }
-        if write_failed {
+        if let Err(e) = written {
+            summary.link_error = Some(e.to_string());
             return Some(SessionEnd::Faulted(Fault::Link));
         }
-        if let SafetyState::Faulted(f) = self.safety.state() {
+        if let SafetyState::Faulted(f) = s.safety.state() {
             return Some(SessionEnd::Faulted(f));
         }
-        if self.cfg.max_duration.is_some_and(|d| t >= d) {
+        if s.cfg.max_duration.is_some_and(|d| t >= d) {
             return Some(SessionEnd::TimeLimit);
         }
         None
     }
 
-    /// Close a run: the safe stop (safe command, disable, fault latched and logged), then the
+    /// Close the run: the safe stop (safe command, disable, fault latched and logged), then the
     /// summary.
-    pub fn end<C: Clock>(&mut self, run: Run, end: SessionEnd, clock: &mut C) -> SessionSummary {
+    pub fn end<C: Clock>(mut self, end: SessionEnd, clock: &mut C) -> SessionSummary {
+        self.ended = true;
         let fault = match end {
             SessionEnd::Faulted(f) => Some(f),
             _ => None,
         };
-        self.safe_stop(run.t, fault);
-        let mut summary = run.summary;
+        self.session.safe_stop(self.run.t, fault);
+        let cfg = self.session.cfg;
+        let counters = self.session.safety.counters();
+        let run = &mut self.run;
+        let mut summary = run.summary.clone();
         if fault.is_some() {
             summary.fault_at_ns = Some(clock.now_ns());
         }
         summary.end = end;
         summary.duration = run.t;
-        summary.jitter = match self.cfg.clocking {
+        summary.jitter = match cfg.clocking {
             Clocking::Deadline => run.sched.stats().summary(),
             Clocking::DeviceClocked => run.devclk.stats().summary(),
         };
-        summary.safety = self.safety.counters();
+        summary.safety = counters;
+        summary.answers = run.monitor.stats();
         summary
     }
-
-    /// Run `exercise` until it ends, a fault trips, the time limit passes, or the stop flag is set.
-    /// Enables the safety stage and the device first (refused while a fault is latched: call
-    /// [`Session::clear_and_enable`]). `observer` sees every tick after the write, with the device.
-    /// Every exit is a safe stop.
-    pub fn run<C: Clock, E: Exercise>(
-        &mut self,
-        exercise: &mut E,
-        clock: &mut C,
-        mut observer: impl FnMut(&TickReport, &D),
-    ) -> Result<SessionSummary> {
-        let mut run = self.begin(clock)?;
-        let end = loop {
-            let (now, dt) = match self.wait(&mut run, clock) {
-                Ok(x) => x,
-                Err(end) => break end,
-            };
-            let setpoint =
-                |t: f64, m: &Measured| exercise.setpoint(t, m).map(|sp| (sp, exercise.progress()));
-            if let Some(end) = self.tick(&mut run, now, dt, setpoint, &mut observer) {
-                break end;
-            }
-        };
-        Ok(self.end(run, end, clock))
-    }
-}
-
-/// The state of a run between [`Session::begin`] and [`Session::end`].
-#[derive(Debug)]
-pub struct Run {
-    sched: Periodic,
-    devclk: DeviceClocked,
-    summary: SessionSummary,
-    last_state_ns: u64,
-    t: f64,
-    first: bool,
-}
-
-impl Run {
-    /// Session time so far. Unit: \[s\].
-    pub fn t(&self) -> f64 {
-        self.t
-    }
-    /// The summary so far.
-    pub fn summary(&self) -> &SessionSummary {
-        &self.summary
-    }
-}
-
-/// Run a bilateral exercise on two devices (Malosio §IV: "the coordinate motion of two distinct
-/// devices … to perform assisted bilateral exercises using both upper limbs"). Device `a` leads:
-/// it gets the exercise's setpoint; device `b` gets the coupled one ([`bilateral_setpoints`]: the
-/// same target, the mirror of `a`'s handle, or `a`'s handle itself). Both run on one schedule
-/// (`a`'s period, on `clock`); a fault on either safe-stops both (the other one with
-/// [`Fault::Aborted`]).
-pub fn run_bilateral<
-    DA: Device,
-    DB: Device,
-    SA: SpringModel,
-    SB: SpringModel,
-    C: Clock,
-    E: Exercise,
->(
-    a: &mut Session<DA, SA>,
-    b: &mut Session<DB, SB>,
-    coupling: Coupling,
-    exercise: &mut E,
-    clock: &mut C,
-    mut observer: impl FnMut(&TickReport, Option<&TickReport>),
-) -> Result<(SessionSummary, SessionSummary)> {
-    let mut ra = a.begin(clock)?;
-    let mut rb = match b.begin(clock) {
-        Ok(r) => r,
-        Err(e) => {
-            let _ = a.end(ra, SessionEnd::Faulted(Fault::Aborted), clock);
-            return Err(e);
-        }
-    };
-    let (ea, eb) = loop {
-        let (now, dt) = match a.wait(&mut ra, clock) {
-            Ok(x) => x,
-            Err(end) => break (end, SessionEnd::Faulted(Fault::Aborted)),
-        };
-        let mut sp_a: Option<(Setpoint, Progress)> = None;
-        let mut rep_a: Option<TickReport> = None;
-        let end_a = a.tick(
-            &mut ra,
-            now,
-            dt,
-            |t, m| {
-                let r = exercise.setpoint(t, m).map(|sp| (sp, exercise.progress()));
-                sp_a = r;
-                r
-            },
-            |r, _| rep_a = Some(*r),
-        );
-        if let Some(end) = end_a {
-            let partner = match end {
-                SessionEnd::Faulted(_) => SessionEnd::Faulted(Fault::Aborted),
-                other => other,
-            };
-            break (end, partner);
-        }
-        let leader_x = a.controller().telemetry().position;
-        let coupled = sp_a.map(|(sp, p)| (bilateral_setpoints(coupling, &sp, leader_x).1, p));
-        let mut rep_b: Option<TickReport> = None;
-        let end_b = b.tick(&mut rb, now, dt, |_, _| coupled, |r, _| rep_b = Some(*r));
-        if let Some(r) = rep_a.as_ref() {
-            observer(r, rep_b.as_ref());
-        }
-        if let Some(end) = end_b {
-            let partner = match end {
-                SessionEnd::Faulted(_) => SessionEnd::Faulted(Fault::Aborted),
-                other => other,
-            };
-            break (partner, end);
-        }
-    };
-    let sa = a.end(ra, ea, clock);
-    let sb = b.end(rb, eb, clock);
-    Ok((sa, sb))
 }

@@ -16,7 +16,7 @@
 //! [`LogStats`]). A fault blocks until the logger has written and fsynced everything before it.
 
 use crate::error::{LinarmError, Result};
-use crate::safety::Fault;
+use crate::fault::Fault;
 use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufRead, BufReader, BufWriter, Write};

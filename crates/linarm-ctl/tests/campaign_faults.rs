@@ -17,10 +17,12 @@
     clippy::indexing_slicing
 )]
 
+use linarm_ctl::protocol::{Status, Switches};
+use linarm_ctl::session_log::LogOptions;
+use linarm_ctl::sim::{Direction, Encoder, PatientModel, ReachingProfile, SimFault};
 use linarm_ctl::{
-    read_log, Controller, Device, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
-    LogOptions, Mode, PatientModel, PointToPoint, ReachingProfile, Safety, Session, SessionConfig,
-    SessionEnd, SessionLog, SimClock, SimConfig, SimDevice, SimFault, Status, Switches,
+    read_log, Controller, Device, ExerciseParams, Fault, Limits, LinkConfig, Mode, PointToPoint,
+    Safety, Session, SessionConfig, SessionEnd, SessionLog, SimClock, SimConfig, SimDevice,
 };
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicUsize, Ordering};

@@ -36,7 +36,7 @@ fn run_lockstep_prints_a_summary_and_the_log_path_and_the_log_reads_back() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(stdout.contains("end: Completed"), "{stdout}");
+    assert!(stdout.contains("end: completed"), "{stdout}");
     assert!(stdout.contains("reps 2"), "{stdout}");
     assert!(
         stdout.contains(&format!("log: {}", log.display())),
@@ -139,7 +139,7 @@ fn check_interrupted_run(sig: libc::c_int, tag: &str) {
     assert!(err.contains("running "), "the run never started:\n{err}");
     assert_eq!(status.code(), Some(128 + sig), "{status:?}\n{out}\n{err}");
     // The summary is printed, with the log path.
-    assert!(out.contains("end: Stopped"), "{out}\n{err}");
+    assert!(out.contains("end: stopped by the operator"), "{out}\n{err}");
     assert!(out.contains(&format!("log: {}", log.display())), "{out}");
     assert!(err.contains("interrupted (signal"), "{err}");
     // The log is complete (end line after an fsync), has the ticks up to the stop, no fault, and

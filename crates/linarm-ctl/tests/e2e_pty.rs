@@ -9,10 +9,12 @@
     clippy::indexing_slicing
 )]
 
+use linarm_ctl::exercise::Progress;
+use linarm_ctl::session_log::LogOptions;
+use linarm_ctl::sim::{PatientModel, ReachingProfile};
 use linarm_ctl::{
-    read_log, Controller, Exercise, ExerciseParams, Limits, LogOptions, Measured, Mode,
-    PatientModel, PointToPoint, Progress, ReachingProfile, Safety, Session, SessionConfig,
-    SessionEnd, SessionLog, Setpoint, SimClock, SimConfig, SimDevice,
+    read_log, Controller, Exercise, ExerciseParams, Limits, Measured, Mode, PointToPoint, Safety,
+    Session, SessionConfig, SessionEnd, SessionLog, Setpoint, SimClock, SimConfig, SimDevice,
 };
 use vsm_core::{EncoderResolution, QuadSpring};
 
@@ -297,7 +299,8 @@ fn device_clocked_reaching_over_the_pty() {
 
 #[test]
 fn bilateral_mirror_and_shared_target_over_two_ptys() {
-    use linarm_ctl::{run_bilateral, Coupling};
+    use linarm_ctl::exercise::Coupling;
+    use linarm_ctl::run_bilateral;
     for coupling in [Coupling::SharedTarget, Coupling::Mirror { axis: 0.4 }] {
         let clock = SimClock::new();
         let mk = || {
@@ -406,9 +409,14 @@ fn motion_before_homing_trips_not_homed_and_stays_safe() {
         duration: 1.0,
     };
     let summary = s.run(&mut ex, &mut clock, |_, _| {}).unwrap();
+    // The host reads the device's answer to its enable (NACK NotHomed) before the state.
     assert_eq!(
         summary.end,
-        SessionEnd::Faulted(linarm_ctl::Fault::NotHomed)
+        SessionEnd::Faulted(linarm_ctl::Fault::Nacked {
+            reason: linarm_ctl::protocol::NackReason::NotHomed,
+            count: 1,
+            max: 0
+        })
     );
     assert_eq!(summary.states, 1, "tripped on the first state");
     // The disable reaches the device at its next step.
@@ -418,14 +426,15 @@ fn motion_before_homing_trips_not_homed_and_stays_safe() {
         .device()
         .sim()
         .status()
-        .contains(linarm_ctl::Status::ENABLED));
-    // Both ends refuse: the firmware answered the session's ENABLE with NACK NotHomed.
-    let _ = s.device_mut().link_mut().poll(t);
-    assert!(s.device_mut().link_mut().take_events().any(|e| matches!(
-        e,
-        linarm_ctl::LinkEvent::Nack(n)
-            if n.rejected_type == 0x03 && n.reason == linarm_ctl::NackReason::NotHomed
-    )));
+        .contains(linarm_ctl::protocol::Status::ENABLED));
+    // Both ends refuse: the firmware answered the session's ENABLE with NACK NotHomed, and the
+    // session counted it.
+    assert_eq!(
+        summary
+            .answers
+            .nacks_for(linarm_ctl::protocol::NackReason::NotHomed),
+        1
+    );
 }
 
 #[test]
@@ -459,7 +468,7 @@ fn force_estimate_during_reaching_stays_within_the_fig15_bound() {
     let mut ex = PointToPoint::reaching(START, GOAL, T_MOVE, T_HOLD, params).unwrap();
     let (mut n, mut within) = (0u64, 0u64);
     let mut worst: f64 = 0.0;
-    let mut prev_truth: Option<linarm_ctl::TrueState> = None;
+    let mut prev_truth: Option<linarm_ctl::sim::TrueState> = None;
     s.run(&mut ex, &mut clock, |r, dev| {
         let truth = dev.sim().truth();
         let (Some(m), Some(prev)) = (r.measured, prev_truth) else {
@@ -496,7 +505,10 @@ fn a_raised_stop_flag_ends_homing_with_the_device_disabled() {
     let t = s.device().now() + std::time::Duration::from_millis(5);
     s.device_mut().advance(t).unwrap();
     let st = s.device().sim().status();
-    assert!(!st.contains(linarm_ctl::Status::HOMING) && !st.contains(linarm_ctl::Status::ENABLED));
+    assert!(
+        !st.contains(linarm_ctl::protocol::Status::HOMING)
+            && !st.contains(linarm_ctl::protocol::Status::ENABLED)
+    );
 }
 
 #[test]

@@ -8,10 +8,10 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{
-    DeviceState, Direction, Encoder, Faults, LinarmError, Link, LinkConfig, LinkEvent, LinkPhase,
-    MotorTargets, NackReason, SimConfig, SimFault, Simulator, Status, Switches,
-};
+use linarm_ctl::link::LinkPhase;
+use linarm_ctl::protocol::{DeviceState, Faults, MotorTargets, NackReason, Status, Switches};
+use linarm_ctl::sim::{Direction, Encoder, SimFault};
+use linarm_ctl::{LinarmError, Link, LinkConfig, LinkEvent, SimConfig, Simulator};
 use std::time::Duration;
 
 const TICK: Duration = Duration::from_millis(1);

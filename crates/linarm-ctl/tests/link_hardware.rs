@@ -10,7 +10,8 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{Link, LinkConfig, Status};
+use linarm_ctl::protocol::Status;
+use linarm_ctl::{Link, LinkConfig};
 use std::time::{Duration, Instant};
 
 #[test]

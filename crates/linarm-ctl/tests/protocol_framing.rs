@@ -7,8 +7,8 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::framing::{cobs_decode, cobs_encode, crc16, encode_frame};
-use linarm_ctl::{FrameDecoder, FrameFault, MAX_FRAME};
+use linarm_ctl::protocol::framing::{cobs_decode, cobs_encode, crc16, encode_frame};
+use linarm_ctl::protocol::{FrameDecoder, FrameFault, MAX_FRAME};
 
 #[test]
 fn crc_check_value() {

@@ -9,7 +9,7 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{
+use linarm_ctl::protocol::{
     DeviceState, Faults, Message, MotorTargets, Packet, PacketDecoder, Status, Switches,
 };
 use proptest::prelude::*;

@@ -8,9 +8,10 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{
-    decode_body, framing, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets,
-    Nack, NackReason, PacketDecoder, Status, Switches,
+use linarm_ctl::protocol::framing;
+use linarm_ctl::protocol::{
+    decode_body, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets, Nack,
+    NackReason, PacketDecoder, Status, Switches,
 };
 
 fn vectors() -> Vec<(&'static str, Message, u16, u16)> {

@@ -8,15 +8,14 @@
     clippy::indexing_slicing
 )]
 
+use linarm_ctl::safety::SafetyState;
 use linarm_ctl::safety::{
     check_device_status, check_finite_command, check_finite_state, check_force, check_homed,
     check_position, check_positions, check_speed, check_spring_elongation, check_state_age,
     check_switches, clamp_opt, clamp_targets, rate_limit, safe_command, switch, Quantity,
 };
-use linarm_ctl::safety::{check_handle_moves, frozen_handle_force, HandleWatch};
-use linarm_ctl::{
-    coil_length, Command, DeviceStatus, Fault, Limits, Measured, Safety, SafetyState, Telemetry,
-};
+use linarm_ctl::safety::{check_handle_moves, coil_length, frozen_handle_force, HandleWatch};
+use linarm_ctl::{Command, DeviceStatus, Fault, Limits, Measured, Safety, Telemetry};
 
 const EPS: f64 = 1e-9;
 
@@ -316,21 +315,54 @@ fn clamps_and_rate_limits() {
         x2: 0.5,
         enable: true,
     };
-    assert_eq!(rate_limit(&prev, &within, Some(0.3), 1e-3), (within, false));
+    assert_eq!(rate_limit(&prev, &within, Some(0.3), None, 1e-3), (within, false));
     let at = Command {
         x1: 0.3 + step,
         x2: 0.5 - step,
         enable: true,
     };
-    assert!(!rate_limit(&prev, &at, Some(0.3), 1e-3).1);
+    assert!(!rate_limit(&prev, &at, Some(0.3), None, 1e-3).1);
     let beyond = Command {
         x1: 0.4,
         x2: 0.5,
         enable: true,
     };
-    let (c, limited) = rate_limit(&prev, &beyond, Some(0.3), 1e-3);
+    let (c, limited) = rate_limit(&prev, &beyond, Some(0.3), None, 1e-3);
     assert!(limited && (c.x1 - (0.3 + step)).abs() < 1e-15);
-    assert_eq!(rate_limit(&prev, &beyond, None, 1e-3), (beyond, false));
+    assert_eq!(rate_limit(&prev, &beyond, None, None, 1e-3), (beyond, false));
+}
+
+#[test]
+fn a_long_tick_never_scales_the_step_beyond_the_largest_safe_step() {
+    let prev = Command {
+        x1: 0.3,
+        x2: 0.5,
+        enable: true,
+    };
+    let far = Command {
+        x1: 0.35,
+        x2: 0.45,
+        enable: true,
+    };
+    // After a 101 ms stall, 0.3 m/s would allow 30.3 mm: the step is held to 1 mm.
+    let (c, limited) = rate_limit(&prev, &far, Some(0.3), Some(1e-3), 0.101);
+    assert!(limited);
+    assert!(((c.x1 - prev.x1) - 1e-3).abs() < 1e-15);
+    assert!(((prev.x2 - c.x2) - 1e-3).abs() < 1e-15);
+    // Inside the step both limits agree with the rate.
+    let (c, _) = rate_limit(&prev, &far, Some(0.3), Some(1e-3), 1e-3);
+    assert!(((c.x1 - prev.x1) - 0.3e-3).abs() < 1e-15);
+    // The step limit alone, and a NaN dt (no motion, never an unlimited one).
+    let (c, _) = rate_limit(&prev, &far, None, Some(2e-3), 1.0);
+    assert!(((c.x1 - prev.x1) - 2e-3).abs() < 1e-15);
+    let (c, _) = rate_limit(&prev, &far, Some(0.3), None, f64::NAN);
+    assert_eq!((c.x1, c.x2), (prev.x1, prev.x2));
+    // Beyond the step: exactly at it passes, a hair more is limited.
+    let at = Command {
+        x1: 0.3 + 1e-3,
+        ..prev
+    };
+    assert!(!rate_limit(&prev, &at, Some(0.3), Some(1e-3), 0.1).1);
 }
 
 #[test]

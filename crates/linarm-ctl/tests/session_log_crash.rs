@@ -9,7 +9,8 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{read_log, Fault, LogOptions, LogRecord, SessionLog};
+use linarm_ctl::session_log::{LogOptions, LogRecord};
+use linarm_ctl::{read_log, Fault, SessionLog};
 use std::process::Command;
 
 const CHILD_ENV: &str = "LINARM_LOG_CRASH_CHILD";

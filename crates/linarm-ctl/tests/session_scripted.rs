@@ -10,10 +10,11 @@
     clippy::indexing_slicing
 )]
 
+use linarm_ctl::exercise::Progress;
+use linarm_ctl::session_log::LogOptions;
 use linarm_ctl::{
     read_log, Command, Controller, Device, DeviceStatus, Exercise, Fault, Limits, LinarmError,
-    LogOptions, Measured, Progress, Safety, Session, SessionConfig, SessionEnd, SessionLog,
-    Setpoint, SimClock,
+    Measured, Safety, Session, SessionConfig, SessionEnd, SessionLog, Setpoint, SimClock,
 };
 use std::sync::atomic::Ordering;
 use std::time::Duration;
@@ -98,7 +99,7 @@ impl Device for Scripted {
             ..Default::default()
         }))
     }
-    fn send_command(&mut self, cmd: &Command) -> linarm_ctl::Result<()> {
+    fn send_command(&mut self, cmd: &Command) -> linarm_ctl::Result<u16> {
         self.writes += 1;
         self.events.push(Event::Command(*cmd));
         if self.write_error_at == Some(self.writes) {
@@ -108,19 +109,26 @@ impl Device for Scripted {
         }
         self.x1 = cmd.x1;
         self.x2 = cmd.x2;
-        Ok(())
+        Ok(0)
     }
-    fn enable(&mut self) -> linarm_ctl::Result<()> {
+    fn enable(&mut self) -> linarm_ctl::Result<u16> {
         self.events.push(Event::Enable);
-        Ok(())
+        Ok(0)
     }
-    fn disable(&mut self) -> linarm_ctl::Result<()> {
+    fn disable(&mut self) -> linarm_ctl::Result<u16> {
         self.events.push(Event::Disable);
-        Ok(())
+        Ok(0)
     }
-    fn home(&mut self) -> linarm_ctl::Result<()> {
+    fn home(&mut self) -> linarm_ctl::Result<u16> {
         self.events.push(Event::Home);
-        Ok(())
+        Ok(0)
+    }
+    fn estop(&mut self) -> linarm_ctl::Result<u16> {
+        self.events.push(Event::Disable);
+        Ok(0)
+    }
+    fn clear_estop(&mut self) -> linarm_ctl::Result<u16> {
+        Ok(0)
     }
 }
 

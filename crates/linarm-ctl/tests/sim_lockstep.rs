@@ -7,9 +7,9 @@
     clippy::indexing_slicing
 )]
 
+use linarm_ctl::protocol::{DeviceState, Faults, MotorTargets, Status, Switches};
 use linarm_ctl::{
-    DeviceState, Faults, Link, LinkConfig, LinkEvent, MotorTargets, SimConfig, Simulator, Status,
-    Switches, HANDLE_M_PER_COUNT, MOTOR_M_PER_COUNT,
+    Link, LinkConfig, LinkEvent, SimConfig, Simulator, HANDLE_M_PER_COUNT, MOTOR_M_PER_COUNT,
 };
 use std::time::Duration;
 
@@ -52,7 +52,7 @@ fn handshake_reports_version_watchdog_and_period() {
     let mut sim = Simulator::new(SimConfig::default()).unwrap();
     let mut link = connect(&mut sim);
     let ack = link.hello_ack().unwrap();
-    assert_eq!(ack.protocol_version, linarm_ctl::PROTOCOL_VERSION);
+    assert_eq!(ack.protocol_version, linarm_ctl::protocol::PROTOCOL_VERSION);
     assert_eq!(ack.watchdog_ms, 50);
     assert_eq!(ack.state_period_us, 1000);
     assert!(matches!(
@@ -156,7 +156,7 @@ fn carriage_speed_is_limited_by_the_gearmotor() {
 
 #[test]
 fn hello_negotiates_watchdog_and_period_and_rejects_other_versions() {
-    use linarm_ctl::{Hello, Message, NackReason};
+    use linarm_ctl::protocol::{Hello, Message, NackReason};
     let mut sim = Simulator::new(SimConfig::default()).unwrap();
     let mut cfg = LinkConfig::new(sim.port_path());
     cfg.watchdog_ms = 1; // below the minimum: clamped to 5 ms
@@ -191,7 +191,7 @@ fn hello_negotiates_watchdog_and_period_and_rejects_other_versions() {
 
 #[test]
 fn a_home_switch_stuck_open_stalls_homing_into_a_latched_fault() {
-    use linarm_ctl::SimFault;
+    use linarm_ctl::sim::SimFault;
     let mut sim = Simulator::new(SimConfig::default()).unwrap();
     let mut link = connect(&mut sim);
     sim.inject(SimFault::StuckSwitch {
@@ -218,7 +218,7 @@ fn a_home_switch_stuck_open_stalls_homing_into_a_latched_fault() {
 
 #[test]
 fn enable_before_homing_is_refused_with_not_homed_and_changes_nothing() {
-    use linarm_ctl::NackReason;
+    use linarm_ctl::protocol::NackReason;
     let mut sim = Simulator::new(SimConfig::default()).unwrap();
     let mut link = connect(&mut sim);
     // A latched e-stop on the unhomed device: ENABLE must not clear it either.

@@ -8,10 +8,9 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{
-    DeviceState, Link, LinkConfig, MotorTargets, PatientModel, ReachingProfile, SimConfig,
-    Simulator, Status,
-};
+use linarm_ctl::protocol::{DeviceState, MotorTargets, Status};
+use linarm_ctl::sim::{PatientModel, ReachingProfile};
+use linarm_ctl::{Link, LinkConfig, SimConfig, Simulator};
 use std::time::Duration;
 use vsm_core::{EncoderResolution, QuadSpring};
 

@@ -8,7 +8,9 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{Link, LinkConfig, SimConfig, SimFault, Simulator, Status};
+use linarm_ctl::protocol::Status;
+use linarm_ctl::sim::SimFault;
+use linarm_ctl::{Link, LinkConfig, SimConfig, Simulator};
 use std::time::{Duration, Instant};
 
 #[test]
@@ -26,13 +28,13 @@ fn realtime_simulator_streams_states_and_can_be_stopped() {
             states += 1;
         }
         let _ = link.heartbeat();
-        if !link.is_handshaken() && link.phase() != linarm_ctl::LinkPhase::Handshaking {
+        if !link.is_handshaken() && link.phase() != linarm_ctl::link::LinkPhase::Handshaking {
             let _ = link.reconnect(now);
         }
     }
     assert!(states >= 50, "only {states} states");
     rt.inject(SimFault::DropBytes {
-        dir: linarm_ctl::Direction::ToHost,
+        dir: linarm_ctl::sim::Direction::ToHost,
         count: 3,
     });
     assert!(rt.truth().unwrap().t_s > 0.0);

@@ -2,23 +2,32 @@
 //!
 //! * `linarm sim` starts a simulated device in real time and prints its port path.
 //! * `linarm run` runs an exercise on `--port PATH`, or on an embedded simulator by default
-//!   (real time; `--lockstep` runs it on simulated time, as fast as the machine goes).
+//!   (real time; `--lockstep` runs it on simulated time, as fast as the machine goes). Arguments are
+//!   parsed here; the session itself is `linarm_ctl::run_exercise`, the library's one runner.
 //! * `linarm home` homes the device; `linarm status` prints its handshake and state.
+//! * `linarm estop` latches the device's e-stop; `linarm clear-estop` is the operator's deliberate
+//!   action that leaves it (it answers the device's challenge; the device stays disabled).
 //!
 //! An interrupted `run` (Ctrl-C = SIGINT, or SIGTERM) stops safely: the signal handler only raises
 //! the session's stop flag; the loop then sends the safe command (hold the measured carriage
 //! positions), disables the device, notes the stop in the log, flushes and fsyncs it, prints the
 //! summary and exits with 128 + the signal number (130 for Ctrl-C). A second signal exits at once
-//! (status 128 + signal); the device's command watchdog then disables it.
+//! (status 128 + signal); the device's command watchdog then disables it. `linarm sim` removes the
+//! port symlink it published on Ctrl-C.
+//!
+//! Exit codes: 0 success, 1 error, 2 bad arguments or a session that ended with a fault,
+//! 128 + signal when interrupted, 141 when standard output is a closed pipe (`| head`).
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
+use linarm_ctl::rt_loop::{setup_realtime, RtPolicy};
 use linarm_ctl::{
-    Clock, Controller, Device, Exercise, ExerciseParams, Limits, LinarmError, Link, LinkConfig,
-    LogOptions, Measured, Mode, MonotonicClock, PatientModel, PointToPoint, ReachingProfile,
-    RtPolicy, Safety, Session, SessionConfig, SessionEnd, SessionLog, SessionSummary, SimClock,
+    check_baud, run_exercise, Clock, Controller, Device, ExerciseKind, ExerciseSpec, Limits,
+    LinarmError, Link, LinkConfig, Measured, Mode, MonotonicClock, PatientSpec, RealtimeSimDevice,
+    RunOptions, RunOutcome, Safety, Session, SessionConfig, SessionEnd, SessionSummary, SimClock,
     SimConfig, SimDevice, Simulator, TickReport,
 };
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
@@ -29,6 +38,28 @@ use std::time::Duration;
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 /// The signal that raised it (0 = none).
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
+/// Standard output was a closed pipe.
+static BROKEN_PIPE: AtomicBool = AtomicBool::new(false);
+
+/// `println!` that never panics: a closed standard output (`linarm status | head -c1`) is noted
+/// and the rest of the output dropped; the program ends with 141 as if by SIGPIPE.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        if !BROKEN_PIPE.load(Ordering::Relaxed) {
+            let mut out = std::io::stdout().lock();
+            if writeln!(out, $($arg)*).and_then(|()| out.flush()).is_err() {
+                BROKEN_PIPE.store(true, Ordering::Relaxed);
+            }
+        }
+    }};
+}
+
+/// `eprintln!` that never panics (a closed standard error is ignored).
+macro_rules! errln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
 
 extern "C" fn on_signal(sig: libc::c_int) {
     // Async-signal-safe: atomics only, and `_exit` on the second signal.
@@ -64,9 +95,21 @@ struct Args {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum ExerciseKind {
+enum KindArg {
     Reaching,
     HandToMouth,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum ModeArg {
+    /// Zero stiffness: the device yields to the patient.
+    Passive,
+    /// The spring's anchor follows the reference, pulling the patient along.
+    Assistive,
+    /// The anchor stays at the movement's start: the patient stretches the spring.
+    Resistive,
+    /// Zero stiffness inside a corridor around the reference, k_d outside.
+    Corrective,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -77,13 +120,40 @@ enum PatientKind {
     Reaching,
 }
 
+/// A baud rate that can carry the state stream (1200, which resets an Arduino Due, and rates too
+/// slow for 250 states/s are refused).
+fn parse_baud(s: &str) -> Result<u32, String> {
+    let baud: u32 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not a baud rate (a positive integer)"))?;
+    check_baud(baud).map_err(|e| e.to_string())?;
+    Ok(baud)
+}
+
+/// The host's state watchdog in ms: finite, within the runner's range.
+fn parse_watchdog_ms(s: &str) -> Result<f64, String> {
+    let ms: f64 = s
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of milliseconds"))?;
+    let (lo, hi) = linarm_ctl::runner::STATE_WATCHDOG_RANGE_S;
+    if ms.is_finite() && (lo * 1e3..=hi * 1e3).contains(&ms) {
+        Ok(ms)
+    } else {
+        Err(format!(
+            "{ms} ms is outside [{}, {}] ms (finite; the watchdog cannot be switched off)",
+            lo * 1e3,
+            hi * 1e3
+        ))
+    }
+}
+
 #[derive(clap::Args, Clone, Debug)]
 struct PortArgs {
     /// Serial port of the device (e.g. /dev/serial/by-id/...). Default: an embedded simulator.
     #[arg(long)]
     port: Option<PathBuf>,
-    /// Baud rate (1200 is refused: it resets an Arduino Due).
-    #[arg(long, default_value_t = 1_000_000)]
+    /// Baud rate (≥ 115 200 for the state stream; 1200 is refused: it resets an Arduino Due).
+    #[arg(long, default_value = "1000000", value_parser = parse_baud)]
     baud: u32,
 }
 
@@ -91,13 +161,14 @@ struct PortArgs {
 enum Cmd {
     /// Start a simulated LINarm in real time and print its port.
     Sim {
-        /// Publish the port at this path (a symlink). Default: a temporary directory.
+        /// Publish the port at this path (a symlink; refused if anything exists there). Default: a
+        /// temporary directory.
         #[arg(long)]
         link: Option<PathBuf>,
         /// Baud rate emulated on the wire.
-        #[arg(long, default_value_t = 1_000_000)]
+        #[arg(long, default_value = "1000000", value_parser = parse_baud)]
         baud: u32,
-        /// Stop after this many seconds (default: run until killed).
+        /// Stop after this many seconds (default: run until Ctrl-C).
         #[arg(long)]
         duration: Option<f64>,
     },
@@ -106,34 +177,35 @@ enum Cmd {
         #[command(flatten)]
         port: PortArgs,
         /// Exercise.
-        #[arg(long, value_enum, default_value_t = ExerciseKind::Reaching)]
-        exercise: ExerciseKind,
-        /// Mode: passive, assistive, resistive, corrective.
-        #[arg(long, default_value = "assistive")]
-        mode: Mode,
-        /// Desired stiffness k_d (N/m).
+        #[arg(long, value_enum, default_value_t = KindArg::Reaching)]
+        exercise: KindArg,
+        /// Mode.
+        #[arg(long, value_enum, default_value_t = ModeArg::Assistive)]
+        mode: ModeArg,
+        /// Desired stiffness k_d (N/m), 0 to 1000.
         #[arg(long, default_value_t = 200.0)]
         k_d: f64,
-        /// Repetitions.
+        /// Repetitions, 1 to 1000.
         #[arg(long, default_value_t = 10)]
         reps: u32,
-        /// Start of the movement on the rail (m).
+        /// Start of the movement on the rail (m), within [0.15, 0.65].
         #[arg(long, default_value_t = 0.33)]
         start: f64,
-        /// Goal (or mouth) position on the rail (m).
+        /// Goal (or mouth) position on the rail (m), within [0.15, 0.65].
         #[arg(long, default_value_t = 0.48)]
         goal: f64,
-        /// Duration of one movement (s).
+        /// Duration of one movement (s), 0.3 to 30.
         #[arg(long, default_value_t = 1.5)]
         t_move: f64,
-        /// Corrective corridor half-width (m).
+        /// Corrective corridor half-width (m), 0 to 0.1.
         #[arg(long, default_value_t = 0.02)]
         corridor: f64,
         /// Session log file (default: linarm-UNIXTIME.csv in the current directory).
         #[arg(long)]
         log: Option<PathBuf>,
-        /// State watchdog in ms (3 periods detect link loss on a quiet machine; a shared VM needs more).
-        #[arg(long, default_value_t = 25.0)]
+        /// Host state watchdog in ms, 3 to 1000 (3 periods detect link loss on a quiet machine;
+        /// a shared VM needs more).
+        #[arg(long, default_value = "25", value_parser = parse_watchdog_ms)]
         watchdog_ms: f64,
         /// Embedded simulator: the simulated patient.
         #[arg(long, value_enum, default_value_t = PatientKind::Reaching)]
@@ -152,6 +224,17 @@ enum Cmd {
         #[command(flatten)]
         port: PortArgs,
     },
+    /// Latch the device's e-stop (motors disabled until cleared and re-enabled).
+    Estop {
+        #[command(flatten)]
+        port: PortArgs,
+    },
+    /// Leave a latched e-stop: the operator's deliberate action (answers the device's challenge;
+    /// the device stays disabled).
+    ClearEstop {
+        #[command(flatten)]
+        port: PortArgs,
+    },
 }
 
 fn main() -> ExitCode {
@@ -165,17 +248,37 @@ fn main() -> ExitCode {
         Cmd::Run { .. } => cmd_run(&args.command),
         Cmd::Home { port } => cmd_home(&port),
         Cmd::Status { port } => cmd_status(&port),
+        Cmd::Estop { port } => cmd_estop(&port, false),
+        Cmd::ClearEstop { port } => cmd_estop(&port, true),
     };
-    match r {
+    let code = match r {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("linarm: {e}");
+            errln!("linarm: {e}");
             match SIGNAL.load(Ordering::SeqCst) {
+                0 if is_usage(&e) => ExitCode::from(2),
                 0 => ExitCode::FAILURE,
                 sig => ExitCode::from(u8::try_from(128 + sig).unwrap_or(130)),
             }
         }
+    };
+    if BROKEN_PIPE.load(Ordering::Relaxed) {
+        return ExitCode::from(141);
     }
+    code
+}
+
+/// Errors that are the caller's arguments (exit 2, like clap's own).
+fn is_usage(e: &LinarmError) -> bool {
+    matches!(
+        e,
+        LinarmError::OutOfRange { .. }
+            | LinarmError::ExerciseParameter { .. }
+            | LinarmError::BaudTooLow { .. }
+            | LinarmError::ForbiddenBaud { .. }
+            | LinarmError::BaudOutOfRange { .. }
+            | LinarmError::PathExists { .. }
+    )
 }
 
 /// Open and handshake a link in real time.
@@ -186,10 +289,9 @@ fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
     })
 }
 
-fn embedded_sim(baud: u32, patient: PatientModel) -> Result<linarm_ctl::RealtimeSim, LinarmError> {
+fn embedded_sim(baud: u32) -> Result<linarm_ctl::sim::RealtimeSim, LinarmError> {
     let sim = Simulator::new(SimConfig {
         baud,
-        patient,
         ..SimConfig::default()
     })?;
     sim.spawn_realtime(Duration::from_micros(250))
@@ -200,29 +302,51 @@ fn cmd_sim(
     baud: u32,
     duration: Option<f64>,
 ) -> Result<ExitCode, LinarmError> {
+    if let Some(d) = duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(LinarmError::OutOfRange {
+                name: "duration",
+                value: d,
+                min: 0.0,
+                max: f64::MAX,
+                unit: "s",
+                why: "a positive number of seconds",
+            });
+        }
+    }
+    if let Some(p) = &link {
+        if std::fs::symlink_metadata(p).is_ok() {
+            return Err(LinarmError::PathExists { path: p.clone() });
+        }
+    }
+    let stop = stop_on_signals();
     let sim = Simulator::new(SimConfig {
         link_path: link,
         baud,
         ..SimConfig::default()
     })?;
     let rt = sim.spawn_realtime(Duration::from_micros(250))?;
-    println!("{}", rt.port_path().display());
-    eprintln!("simulated LINarm running at {baud} baud; open the port above (Ctrl-C to stop)");
+    outln!("{}", rt.port_path().display());
+    errln!("simulated LINarm running at {baud} baud; open the port above (Ctrl-C to stop)");
     let mut clock = MonotonicClock;
     let start = clock.now_ns();
-    loop {
-        let t = clock.now_ns() + 200_000_000;
+    while !stop.load(Ordering::SeqCst) {
+        let t = clock.now_ns() + 50_000_000;
         clock.sleep_until(t);
         if duration.is_some_and(|d| (clock.now_ns() - start) as f64 * 1e-9 >= d) {
             break;
         }
     }
-    let _ = rt.stop();
-    Ok(ExitCode::SUCCESS)
+    // Dropping the simulator removes the symlink it published.
+    drop(rt.stop());
+    Ok(match SIGNAL.load(Ordering::SeqCst) {
+        0 => ExitCode::SUCCESS,
+        sig => ExitCode::from(u8::try_from(128 + sig).unwrap_or(130)),
+    })
 }
 
 fn print_state(m: &Measured) {
-    println!(
+    outln!(
         "t {:.3} s  x1 {:.4} m  x2 {:.4} m  handle {:.4} m  l_q {:.1} mm  d_q {:+.1} mm",
         m.t,
         m.x1,
@@ -232,9 +356,36 @@ fn print_state(m: &Measured) {
         m.d_q() * 1e3
     );
     let s = m.status;
-    println!(
-        "homed {}  enabled {}  fault {} (code {:#06x})  e-stop {}  switches {:?}",
-        s.homed, s.enabled, s.fault, s.fault_code, s.estop, m.switches
+    let yes = |b: bool| if b { "yes" } else { "no" };
+    outln!(
+        "homed {}  enabled {}  e-stop {}",
+        yes(s.homed),
+        yes(s.enabled),
+        yes(s.estop)
+    );
+    if s.fault {
+        outln!("{}", linarm_ctl::Fault::DeviceFault { code: s.fault_code });
+    }
+    let names = [
+        "V1_HOME",
+        "V2_HOME",
+        "HANDLE_MIN",
+        "HANDLE_MAX",
+        "HANDLE_INDEX",
+        "SPRING_END",
+    ];
+    let closed: Vec<&str> = names
+        .iter()
+        .zip(m.switches)
+        .filter_map(|(n, on)| on.then_some(*n))
+        .collect();
+    outln!(
+        "switches closed: {}",
+        if closed.is_empty() {
+            "none".to_owned()
+        } else {
+            closed.join(", ")
+        }
     );
 }
 
@@ -245,9 +396,9 @@ fn with_device<R>(
     let (rt, path) = match &port.port {
         Some(p) => (None, p.clone()),
         None => {
-            let rt = embedded_sim(port.baud, PatientModel::Free)?;
+            let rt = embedded_sim(port.baud)?;
             let p = rt.port_path().to_path_buf();
-            eprintln!("no --port: using an embedded simulator at {}", p.display());
+            errln!("no --port: using an embedded simulator at {}", p.display());
             (Some(rt), p)
         }
     };
@@ -261,7 +412,8 @@ fn with_device<R>(
         Controller::linarm_prototype()?,
         Safety::new(limits),
         SessionConfig::default(),
-    )?;
+    )?
+    .with_stop_flag(stop_on_signals());
     let mut clock = MonotonicClock;
     let r = f(&mut s, &mut clock);
     drop(s);
@@ -274,24 +426,68 @@ fn with_device<R>(
 fn cmd_status(port: &PortArgs) -> Result<ExitCode, LinarmError> {
     with_device(port, |s, clock| {
         if let Some(a) = s.device().hello_ack() {
-            println!(
-                "protocol v{}  firmware {}  boot id {:#06x}  watchdog {} ms  state period {} µs",
-                a.protocol_version, a.firmware_version, a.boot_id, a.watchdog_ms, a.state_period_us
+            outln!(
+                "protocol v{}  firmware {}.{}  boot id {:#06x}  watchdog {} ms  state period {} µs",
+                a.protocol_version,
+                a.firmware_version >> 8,
+                a.firmware_version & 0xFF,
+                a.boot_id,
+                a.watchdog_ms,
+                a.state_period_us
             );
         }
         let m = s.wait_state(clock, 1.0)?;
         print_state(&m);
-        println!("link: {:?}", s.device().stats());
+        let st = s.device().stats();
+        outln!(
+            "link: {} states received, {} lost, {} bad frames, {} reopens",
+            st.states_rx,
+            st.states_lost,
+            st.bad_frames,
+            st.reopens
+        );
         Ok(ExitCode::SUCCESS)
     })
 }
 
 fn cmd_home(port: &PortArgs) -> Result<ExitCode, LinarmError> {
     with_device(port, |s, clock| {
-        eprintln!("homing…");
+        errln!("homing…");
         let m = s.home(clock, 60.0)?;
-        println!("homed");
+        outln!("homed");
         print_state(&m);
+        Ok(ExitCode::SUCCESS)
+    })
+}
+
+fn cmd_estop(port: &PortArgs, clear: bool) -> Result<ExitCode, LinarmError> {
+    with_device(port, |s, clock| {
+        // A state first: the clear answers the challenge in the newest one.
+        s.wait_state(clock, 1.0)?;
+        if clear {
+            s.clear_estop()?;
+        } else {
+            s.estop()?;
+        }
+        // Let the device answer, then show where it stands.
+        let until = clock.now_ns() + 50_000_000;
+        clock.sleep_until(until);
+        let m = s.wait_state(clock, 1.0)?;
+        let mut refused = Vec::new();
+        s.device_mut().drain_events(&mut |e| {
+            if let linarm_ctl::LinkEvent::Nack(n) = e {
+                refused.push(format!("{:?}", n.reason));
+            }
+        });
+        print_state(&m);
+        if !refused.is_empty() {
+            outln!("the device refused: {}", refused.join(", "));
+            return Ok(ExitCode::FAILURE);
+        }
+        if clear && m.status.estop {
+            outln!("the e-stop is still latched");
+            return Ok(ExitCode::FAILURE);
+        }
         Ok(ExitCode::SUCCESS)
     })
 }
@@ -336,55 +532,75 @@ impl Live {
     }
 }
 
+fn end_text(end: &SessionEnd) -> &'static str {
+    match end {
+        SessionEnd::Completed => "completed",
+        SessionEnd::TimeLimit => "time limit reached",
+        SessionEnd::Stopped => "stopped by the operator",
+        SessionEnd::Faulted(_) => "fault",
+    }
+}
+
 fn print_summary(s: &SessionSummary) {
-    println!("end: {:?}", s.end);
+    outln!("end: {}", end_text(&s.end));
     if let Some(f) = s.fault() {
-        println!("fault: {f} (latched: re-enable explicitly)");
-    }
-    println!(
-        "reps {}  duration {:.2} s  ticks {}  states {}  ticks without state {}",
-        s.reps, s.duration, s.ticks, s.states, s.ticks_without_state
-    );
-    println!(
-        "max |force| {:.1} N  stiffness clamped {} ticks  reach clamped {} ticks  safety {:?}",
-        s.max_force, s.stiffness_clamped_ticks, s.reach_clamped_ticks, s.safety
-    );
-    println!("timing: {}", s.jitter);
-    if let Some(p) = &s.log_path {
-        println!("log: {}", p.display());
-    }
-}
-
-/// The session log, created (header fsynced) before homing: an fsync can take longer than the
-/// device's 50 ms command watchdog on a busy disk, so it must not sit between homing and the run.
-fn create_log(path: &PathBuf, meta: &[(&str, String)]) -> Result<SessionLog, LinarmError> {
-    SessionLog::create(path, meta, LogOptions::default())
-}
-
-fn run_session<D: Device, C: Clock>(
-    s: Session<D>,
-    clock: &mut C,
-    ex: &mut PointToPoint,
-    log: SessionLog,
-) -> Result<SessionSummary, LinarmError> {
-    let log_path = log.path().to_path_buf();
-    let mut s = s.with_log(log);
-    let mut live = Live::new(ex.duration(), ex.params().reps);
-    eprintln!(
-        "running {} ({} reps, log {}); Ctrl-C stops safely",
-        ex.name(),
-        ex.params().reps,
-        log_path.display()
-    );
-    let summary = s.run(ex, clock, |r, _| live.tick(r));
-    live.bar.finish_and_clear();
-    let stats = s.finish_log()?;
-    if let Some(st) = stats {
-        if st.dropped > 0 {
-            eprintln!("warning: {} log records dropped", st.dropped);
+        outln!("fault: {} — {f} (latched: re-enable explicitly)", f.name());
+        if let Some(e) = &s.link_error {
+            outln!("link error: {e}");
         }
     }
-    summary
+    outln!(
+        "reps {}  duration {:.2} s  ticks {}  states {}  ticks without state {}",
+        s.reps,
+        s.duration,
+        s.ticks,
+        s.states,
+        s.ticks_without_state
+    );
+    outln!(
+        "max |force| {:.1} N  stiffness clamped {} ticks  reach clamped {} ticks",
+        s.max_force,
+        s.stiffness_clamped_ticks,
+        s.reach_clamped_ticks
+    );
+    outln!(
+        "safety: {} trips, {} position clamps, {} rate limits",
+        s.safety.trips,
+        s.safety.position_clamps,
+        s.safety.rate_limits
+    );
+    let a = &s.answers;
+    let nacks: Vec<String> = a
+        .nacks_by_reason
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .map(|(code, n)| {
+            let name = u8::try_from(code)
+                .ok()
+                .and_then(linarm_ctl::protocol::NackReason::from_u8)
+                .map_or_else(|| format!("reason {code}"), |r| format!("{r:?}"));
+            format!("{name} {n}")
+        })
+        .collect();
+    outln!(
+        "device answers: {} NACKs{}  {} fault reports  {} sequence gaps ({} frames lost)  {} late states  worst state age {:.1} ms",
+        a.nacks(),
+        if nacks.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", nacks.join(", "))
+        },
+        a.fault_reports,
+        a.seq_gaps,
+        a.frames_lost,
+        a.late_states,
+        a.worst_state_age * 1e3
+    );
+    outln!("timing: {}", s.jitter);
+    if let Some(p) = &s.log_path {
+        outln!("log: {}", p.display());
+    }
 }
 
 fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
@@ -406,17 +622,24 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
     else {
         return Ok(ExitCode::FAILURE);
     };
-    let params = ExerciseParams {
-        mode: *mode,
+    let spec = ExerciseSpec {
+        kind: match exercise {
+            KindArg::Reaching => ExerciseKind::Reaching,
+            KindArg::HandToMouth => ExerciseKind::HandToMouth,
+        },
+        mode: match mode {
+            ModeArg::Passive => Mode::Passive,
+            ModeArg::Assistive => Mode::Assistive,
+            ModeArg::Resistive => Mode::Resistive,
+            ModeArg::Corrective => Mode::Corrective,
+        },
         k_d: *k_d,
-        corridor: *corridor,
         reps: *reps,
-        rest: 0.3,
-        lead_in: 1.0,
-    };
-    let mut ex = match exercise {
-        ExerciseKind::Reaching => PointToPoint::reaching(*start, *goal, *t_move, 0.3, params)?,
-        ExerciseKind::HandToMouth => PointToPoint::hand_to_mouth(*start, *goal, *t_move, params)?,
+        start: *start,
+        goal: *goal,
+        t_move: *t_move,
+        corridor: *corridor,
+        ..ExerciseSpec::default()
     };
     let log_path = log.clone().unwrap_or_else(|| {
         let t = std::time::SystemTime::now()
@@ -424,51 +647,31 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             .map_or(0, |d| d.as_secs());
         PathBuf::from(format!("linarm-{t}.csv"))
     });
-    let limits = Limits {
-        state_timeout: Some(watchdog_ms * 1e-3),
-        ..Limits::linarm_prototype()
-    };
-    let ctl = Controller::linarm_prototype()?;
-    let mut meta = vec![
-        ("program", format!("linarm {}", env!("CARGO_PKG_VERSION"))),
-        ("exercise", ex.name().to_owned()),
-        ("mode", mode.name().to_owned()),
-        ("k_d_npm", k_d.to_string()),
-        ("reps", reps.to_string()),
-        ("start_m", start.to_string()),
-        ("goal_m", goal.to_string()),
-        ("t_move_s", t_move.to_string()),
-        ("controller", format!("{:?}", ctl.config())),
-        ("limits", format!("{limits:?}")),
-        (
-            "unix_time_s",
-            format!(
-                "{:?}",
-                std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(0, |d| d.as_secs())
-            ),
-        ),
-    ];
-    let patient_model = |t0: f64| match patient {
-        PatientKind::Free => PatientModel::Free,
-        PatientKind::Reaching => PatientModel::Reaching {
-            profile: ReachingProfile {
-                start_m: *start,
-                end_m: *goal,
-                duration_s: *t_move,
-                rest_s: 0.3,
-                t0_s: t0,
-            },
-            k: 300.0,
-            c: 10.0,
+    let opts = RunOptions {
+        state_watchdog: watchdog_ms * 1e-3,
+        log: Some(log_path.clone()),
+        program: format!("linarm {}", env!("CARGO_PKG_VERSION")),
+        patient: match patient {
+            PatientKind::Free => PatientSpec::Free,
+            PatientKind::Reaching => PatientSpec::default(),
         },
+        ..RunOptions::default()
     };
+    // Bad requests are refused before anything is opened or moves.
+    spec.validate()?;
+    opts.validate()?;
     let stop = stop_on_signals();
-    let rt = linarm_ctl::setup_realtime(RtPolicy::BestEffort, 80)?;
-    let summary = match (&port.port, lockstep) {
+    let rt = setup_realtime(RtPolicy::BestEffort, 80)?;
+    let mut live = Live::new(spec.duration(), spec.reps);
+    errln!(
+        "running {} ({} reps, log {}); Ctrl-C stops safely",
+        spec.kind.name(),
+        spec.reps,
+        log_path.display()
+    );
+    let mut on_tick = |r: &TickReport| live.tick(r);
+    let outcome: RunOutcome = match (&port.port, lockstep) {
         (None, true) => {
-            meta.push(("device", "embedded simulator, lockstep".into()));
             let dev = SimDevice::new(
                 SimConfig {
                     baud: port.baud,
@@ -481,58 +684,41 @@ fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             )?;
             let mut clock = SimClock::new();
             clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(0));
-            let mut s = Session::new(dev, ctl, Safety::new(limits), SessionConfig::default())?
-                .with_stop_flag(Arc::clone(&stop));
-            let log = create_log(&log_path, &meta)?;
-            s.home(&mut clock, 60.0)?;
-            let t0 = s.device().now().as_secs_f64() + params.lead_in;
-            s.device_mut().sim_mut().set_patient(patient_model(t0));
-            run_session(s, &mut clock, &mut ex, log)?
+            run_exercise(dev, &mut clock, &spec, &opts, stop, &mut on_tick)?
         }
         (None, false) => {
-            meta.push((
-                "device",
-                format!("embedded simulator, real time, {} baud", port.baud),
-            ));
-            let rt_sim = embedded_sim(port.baud, PatientModel::Free)?;
-            eprintln!("embedded simulator at {}", rt_sim.port_path().display());
+            let rt_sim = embedded_sim(port.baud)?;
+            errln!("embedded simulator at {}", rt_sim.port_path().display());
             let link = connect(rt_sim.port_path().to_path_buf(), port.baud)?;
-            let mut clock = MonotonicClock;
-            let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?
-                .with_stop_flag(Arc::clone(&stop));
-            eprintln!("homing…");
-            let log = create_log(&log_path, &meta)?;
-            s.home(&mut clock, 60.0)?;
-            let t0 = rt_sim.with(|sim| sim.now().as_secs_f64()).unwrap_or(0.0) + params.lead_in;
-            let _ = rt_sim.with(|sim| sim.set_patient(patient_model(t0)));
-            let r = run_session(s, &mut clock, &mut ex, log);
+            let dev = RealtimeSimDevice::new(link, &rt_sim);
+            let r = run_exercise(dev, &mut MonotonicClock, &spec, &opts, stop, &mut on_tick);
             let _ = rt_sim.stop();
             r?
         }
         (Some(p), _) => {
-            meta.push(("device", format!("{} at {} baud", p.display(), port.baud)));
             let link = connect(p.clone(), port.baud)?;
-            let mut clock = MonotonicClock;
-            let mut s = Session::new(link, ctl, Safety::new(limits), SessionConfig::default())?
-                .with_stop_flag(Arc::clone(&stop));
-            eprintln!("homing…");
-            let log = create_log(&log_path, &meta)?;
-            s.home(&mut clock, 60.0)?;
-            run_session(s, &mut clock, &mut ex, log)?
+            run_exercise(link, &mut MonotonicClock, &spec, &opts, stop, &mut on_tick)?
         }
     };
+    live.bar.finish_and_clear();
+    if let Some(st) = outcome.log {
+        if st.dropped > 0 {
+            errln!("warning: {} log records dropped", st.dropped);
+        }
+    }
     if !rt.sched_fifo {
-        eprintln!(
+        errln!(
             "note: running without SCHED_FIFO (errno {}); timing is best effort",
             rt.fifo_errno
         );
     }
+    let summary = outcome.summary;
     print_summary(&summary);
     let sig = SIGNAL.load(Ordering::SeqCst);
     Ok(if summary.fault().is_some() {
         ExitCode::from(2)
     } else if summary.end == SessionEnd::Stopped || sig != 0 {
-        eprintln!("interrupted (signal {sig}): safe command sent, device disabled, log synced");
+        errln!("interrupted (signal {sig}): safe command sent, device disabled, log synced");
         ExitCode::from(u8::try_from(128 + sig).unwrap_or(130))
     } else {
         ExitCode::SUCCESS

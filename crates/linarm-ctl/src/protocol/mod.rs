@@ -5,9 +5,9 @@
 //! `ack` the newest state sequence the host has received. Device frames: `seq` is the device's frame
 //! sequence (reset to 0 on boot), `ack` the newest command sequence it accepted. See `docs/protocol.md`.
 
-pub(crate) mod flags;
-pub(crate) mod framing;
-pub(crate) mod units;
+pub mod flags;
+pub mod framing;
+pub mod units;
 
 use crate::error::{LinarmError, Result};
 pub use flags::{Faults, Status, Switches};
@@ -186,7 +186,8 @@ pub enum NackReason {
 }
 
 impl NackReason {
-    fn from_u8(v: u8) -> Option<Self> {
+    /// The reason for a wire code, `None` for an unknown code.
+    pub fn from_u8(v: u8) -> Option<Self> {
         Some(match v {
             1 => Self::NotHandshaken,
             2 => Self::NotHomed,

@@ -154,7 +154,9 @@ static SIM_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// Lockstep use (what tests do): the device runs for one host period, then the host reads and answers.
 ///
 /// ```
-/// use linarm_ctl::{Link, LinkConfig, SimConfig, SimFault, Simulator, Status};
+/// use linarm_ctl::protocol::Status;
+/// use linarm_ctl::sim::SimFault;
+/// use linarm_ctl::{Link, LinkConfig, SimConfig, Simulator};
 /// use std::time::Duration;
 ///
 /// # fn main() -> linarm_ctl::Result<()> {
@@ -252,7 +254,7 @@ impl Simulator {
             }
         };
         let pty = Pty::open()?;
-        pty::point_symlink(&link_path, pty.slave_path())?;
+        pty::create_symlink(&link_path, pty.slave_path())?;
         let plant = Plant {
             x1,
             x2,

@@ -92,10 +92,29 @@ impl Pty {
     }
 }
 
-/// Points `link` at `target` atomically (symlink to a temporary name, then rename over).
+/// Publishes a new symlink `link` → `target`; refuses if anything already exists at `link`
+/// (the simulator never replaces or deletes a file it did not create).
+pub(crate) fn create_symlink(link: &Path, target: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(link).is_ok() {
+        return Err(LinarmError::PathExists {
+            path: link.to_path_buf(),
+        });
+    }
+    std::os::unix::fs::symlink(target, link).map_err(|e| pty_err("symlink", e))
+}
+
+/// Re-points our symlink `link` at `target` atomically (symlink to a temporary name, then rename
+/// over). Refuses if `link` is there but is not a symlink (never replaces a regular file).
 pub(crate) fn point_symlink(link: &Path, target: &Path) -> Result<()> {
+    if std::fs::symlink_metadata(link).is_ok_and(|m| !m.file_type().is_symlink()) {
+        return Err(LinarmError::PathExists {
+            path: link.to_path_buf(),
+        });
+    }
     let tmp = link.with_extension("tmp-relink");
-    let _ = std::fs::remove_file(&tmp);
+    if std::fs::symlink_metadata(&tmp).is_ok_and(|m| m.file_type().is_symlink()) {
+        let _ = std::fs::remove_file(&tmp);
+    }
     std::os::unix::fs::symlink(target, &tmp).map_err(|e| pty_err("symlink", e))?;
     std::fs::rename(&tmp, link).map_err(|e| pty_err("rename symlink", e))
 }

@@ -1,0 +1,167 @@
+//! The device as the session loop sees it ([`Device`]: poll the newest state, send targets, the
+//! lifecycle commands, and the device's answers as events), and its implementation for a serial
+//! [`Link`] to a real or real-time simulated device.
+
+use crate::error::{LinarmError, Result};
+use crate::link::{Link, LinkEvent};
+use crate::protocol::{DeviceState, MotorTargets, Status, Switches};
+use crate::sim::Simulator;
+use crate::types::{Command, DeviceStatus, Measured, SWITCH_COUNT};
+use std::time::Duration;
+
+/// The device as the loop sees it. All positions SI; the implementation owns the wire units.
+///
+/// Commands return the sequence number they were sent with (the device echoes the newest command
+/// it processed in every state's `ack`), so the session can tell which states already reflect a
+/// command. Devices without a wire return 0.
+pub trait Device {
+    /// Read what arrived (never blocks) and return the newest state not returned before, if any.
+    /// `now` is the loop clock's time. `Err` = the link is down (treated as a disconnect).
+    fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>>;
+    /// Send motor targets (also feeds the device's command watchdog).
+    fn send_command(&mut self, cmd: &Command) -> Result<u16>;
+    /// Ask the device to enable its motors (the operator's explicit enable).
+    fn enable(&mut self) -> Result<u16>;
+    /// Disable the motors.
+    fn disable(&mut self) -> Result<u16>;
+    /// Start the device's homing sequence.
+    fn home(&mut self) -> Result<u16>;
+    /// Latch the device's e-stop.
+    fn estop(&mut self) -> Result<u16>;
+    /// Leave a latched e-stop: the operator's deliberate action, answering the device's current
+    /// challenge (protocol v2). The device stays disabled.
+    fn clear_estop(&mut self) -> Result<u16>;
+    /// Feed the device watchdog without moving.
+    fn heartbeat(&mut self) -> Result<u16> {
+        Ok(0)
+    }
+    /// Hand every answer of the device received since the last call (NACKs, fault reports,
+    /// sequence gaps, reboots) to `f`, oldest first. Default: none.
+    fn drain_events(&mut self, _f: &mut dyn FnMut(&LinkEvent)) {}
+    /// The state period in force. Unit: \[s\].
+    fn state_period(&self) -> Duration {
+        Duration::from_millis(1)
+    }
+    /// Block until bytes are readable or `timeout` passes (device-clocked mode). Default: return.
+    fn wait_readable(&mut self, _timeout: Duration) -> Result<bool> {
+        Ok(true)
+    }
+    /// One reconnect step after a disconnect; `Ok(true)` once usable again (handshaken).
+    fn reconnect(&mut self, _now: Duration) -> Result<bool> {
+        Ok(true)
+    }
+    /// Run `f` on the simulator behind this device, if it is a simulated one (to set the simulated
+    /// patient); `false` for real hardware.
+    fn with_simulator(&mut self, _f: &mut dyn FnMut(&mut Simulator)) -> bool {
+        false
+    }
+    /// A short description for logs ("simulator, lockstep", the port path …).
+    fn describe(&self) -> String {
+        String::from("device")
+    }
+}
+
+/// The protocol's state, in SI: positions from the encoders, switches and status decoded.
+pub fn measured_from_state(s: &DeviceState) -> Measured {
+    let bits = [
+        Switches::V1_HOME,
+        Switches::V2_HOME,
+        Switches::HANDLE_MIN,
+        Switches::HANDLE_MAX,
+        Switches::HANDLE_INDEX,
+        Switches::SPRING_END,
+    ];
+    let mut switches = [false; SWITCH_COUNT];
+    for (out, bit) in switches.iter_mut().zip(bits) {
+        *out = s.switches.contains(bit);
+    }
+    Measured {
+        t: s.device_time_s(),
+        x1: s.x1_m(),
+        x2: s.x2_m(),
+        x_m: s.handle_m(),
+        switches,
+        status: DeviceStatus {
+            homed: s.status.contains(Status::HOMED),
+            enabled: s.status.contains(Status::ENABLED),
+            fault: s.status.contains(Status::FAULTED),
+            estop: s.status.contains(Status::ESTOP),
+            fault_code: s.faults.0,
+        },
+        seq: s.seq,
+        ack: s.ack,
+    }
+}
+
+/// The switches as the log's bit field (bit i = `Measured::switches[i]`).
+pub(crate) fn switch_bits(m: &Measured) -> u8 {
+    m.switches
+        .iter()
+        .enumerate()
+        .fold(0u8, |acc, (i, &on)| if on { acc | (1 << i) } else { acc })
+}
+
+impl Device for Link {
+    fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>> {
+        match self.latest_state(now) {
+            Ok(s) => Ok(s.map(|s| measured_from_state(&s))),
+            // Staleness is the loop's own watchdog's business (on the loop clock).
+            Err(LinarmError::Stale { .. }) => {
+                Ok(self.take_state().map(|s| measured_from_state(&s)))
+            }
+            Err(e) => Err(e),
+        }
+    }
+    fn send_command(&mut self, cmd: &Command) -> Result<u16> {
+        let t = MotorTargets::from_m(cmd.x1, cmd.x2)?;
+        self.send_targets(t)
+    }
+    fn enable(&mut self) -> Result<u16> {
+        Link::enable(self)
+    }
+    fn disable(&mut self) -> Result<u16> {
+        Link::disable(self)
+    }
+    fn home(&mut self) -> Result<u16> {
+        Link::home(self)
+    }
+    fn estop(&mut self) -> Result<u16> {
+        Link::estop(self)
+    }
+    fn clear_estop(&mut self) -> Result<u16> {
+        Link::clear_estop(self)
+    }
+    fn heartbeat(&mut self) -> Result<u16> {
+        Link::heartbeat(self)
+    }
+    fn drain_events(&mut self, f: &mut dyn FnMut(&LinkEvent)) {
+        for e in self.take_events() {
+            f(&e);
+        }
+    }
+    fn state_period(&self) -> Duration {
+        Link::state_period(self)
+    }
+    fn wait_readable(&mut self, timeout: Duration) -> Result<bool> {
+        Link::wait_readable(self, timeout)
+    }
+    fn reconnect(&mut self, now: Duration) -> Result<bool> {
+        Link::reconnect(self, now)?;
+        Ok(self.is_handshaken())
+    }
+    fn describe(&self) -> String {
+        format!(
+            "{} at {} baud",
+            self.config().path.display(),
+            self.config().baud
+        )
+    }
+}
+
+// MERGE(issue-9-proto): protocol v1 has no CLEAR_ESTOP; the v2 branch adds `Link::clear_estop`.
+impl Link {
+    /// Interim (protocol v1): the v1 device clears its e-stop on ENABLE.
+    pub fn clear_estop(&mut self) -> Result<u16> {
+        Link::enable(self)
+    }
+}

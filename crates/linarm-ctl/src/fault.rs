@@ -1,0 +1,393 @@
+//! The fault list: why a session stopped, with the offending value and the limit. Shared by the
+//! safety stage, the session, the log and the errors (it imports none of them).
+
+use crate::protocol::{Faults, NackReason};
+
+/// The quantity a limit applies to, for fault reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// Device time stamp \[s\].
+    Time,
+    /// Carriage 1 position \[m\].
+    Carriage1,
+    /// Carriage 2 position \[m\].
+    Carriage2,
+    /// Handle position \[m\].
+    Handle,
+    /// Carriage 1 target \[m\].
+    Target1,
+    /// Carriage 2 target \[m\].
+    Target2,
+}
+
+impl Quantity {
+    /// Name for messages and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::Time => "time",
+            Quantity::Carriage1 => "x1",
+            Quantity::Carriage2 => "x2",
+            Quantity::Handle => "x_m",
+            Quantity::Target1 => "target x1",
+            Quantity::Target2 => "target x2",
+        }
+    }
+}
+
+/// Why the safety stage tripped. Each variant carries the offending value and the limit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Fault {
+    /// A non-finite value in the state or the command.
+    NonFinite {
+        /// Which value.
+        quantity: Quantity,
+    },
+    /// A measured position outside its limits.
+    PositionLimit {
+        /// Which position.
+        quantity: Quantity,
+        /// Its value. Unit: \[m\].
+        value: f64,
+        /// Lower limit, if any. Unit: \[m\].
+        min: Option<f64>,
+        /// Upper limit, if any. Unit: \[m\].
+        max: Option<f64>,
+    },
+    /// A coil spring longer than l_s,max.
+    SpringElongation {
+        /// The longest coil's length. Unit: \[m\].
+        length: f64,
+        /// The limit. Unit: \[m\].
+        max: f64,
+    },
+    /// The estimated handle force beyond its limit.
+    ForceLimit {
+        /// The force. Unit: \[N\].
+        force: f64,
+        /// The limit on its magnitude. Unit: \[N\].
+        max: f64,
+    },
+    /// The handle speed beyond its limit.
+    SpeedLimit {
+        /// The filtered speed. Unit: \[m/s\].
+        speed: f64,
+        /// The limit on its magnitude. Unit: \[m/s\].
+        max: f64,
+    },
+    /// Motion requested before the device was homed.
+    NotHomed,
+    /// The state stream went silent.
+    StateTimeout {
+        /// Age of the newest state. Unit: \[s\].
+        age: f64,
+        /// The watchdog timeout. Unit: \[s\].
+        timeout: f64,
+    },
+    /// The device reported a fault.
+    DeviceFault {
+        /// The firmware's fault code.
+        code: u16,
+    },
+    /// The e-stop is active.
+    EStop,
+    /// A closed switch inconsistent with the encoders (stuck switch, or lost counts).
+    SwitchInconsistent {
+        /// The switch's index in `Measured::switches`.
+        switch: usize,
+        /// The position the encoders report. Unit: \[m\].
+        position: f64,
+        /// Where the switch sits. Unit: \[m\].
+        expected: f64,
+        /// The tolerance. Unit: \[m\].
+        tolerance: f64,
+    },
+    /// The handle encoder did not change while the spring's force on the handle changed more than
+    /// any plausible hold of the handle allows ([`check_handle_moves`]): a frozen or slipping handle
+    /// encoder (or a broken handle belt).
+    HandleEncoderFrozen {
+        /// Change of the estimated handle force since the handle count last changed. Unit: \[N\].
+        force_change: f64,
+        /// The largest change allowed. Unit: \[N\].
+        max_force_change: f64,
+    },
+    /// The link reported an error (I/O, protocol): treated as a disconnect.
+    Link,
+    /// The operator or the program stopped the session with an error (or a run was left
+    /// without being ended: the run guard's safe stop).
+    Aborted,
+    /// The device refused targets: `count` consecutive refusals for `reason` (StaleState,
+    /// OutOfRange), or one refusal that means the device is not following at all (Faulted,
+    /// NotEnabled, NotHomed, Busy, …) while the session expects it enabled.
+    Nacked {
+        /// Why the device refused.
+        reason: NackReason,
+        /// Consecutive refusals seen.
+        count: u32,
+        /// The limit on consecutive refusals.
+        max: u32,
+    },
+    /// The device's state says it is not enabled although it processed the session's enable.
+    EnableLost,
+    /// The state has carriage 1 beyond carriage 2 (x1 > x2): impossible on the rail, so an encoder
+    /// or the homing reference is wrong.
+    CarriageOrder {
+        /// Carriage 1 position. Unit: \[m\].
+        x1: f64,
+        /// Carriage 2 position. Unit: \[m\].
+        x2: f64,
+    },
+    /// Device time did not advance plausibly between two states: it went back, froze, or jumped
+    /// further than the host's clock moved (plus the allowed skew).
+    DeviceTime {
+        /// Device time of the previous state. Unit: \[s\].
+        previous: f64,
+        /// Device time of this state. Unit: \[s\].
+        now: f64,
+        /// Host time elapsed between the two. Unit: \[s\].
+        host_elapsed: f64,
+        /// Largest excess of device over host time allowed. Unit: \[s\].
+        max_skew: f64,
+    },
+    /// Too many device frames lost at once (sequence numbers skipped).
+    SeqGap {
+        /// Frames missing in this gap.
+        lost: u32,
+        /// The limit.
+        max: u32,
+    },
+}
+
+impl Fault {
+    /// Short stable name for logs.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Fault::NonFinite { .. } => "non_finite",
+            Fault::PositionLimit { .. } => "position_limit",
+            Fault::SpringElongation { .. } => "spring_elongation",
+            Fault::ForceLimit { .. } => "force_limit",
+            Fault::SpeedLimit { .. } => "speed_limit",
+            Fault::NotHomed => "not_homed",
+            Fault::StateTimeout { .. } => "state_timeout",
+            Fault::DeviceFault { .. } => "device_fault",
+            Fault::EStop => "estop",
+            Fault::SwitchInconsistent { .. } => "switch_inconsistent",
+            Fault::HandleEncoderFrozen { .. } => "handle_encoder_frozen",
+            Fault::Link => "link",
+            Fault::Aborted => "aborted",
+            Fault::Nacked { .. } => "nacked",
+            Fault::EnableLost => "enable_lost",
+            Fault::CarriageOrder { .. } => "carriage_order",
+            Fault::DeviceTime { .. } => "device_time",
+            Fault::SeqGap { .. } => "seq_gap",
+        }
+    }
+    /// Small stable code for logs (0 = no fault).
+    pub fn code(&self) -> u8 {
+        match self {
+            Fault::NonFinite { .. } => 1,
+            Fault::PositionLimit { .. } => 2,
+            Fault::SpringElongation { .. } => 3,
+            Fault::ForceLimit { .. } => 4,
+            Fault::SpeedLimit { .. } => 5,
+            Fault::NotHomed => 6,
+            Fault::StateTimeout { .. } => 7,
+            Fault::DeviceFault { .. } => 8,
+            Fault::EStop => 9,
+            Fault::Link => 10,
+            Fault::Aborted => 11,
+            Fault::Nacked { .. } => 14,
+            Fault::EnableLost => 15,
+            Fault::CarriageOrder { .. } => 16,
+            Fault::DeviceTime { .. } => 17,
+            Fault::SeqGap { .. } => 18,
+            Fault::SwitchInconsistent { .. } => 12,
+            Fault::HandleEncoderFrozen { .. } => 13,
+        }
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let opt = |v: Option<f64>| v.map_or_else(|| "none".to_owned(), |v| format!("{v}"));
+        match self {
+            Fault::NonFinite { quantity } => write!(f, "{} is not finite", quantity.name()),
+            Fault::PositionLimit {
+                quantity,
+                value,
+                min,
+                max,
+            } => {
+                write!(
+                    f,
+                    "{} = {value} m outside [{}, {}] m",
+                    quantity.name(),
+                    opt(*min),
+                    opt(*max)
+                )
+            }
+            Fault::SpringElongation { length, max } => {
+                write!(f, "coil spring length {length} m > {max} m")
+            }
+            Fault::ForceLimit { force, max } => write!(f, "handle force {force} N beyond ±{max} N"),
+            Fault::SpeedLimit { speed, max } => {
+                write!(f, "handle speed {speed} m/s beyond ±{max} m/s")
+            }
+            Fault::NotHomed => write!(f, "motion requested before homing"),
+            Fault::StateTimeout { age, timeout } => {
+                write!(f, "no state for {age} s (watchdog {timeout} s)")
+            }
+            Fault::DeviceFault { code } => write_device_faults(f, *code),
+            Fault::EStop => write!(f, "e-stop"),
+            Fault::SwitchInconsistent {
+                switch,
+                position,
+                expected,
+                tolerance,
+            } => write!(
+                f,
+                "switch {switch} closed at {position} m, {expected} m ± {tolerance} m expected"
+            ),
+            Fault::HandleEncoderFrozen {
+                force_change,
+                max_force_change,
+            } => write!(
+                f,
+                "handle encoder unchanged while its spring force changed by {force_change} N (> {max_force_change} N): frozen handle encoder"
+            ),
+            Fault::Link => write!(
+                f,
+                "link lost: the serial port failed or the device stopped answering (cable, power, \
+                 USB reset); the device's own watchdog has disabled the motors — check the \
+                 connection, reconnect, then re-enable"
+            ),
+            Fault::Aborted => write!(f, "aborted: the run was stopped with an error; motors disabled"),
+            Fault::Nacked { reason, count, max } => write!(
+                f,
+                "the device refused {count} target(s) in a row ({reason:?}; limit {max}): {} — \
+                 the session stopped; check the device state, then re-enable",
+                nack_meaning(*reason)
+            ),
+            Fault::EnableLost => write!(
+                f,
+                "the device dropped ENABLED while the session was running (it disabled itself \
+                 without reporting a fault) — check the device, then re-enable"
+            ),
+            Fault::CarriageOrder { x1, x2 } => write!(
+                f,
+                "carriage 1 at {x1} m is beyond carriage 2 at {x2} m (x1 > x2 cannot happen on \
+                 the rail): an encoder or the homing reference is wrong — home again"
+            ),
+            Fault::DeviceTime {
+                previous,
+                now,
+                host_elapsed,
+                max_skew,
+            } => {
+                let what = if now < previous {
+                    "went back"
+                } else if now == previous {
+                    "froze"
+                } else {
+                    "jumped"
+                };
+                write!(
+                    f,
+                    "device time {what}: {previous} s → {now} s while {host_elapsed} s passed on \
+                     the host (skew limit {max_skew} s): the firmware restarted or its clock is \
+                     broken — reconnect and home again"
+                )
+            }
+            Fault::SeqGap { lost, max } => write!(
+                f,
+                "{lost} device frames lost at once (limit {max}): the link is dropping data — \
+                 check the cable and the baud rate"
+            ),
+        }
+    }
+}
+
+/// What a NACK reason means for a running session.
+fn nack_meaning(r: NackReason) -> &'static str {
+    match r {
+        NackReason::StaleState => {
+            "the host's commands were computed from states too old (the host is behind)"
+        }
+        NackReason::OutOfRange => "targets outside the device's stroke",
+        NackReason::Faulted => "the device has a latched fault",
+        NackReason::NotEnabled => "the device is disabled",
+        NackReason::NotHomed => "the device is not homed",
+        NackReason::Busy => "the device is homing",
+        NackReason::NotHandshaken => "the device lost the session (reboot or USB reset)",
+        _ => "the device refused the command",
+    }
+}
+
+/// A device fault word, every set bit by name with what it means and what to do.
+fn write_device_faults(f: &mut std::fmt::Formatter<'_>, code: u16) -> std::fmt::Result {
+    write!(f, "device fault {code:#06x}")?;
+    let mut any = false;
+    let set = (0..16)
+        .map(|i| Faults(1u16 << i))
+        .filter(|b| Faults(code).contains(*b));
+    for bit in set {
+        let name = bit.names().next().unwrap_or("UNKNOWN");
+        let (meaning, action) = device_fault_text(bit);
+        write!(
+            f,
+            "{} {name}: {meaning} — {action}",
+            if any { ";" } else { ":" }
+        )?;
+        any = true;
+    }
+    if !any {
+        write!(f, ": no bit set")?;
+    }
+    Ok(())
+}
+
+/// What a device fault bit means and what to do about it (`docs/protocol.md` §5).
+pub fn device_fault_text(bit: Faults) -> (&'static str, &'static str) {
+    match bit {
+        Faults::WATCHDOG => (
+            "no command reached the device within its watchdog period (50 ms by default): the \
+             host stalled or the link dropped; motors disabled",
+            "check the link and the host's load, then re-enable",
+        ),
+        Faults::ESTOP => (
+            "the e-stop was pressed or commanded; motors disabled",
+            "make the patient safe, then clear the e-stop (an explicit operator action) and re-enable",
+        ),
+        Faults::END_STROKE => (
+            "a carriage reached its end-stroke switch while enabled",
+            "move the carriages off the end strokes by hand if needed, home, then re-enable",
+        ),
+        Faults::SPRING_LIMIT => (
+            "a coil spring reached its mechanical end stroke (l_s ≥ l_s,max)",
+            "lower the stiffness or the handle force, then re-enable",
+        ),
+        Faults::FOLLOWING => (
+            "a motor did not follow its command for 100 ms (stall, blocked carriage or a frozen \
+             motor encoder)",
+            "check the belt and the encoder cable, then home and re-enable",
+        ),
+        Faults::ENCODER => (
+            "the handle encoder disagrees with the index switch (lost counts or a frozen encoder)",
+            "check the handle belt and encoder, then home again",
+        ),
+        Faults::SWITCH => (
+            "a switch is closed far from where the encoders put it (stuck or miswired switch)",
+            "check the switch, then home again",
+        ),
+        Faults::HOMING => (
+            "homing did not complete in time",
+            "check that the carriages and the handle move freely and the switches work, then \
+             home again",
+        ),
+        Faults::TARGET_RANGE => (
+            "the host sent a target outside the device's stroke",
+            "a host bug or a wrong calibration: report it; re-enable after checking the limits",
+        ),
+        _ => ("unknown fault bit", "see the device's documentation"),
+    }
+}
