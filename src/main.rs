@@ -49,6 +49,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let args = Args::parse();
     let result = match args.command {
         Command::Demo => cli::demo::run(),
@@ -67,5 +68,16 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// `vsrehab demo | head -c1`: a closed standard output ends the program quietly with the usual
+/// status (128 + SIGPIPE = 141), as for any Unix tool, instead of a panic on the next print.
+fn quiet_on_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts; this program
+    // drives no device, so dying of SIGPIPE mid-output loses nothing.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

@@ -55,3 +55,30 @@ fn unknown_subcommand_fails_with_a_message_not_a_panic() {
     );
     assert!(!err.contains("panicked"));
 }
+
+#[test]
+fn a_closed_stdout_ends_the_demo_quietly_not_with_a_panic() {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    // `vsrehab demo | head -c1`: read one byte, close the pipe.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vsrehab"))
+        .arg("demo")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let mut one = [0u8; 1];
+    out.read_exact(&mut one).unwrap();
+    drop(out);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    // Killed by SIGPIPE (status 141 in a shell), like any Unix tool.
+    assert_eq!(
+        o.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?} {err}",
+        o.status
+    );
+}

@@ -201,6 +201,10 @@ impl<D: Device, S: SpringModel> Session<D, S> {
     pub fn device_mut(&mut self) -> &mut D {
         &mut self.device
     }
+    /// The device back (the session ends; a run guard cannot outlive it).
+    pub fn into_device(self) -> D {
+        self.device
+    }
     /// The controller.
     pub fn controller(&self) -> &Controller<S> {
         &self.controller

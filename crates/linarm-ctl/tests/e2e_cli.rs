@@ -174,3 +174,95 @@ fn ctrl_c_stops_a_run_safely_prints_the_summary_and_syncs_the_log() {
 fn sigterm_stops_a_run_safely_too() {
     check_interrupted_run(libc::SIGTERM, "sigterm");
 }
+
+#[test]
+fn a_closed_stdout_ends_status_quietly_with_141() {
+    use std::io::Read;
+    // `linarm status | head -c1` on the embedded simulator.
+    let mut child = linarm()
+        .arg("status")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = child.stdout.take().unwrap();
+    let mut one = [0u8; 1];
+    out.read_exact(&mut one).unwrap();
+    drop(out);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(o.status.code(), Some(141), "{err}");
+}
+
+#[test]
+fn watchdog_nan_and_too_slow_bauds_exit_2_with_a_message() {
+    for args in [
+        ["run", "--lockstep", "--watchdog-ms", "nan"],
+        ["run", "--lockstep", "--watchdog-ms", "inf"],
+        ["run", "--lockstep", "--watchdog-ms", "0"],
+        ["run", "--lockstep", "--watchdog-ms", "-1"],
+        ["run", "--lockstep", "--baud", "9600"],
+        ["run", "--lockstep", "--goal", "5"],
+        ["run", "--lockstep", "--goal", "1e308"],
+    ] {
+        let out = linarm().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(
+            err.contains("watchdog")
+                || err.contains("ms")
+                || err.contains("baud")
+                || err.contains("goal"),
+            "{args:?}: {err}"
+        );
+    }
+    // The refusal names the limit.
+    let out = linarm()
+        .args(["run", "--lockstep", "--goal", "5"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&out.stderr).contains("[0.15, 0.65] m"));
+}
+
+#[test]
+fn sim_never_replaces_an_existing_file_and_removes_its_link_on_ctrl_c() {
+    let dir = std::env::temp_dir().join(format!("linarm-sim-link-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("precious.txt");
+    std::fs::write(&file, "do not delete").unwrap();
+    let out = linarm()
+        .args(["sim", "--duration", "1", "--link"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already exists"));
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "do not delete");
+
+    // A fresh link path: published, then removed on SIGINT.
+    let link = dir.join("linarm-port");
+    let mut child = linarm()
+        .args(["sim", "--link"])
+        .arg(&link)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(child.stdout.as_mut().unwrap()),
+        &mut line,
+    )
+    .unwrap();
+    assert!(std::fs::symlink_metadata(&link).is_ok(), "{line}");
+    // SAFETY: signalling our own child.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    assert!(
+        std::fs::symlink_metadata(&link).is_err(),
+        "link left behind"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -315,7 +315,10 @@ fn clamps_and_rate_limits() {
         x2: 0.5,
         enable: true,
     };
-    assert_eq!(rate_limit(&prev, &within, Some(0.3), None, 1e-3), (within, false));
+    assert_eq!(
+        rate_limit(&prev, &within, Some(0.3), None, 1e-3),
+        (within, false)
+    );
     let at = Command {
         x1: 0.3 + step,
         x2: 0.5 - step,
@@ -329,7 +332,10 @@ fn clamps_and_rate_limits() {
     };
     let (c, limited) = rate_limit(&prev, &beyond, Some(0.3), None, 1e-3);
     assert!(limited && (c.x1 - (0.3 + step)).abs() < 1e-15);
-    assert_eq!(rate_limit(&prev, &beyond, None, None, 1e-3), (beyond, false));
+    assert_eq!(
+        rate_limit(&prev, &beyond, None, None, 1e-3),
+        (beyond, false)
+    );
 }
 
 #[test]

@@ -148,7 +148,21 @@ impl ToPyErr for vsm_core::VsmError {
 
 impl ToPyErr for linarm_ctl::LinarmError {
     fn to_py(self) -> PyErr {
-        err(Kind::Linarm, self.to_string())
+        use linarm_ctl::LinarmError as E;
+        // The caller's arguments are `InputError` (also a `ValueError`); the device's trouble is
+        // `LinarmError`.
+        let kind = match &self {
+            E::OutOfRange { .. }
+            | E::ExerciseParameter { .. }
+            | E::UnknownExercise { .. }
+            | E::UnknownMode { .. }
+            | E::BaudTooLow { .. }
+            | E::BaudOutOfRange { .. }
+            | E::ForbiddenBaud { .. }
+            | E::PathExists { .. } => Kind::Input,
+            _ => Kind::Linarm,
+        };
+        err(kind, self.to_string())
     }
 }
 

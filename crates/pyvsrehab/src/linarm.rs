@@ -1,21 +1,21 @@
 //! LINarm: `Simulator` (a simulated device on a pseudo-terminal), `Linarm` (a serial connection to
-//! a real or simulated device) and `run_exercise` (a controlled session; GIL released).
-//!
-//! The real-time handshake loop below mirrors the `linarm` CLI's `connect` (linarm-ctl has no
-//! library function for it yet): open, hello, poll for the ack for up to 2 s, resend after 0.5 s.
+//! a real or simulated device) and `run_exercise` (a controlled session through
+//! `linarm_ctl::run_exercise`, the library's one runner; GIL released, Ctrl-C stops it safely).
 
 use crate::conv::{Count, Flag, Name, Real};
-use crate::errors::{detached, input};
+use crate::errors::{detached, input, ToPyErr};
 use crate::record::{Record, Val};
 use crate::record_class;
+use linarm_ctl::sim::RealtimeSim;
 use linarm_ctl::{
-    Controller, ExerciseParams, Limits, LinarmError, Link, LinkConfig, LogOptions, MonotonicClock,
-    PatientModel, PointToPoint, ReachingProfile, RealtimeSim, Safety, Session, SessionConfig,
-    SessionLog, SessionSummary, SimClock, SimConfig, SimDevice, Simulator, TickReport,
+    ExerciseKind, ExerciseSpec, LinarmError, Link, LinkConfig, MonotonicClock, PatientSpec,
+    RealtimeSimDevice, RunOptions, RunOutcome, SimClock, SimConfig, SimDevice, Simulator,
+    TickReport,
 };
 use pyo3::prelude::*;
 use std::path::PathBuf;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 record_class!(
@@ -42,6 +42,12 @@ record_class!(
         ticks,
         states,
         ticks_without_state,
+        nacks,
+        seq_gaps,
+        frames_lost,
+        late_states,
+        worst_state_age,
+        link_error,
         max_force,
         log_path,
         kind,
@@ -54,13 +60,10 @@ fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
 }
 
 fn check_baud(baud: usize) -> PyResult<u32> {
-    match u32::try_from(baud) {
-        Ok(1200) => Err(input("baud = 1200 is refused: it resets an Arduino Due")),
-        Ok(b) if b > 0 => Ok(b),
-        _ => Err(input(format!(
-            "baud must be a positive 32-bit int, got {baud}"
-        ))),
-    }
+    let b =
+        u32::try_from(baud).map_err(|_| input(format!("baud must be a 32-bit int, got {baud}")))?;
+    linarm_ctl::check_baud(b).map_err(ToPyErr::to_py)?;
+    Ok(b)
 }
 
 /// Opens and handshakes a link in real time (`linarm_ctl::connect_realtime`).
@@ -113,6 +116,10 @@ enum SimInner {
 #[pyclass(name = "Simulator", module = "pyvsrehab", frozen)]
 pub struct PySimulator {
     inner: Mutex<SimInner>,
+    /// `close()` was called (also while a run had the device).
+    closed: AtomicBool,
+    /// The stop flag of the run using this simulator, if one is running.
+    running: Mutex<Option<Arc<AtomicBool>>>,
     port: String,
     baud: u32,
     patient: Patient,
@@ -170,6 +177,8 @@ impl PySimulator {
         };
         Ok(Self {
             inner: Mutex::new(inner),
+            closed: AtomicBool::new(false),
+            running: Mutex::new(None),
             port,
             baud: b,
             patient: p,
@@ -199,11 +208,16 @@ impl PySimulator {
     /// Whether `close()` was called.
     #[getter]
     fn closed(&self) -> bool {
-        matches!(*lock(&self.inner), SimInner::Closed)
+        self.closed.load(Ordering::SeqCst)
     }
 
-    /// Stops the simulator and removes its pseudo-terminal. Idempotent.
+    /// Stops the simulator and removes its pseudo-terminal. Idempotent. During a `run_exercise`
+    /// on this simulator it stops the run safely first (the run returns with `end` "Stopped").
     fn close(&self, py: Python<'_>) {
+        self.closed.store(true, Ordering::SeqCst);
+        if let Some(stop) = lock(&self.running).as_ref() {
+            stop.store(true, Ordering::SeqCst);
+        }
         let old = std::mem::replace(&mut *lock(&self.inner), SimInner::Closed);
         py.detach(move || {
             if let SimInner::Realtime(rt) = old {
@@ -345,128 +359,82 @@ impl Columns {
     }
 }
 
-struct Plan {
-    kind: &'static str,
-    mode: linarm_ctl::Mode,
-    params: ExerciseParams,
-    start: f64,
-    goal: f64,
-    t_move: f64,
-    log: Option<PathBuf>,
+/// The device a run uses, taken out of its Python object for the run.
+enum RunDevice<'a> {
+    Lockstep(SimDevice),
+    Realtime(&'a RealtimeSim, PathBuf, u32),
+    Port(PathBuf, u32),
 }
 
-impl Plan {
-    fn exercise(&self) -> Result<PointToPoint, LinarmError> {
-        match self.kind {
-            "hand_to_mouth" => {
-                PointToPoint::hand_to_mouth(self.start, self.goal, self.t_move, self.params)
+/// One run through the library's runner, on this thread (the caller runs it on a worker).
+fn run_on(
+    dev: RunDevice<'_>,
+    spec: &ExerciseSpec,
+    opts: &RunOptions,
+    stop: Arc<AtomicBool>,
+) -> Result<(RunOutcome, Columns), LinarmError> {
+    let mut cols = Columns::default();
+    let mut rec = |r: &TickReport| cols.push(r);
+    let out = match dev {
+        RunDevice::Lockstep(d) => {
+            let mut clock = SimClock::new();
+            clock.advance_to(u64::try_from(d.now().as_nanos()).unwrap_or(0));
+            linarm_ctl::run_exercise(d, &mut clock, spec, opts, stop, &mut rec)?
+        }
+        RunDevice::Realtime(rt, port, baud) => {
+            let link = connect(port, baud)?;
+            let d = RealtimeSimDevice::new(link, rt);
+            linarm_ctl::run_exercise(d, &mut MonotonicClock, spec, opts, stop, &mut rec)?
+        }
+        RunDevice::Port(port, baud) => {
+            let link: Link = connect(port, baud)?;
+            linarm_ctl::run_exercise(link, &mut MonotonicClock, spec, opts, stop, &mut rec)?
+        }
+    };
+    Ok((out, cols))
+}
+
+/// Runs `job` on a worker thread with the GIL released, checking for Python signals every
+/// millisecond on this (the calling) thread: on Ctrl-C the stop flag is raised, the run stops safely
+/// (safe command, disable, log note and fsync) and the `KeyboardInterrupt` is raised once it has.
+fn run_interruptible<T: Send>(
+    py: Python<'_>,
+    stop: &Arc<AtomicBool>,
+    job: impl FnOnce() -> Result<T, LinarmError> + Send,
+) -> PyResult<T> {
+    let mut interrupted: Option<PyErr> = None;
+    let joined = std::thread::scope(|scope| {
+        let worker =
+            scope.spawn(move || std::panic::catch_unwind(std::panic::AssertUnwindSafe(job)));
+        loop {
+            py.detach(|| std::thread::sleep(Duration::from_millis(1)));
+            if worker.is_finished() {
+                break;
             }
-            _ => PointToPoint::reaching(self.start, self.goal, self.t_move, 0.3, self.params),
+            if interrupted.is_none() {
+                if let Err(e) = py.check_signals() {
+                    stop.store(true, Ordering::SeqCst);
+                    interrupted = Some(e);
+                }
+            }
         }
+        worker.join()
+    });
+    let r = match joined {
+        Ok(r) => r,
+        Err(p) => Err(p),
+    };
+    let out = crate::errors::finish_pub(r);
+    match interrupted {
+        Some(e) => Err(e),
+        None => out,
     }
-
-    fn patient(&self, which: Patient, t0: f64) -> PatientModel {
-        match which {
-            Patient::Free => PatientModel::Free,
-            Patient::Reaching => PatientModel::Reaching {
-                profile: ReachingProfile {
-                    start_m: self.start,
-                    end_m: self.goal,
-                    duration_s: self.t_move,
-                    rest_s: 0.3,
-                    t0_s: t0,
-                },
-                k: 300.0,
-                c: 10.0,
-            },
-        }
-    }
-
-    fn meta(&self, device: String) -> Vec<(&'static str, String)> {
-        vec![
-            (
-                "program",
-                format!("pyvsrehab {}", env!("CARGO_PKG_VERSION")),
-            ),
-            ("exercise", self.kind.to_owned()),
-            ("mode", self.mode.name().to_owned()),
-            ("k_d_npm", self.params.k_d.to_string()),
-            ("reps", self.params.reps.to_string()),
-            ("start_m", self.start.to_string()),
-            ("goal_m", self.goal.to_string()),
-            ("t_move_s", self.t_move.to_string()),
-            ("device", device),
-        ]
-    }
-
-    fn session<D: linarm_ctl::Device>(
-        &self,
-        dev: D,
-        watchdog_s: f64,
-        device: String,
-    ) -> Result<Session<D>, LinarmError> {
-        let limits = Limits {
-            state_timeout: Some(watchdog_s),
-            ..Limits::linarm_prototype()
-        };
-        let s = Session::new(
-            dev,
-            Controller::linarm_prototype()?,
-            Safety::new(limits),
-            SessionConfig::default(),
-        )?;
-        Ok(match &self.log {
-            Some(p) => s.with_log(SessionLog::create(
-                p,
-                &self.meta(device),
-                LogOptions::default(),
-            )?),
-            None => s,
-        })
-    }
-}
-
-fn run_lockstep(
-    dev: SimDevice,
-    plan: &Plan,
-    who: Patient,
-) -> Result<(SessionSummary, Columns), LinarmError> {
-    let mut ex = plan.exercise()?;
-    let mut clock = SimClock::new();
-    clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(0));
-    let mut s = plan.session(dev, 0.025, "embedded simulator, lockstep".into())?;
-    s.home(&mut clock, 60.0)?;
-    let t0 = s.device().now().as_secs_f64() + plan.params.lead_in;
-    s.device_mut().sim_mut().set_patient(plan.patient(who, t0));
-    let mut cols = Columns::default();
-    let summary = s.run(&mut ex, &mut clock, |r, _| cols.push(r))?;
-    s.finish_log()?;
-    Ok((summary, cols))
-}
-
-fn run_link(
-    link: Link,
-    plan: &Plan,
-    sim: Option<(&RealtimeSim, Patient)>,
-    device: String,
-) -> Result<(SessionSummary, Columns), LinarmError> {
-    let mut ex = plan.exercise()?;
-    let mut clock = MonotonicClock;
-    // A shared VM needs a looser state watchdog than the 3 periods of a quiet machine.
-    let mut s = plan.session(link, 0.1, device)?;
-    s.home(&mut clock, 60.0)?;
-    if let Some((rt, who)) = sim {
-        let t0 = rt.with(|x| x.now().as_secs_f64()).unwrap_or(0.0) + plan.params.lead_in;
-        let _ = rt.with(|x| x.set_patient(plan.patient(who, t0)));
-    }
-    let mut cols = Columns::default();
-    let summary = s.run(&mut ex, &mut clock, |r, _| cols.push(r))?;
-    s.finish_log()?;
-    Ok((summary, cols))
 }
 
 /// Runs an exercise on a device with the LINarm controller and safety supervisor (read → update →
-/// safety → write at 1 kHz), homing it first; the GIL is released for the whole run.
+/// safety → write at 1 kHz, every answer of the device checked), homing it first; the GIL is
+/// released for the whole run, and Ctrl-C stops it safely (safe command, motors disabled, a note
+/// in the log, fsync) before `KeyboardInterrupt` is raised.
 ///
 /// On a `Simulator(realtime=False)` the run is in lockstep on simulated time (fast,
 /// deterministic); on a real-time `Simulator` or a `Linarm` it runs in real time.
@@ -475,26 +443,30 @@ fn run_link(
 ///     device: a `Simulator` or a `Linarm`.
 ///     kind: "reaching" (start → goal, hold, back) or "hand_to_mouth".
 ///     mode: "passive", "assistive", "resistive" or "corrective".
-///     stiffness: desired stiffness k_d [N/m].
-///     reps: repetitions, ≥ 1.
+///     stiffness: desired stiffness k_d [N/m], 0 to 1000.
+///     reps: repetitions, 1 to 1000 (the whole exercise at most an hour).
 ///     log: path of a session log file to write (CSV with a header), or None.
-///     start: start of the movement on the rail [m].
-///     goal: goal (or mouth) position on the rail [m].
-///     t_move: duration of one movement [s].
-///     corridor: corrective corridor half-width [m].
+///     start: start of the movement on the rail [m], within [0.15, 0.65].
+///     goal: goal (or mouth) position on the rail [m], within [0.15, 0.65].
+///     t_move: duration of one movement [s], 0.3 to 30.
+///     corridor: corrective corridor half-width [m], 0 to 0.1.
+///     state_watchdog: the host's state watchdog [s], 0.003 to 1 (default 0.025 in lockstep,
+///         0.1 in real time, where a shared machine stalls).
 ///
 /// Returns:
 ///     Session: per-tick numpy arrays `.t`, `.x1`, `.x2`, `.x_m` (= `.position`), `.x_ref`,
 ///     `.force` (estimate), `.stiffness` (rendered k_d), `.k_q`, `.k_c`, `.rep`, and the summary
-///     (`.end`, `.fault`, `.reps`, `.duration`, `.max_force`, `.log_path`, …).
+///     (`.end`, `.fault`, `.reps`, `.duration`, `.max_force`, `.nacks`, `.seq_gaps`,
+///     `.frames_lost`, `.late_states`, `.worst_state_age`, `.link_error`, `.log_path`, …).
 ///
 /// Raises:
-///     InputError: bad argument types or names, a closed device.
-///     LinarmError: the link, the homing or the exercise parameters failed.
+///     InputError: bad argument types, names or ranges, a closed device.
+///     LinarmError: the link or the homing failed.
+///     KeyboardInterrupt: Ctrl-C (after the safe stop).
 #[pyfunction]
 #[pyo3(
-    signature = (device, kind = Name("reaching".into()), mode = Name("assistive".into()), stiffness = Real(200.0), reps = Count(3), log = None, start = Real(0.33), goal = Real(0.48), t_move = Real(1.5), corridor = Real(0.02)),
-    text_signature = "(device, kind='reaching', mode='assistive', stiffness=200.0, reps=3, log=None, start=0.33, goal=0.48, t_move=1.5, corridor=0.02)"
+    signature = (device, kind = Name("reaching".into()), mode = Name("assistive".into()), stiffness = Real(200.0), reps = Count(3), log = None, start = Real(0.33), goal = Real(0.48), t_move = Real(1.5), corridor = Real(0.02), state_watchdog = None),
+    text_signature = "(device, kind='reaching', mode='assistive', stiffness=200.0, reps=3, log=None, start=0.33, goal=0.48, t_move=1.5, corridor=0.02, state_watchdog=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn run_exercise(
@@ -509,26 +481,16 @@ pub fn run_exercise(
     goal: Real,
     t_move: Real,
     corridor: Real,
+    state_watchdog: Option<Real>,
 ) -> PyResult<PySession> {
-    let kind: &'static str = match kind.0.as_str() {
-        "reaching" => "reaching",
-        "hand_to_mouth" | "hand-to-mouth" => "hand_to_mouth",
-        o => {
-            return Err(input(format!(
-                "kind must be \"reaching\" or \"hand_to_mouth\", got {o:?}"
-            )))
-        }
-    };
+    let kind: ExerciseKind = kind.0.parse().map_err(ToPyErr::to_py)?;
     let m: linarm_ctl::Mode = mode.0.parse().map_err(|_| {
         input(format!(
             "mode must be passive, assistive, resistive or corrective, got {:?}",
             mode.0
         ))
     })?;
-    let reps = u32::try_from(reps.0)
-        .ok()
-        .filter(|&r| r >= 1)
-        .ok_or_else(|| input("reps must be an int ≥ 1"))?;
+    let reps = u32::try_from(reps.0).unwrap_or(u32::MAX);
     let log: Option<PathBuf> = match log {
         None => None,
         Some(l) if l.is_none() => None,
@@ -537,73 +499,93 @@ pub fn run_exercise(
                 .map_err(|_| input("log: expected a path (str or os.PathLike) or None"))?,
         ),
     };
-    let plan = Plan {
+    let spec = ExerciseSpec {
         kind,
         mode: m,
-        params: ExerciseParams {
-            mode: m,
-            k_d: stiffness.0,
-            corridor: corridor.0,
-            reps,
-            rest: 0.3,
-            lead_in: 1.0,
-        },
+        k_d: stiffness.0,
+        reps,
         start: start.0,
         goal: goal.0,
         t_move: t_move.0,
-        log,
+        corridor: corridor.0,
+        ..ExerciseSpec::default()
     };
+    spec.validate().map_err(ToPyErr::to_py)?;
+    let opts = |watchdog: f64, patient: PatientSpec| {
+        let o = RunOptions {
+            state_watchdog: state_watchdog.map_or(watchdog, |w| w.0),
+            log: log.clone(),
+            program: format!("pyvsrehab {}", env!("CARGO_PKG_VERSION")),
+            patient,
+            ..RunOptions::default()
+        };
+        o.validate().map(|()| o).map_err(ToPyErr::to_py)
+    };
+    let stop = Arc::new(AtomicBool::new(false));
     // The device is taken out of its mutex for the run (so no lock is held while detached) and put
     // back afterwards, unless the object was closed meanwhile.
-    let (summary, cols) = if let Ok(sim) = device.cast::<PySimulator>() {
+    let (outcome, cols) = if let Ok(sim) = device.cast::<PySimulator>() {
         let sim = sim.get();
-        let (b, seed, who) = (sim.baud, sim.seed, sim.patient);
+        let (b, seed) = (sim.baud, sim.seed);
+        let patient = match sim.patient {
+            Patient::Free => PatientSpec::Free,
+            Patient::Reaching => PatientSpec::default(),
+        };
         let taken = std::mem::replace(&mut *lock(&sim.inner), SimInner::Closed);
-        match taken {
-            SimInner::Closed => return Err(input("the Simulator is closed")),
-            SimInner::Lockstep(dev) => {
-                let (out, fresh) = py.detach(|| {
-                    let out = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                        run_lockstep(*dev, &plan, who)
-                    }));
-                    // The session consumed the device: a fresh one (new pty) takes its place.
-                    (out, lockstep_device(b, seed))
+        *lock(&sim.running) = Some(Arc::clone(&stop));
+        let r = match taken {
+            SimInner::Closed => Err(input("the Simulator is closed")),
+            SimInner::Lockstep(dev) => opts(0.025, patient).and_then(|o| {
+                let r = run_interruptible(py, &stop, || {
+                    run_on(RunDevice::Lockstep(*dev), &spec, &o, Arc::clone(&stop))
                 });
-                if let Ok(d) = fresh {
-                    *lock(&sim.inner) = SimInner::Lockstep(Box::new(d));
+                // The session consumed the device: a fresh one (new pty) takes its place.
+                if !sim.closed.load(Ordering::SeqCst) {
+                    if let Ok(d) = py.detach(|| lockstep_device(b, seed)) {
+                        *lock(&sim.inner) = SimInner::Lockstep(Box::new(d));
+                    }
                 }
-                crate::errors::finish_pub(out)?
-            }
+                r
+            }),
             SimInner::Realtime(rt) => {
                 let port = PathBuf::from(&sim.port);
-                let r = detached(py, || {
-                    let link = connect(port.clone(), b)?;
-                    run_link(
-                        link,
-                        &plan,
-                        Some((&rt, who)),
-                        format!("simulator at {}, real time", port.display()),
-                    )
+                let r = opts(0.1, patient).and_then(|o| {
+                    run_interruptible(py, &stop, || {
+                        run_on(
+                            RunDevice::Realtime(&rt, port, b),
+                            &spec,
+                            &o,
+                            Arc::clone(&stop),
+                        )
+                    })
                 });
-                *lock(&sim.inner) = SimInner::Realtime(rt);
-                r?
+                if sim.closed.load(Ordering::SeqCst) {
+                    py.detach(move || drop(rt.stop()));
+                } else {
+                    *lock(&sim.inner) = SimInner::Realtime(rt);
+                }
+                r
             }
-        }
+        };
+        *lock(&sim.running) = None;
+        r?
     } else if let Ok(dev) = device.cast::<PyLinarm>() {
         let dev = dev.get();
+        let o = opts(0.1, PatientSpec::Free)?;
         let link = lock(&dev.link)
             .take()
             .ok_or_else(|| input("the Linarm connection is closed"))?;
+        drop(link); // the runner opens its own (an exclusive open)
         let (port, b) = (PathBuf::from(&dev.port), dev.baud);
-        let r = detached(py, || {
-            run_link(
-                link,
-                &plan,
-                None,
-                format!("{} at {} baud", port.display(), b),
+        let r = run_interruptible(py, &stop, || {
+            run_on(
+                RunDevice::Port(port.clone(), b),
+                &spec,
+                &o,
+                Arc::clone(&stop),
             )
         });
-        // The session consumed the link: reconnect for the next run (best effort).
+        // Reconnect for the next run (best effort).
         let again = py.detach(|| connect(port.clone(), b).ok());
         *lock(&dev.link) = again;
         r?
@@ -617,7 +599,10 @@ pub fn run_exercise(
                 .unwrap_or_default()
         )));
     };
+    let summary = outcome.summary;
     let fault = summary.fault().map(|f| f.to_string()).unwrap_or_default();
+    let count = |n: u64| Val::I(i64::try_from(n).unwrap_or(i64::MAX));
+    let a = summary.answers;
     let rec = Record::default()
         .with("t", Val::a1(cols.t))
         .with("x1", Val::a1(cols.x1))
@@ -631,21 +616,21 @@ pub fn run_exercise(
         .with("k_q", Val::a1(cols.k_q))
         .with("k_c", Val::a1(cols.k_c))
         .with("rep", Val::a1(cols.rep))
-        .with("end", Val::S(format!("{:?}", summary.end)))
+        .with("end", Val::S(end_name(&summary.end).to_owned()))
         .with("fault", Val::S(fault))
         .with("reps", Val::I(i64::from(summary.reps)))
         .with("duration", Val::F(summary.duration))
+        .with("ticks", count(summary.ticks))
+        .with("states", count(summary.states))
+        .with("ticks_without_state", count(summary.ticks_without_state))
+        .with("nacks", count(a.nacks()))
+        .with("seq_gaps", count(a.seq_gaps))
+        .with("frames_lost", count(a.frames_lost))
+        .with("late_states", count(a.late_states))
+        .with("worst_state_age", Val::F(a.worst_state_age))
         .with(
-            "ticks",
-            Val::I(i64::try_from(summary.ticks).unwrap_or(i64::MAX)),
-        )
-        .with(
-            "states",
-            Val::I(i64::try_from(summary.states).unwrap_or(i64::MAX)),
-        )
-        .with(
-            "ticks_without_state",
-            Val::I(i64::try_from(summary.ticks_without_state).unwrap_or(i64::MAX)),
+            "link_error",
+            Val::S(summary.link_error.clone().unwrap_or_default()),
         )
         .with("max_force", Val::F(summary.max_force))
         .with(
@@ -657,9 +642,19 @@ pub fn run_exercise(
                     .unwrap_or_default(),
             ),
         )
-        .with("kind", Val::S(kind.to_owned()))
+        .with("kind", Val::S(kind.name().to_owned()))
         .with("mode", Val::S(m.name().to_owned()));
     Ok(PySession { rec })
+}
+
+/// The session end as Python sees it (stable names).
+fn end_name(end: &linarm_ctl::SessionEnd) -> &'static str {
+    match end {
+        linarm_ctl::SessionEnd::Completed => "Completed",
+        linarm_ctl::SessionEnd::TimeLimit => "TimeLimit",
+        linarm_ctl::SessionEnd::Stopped => "Stopped",
+        linarm_ctl::SessionEnd::Faulted(_) => "Faulted",
+    }
 }
 
 /// Registers the LINarm classes.

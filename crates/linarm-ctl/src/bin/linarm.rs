@@ -173,6 +173,7 @@ enum Cmd {
         duration: Option<f64>,
     },
     /// Run an exercise.
+    #[command(allow_negative_numbers = true)]
     Run {
         #[command(flatten)]
         port: PortArgs,
