@@ -241,7 +241,7 @@ pub fn check_device_time(
         host_elapsed,
         max_skew: max_skew.unwrap_or(f64::INFINITY),
     };
-    if !(step > 0.0) {
+    if step.is_nan() || step <= 0.0 {
         return Err(fault);
     }
     match max_skew {

@@ -6,7 +6,7 @@
 //! x(τ) = x₀ + (x₁ − x₀)(10τ³ − 15τ⁴ + 6τ⁵), τ = t/T. Reaching (Nelson §8: "a rectilinear motion …
 //! reaching for and grasping an object") goes out to the goal, holds, comes back and rests.
 //! Hand-to-mouth, in one dimension, is the drinking task's lift–hold–lower (Alt Murphy et al. 2012,
-//! Malosio ref. [5]): a slower lift toward the body, a longer hold at the mouth, a lower, and rest.
+//! Malosio ref. \[5\]): a slower lift toward the body, a longer hold at the mouth, a lower, and rest.
 //!
 //! [`Exercise::setpoint`] does not allocate: the segments are built once at construction.
 

@@ -103,7 +103,7 @@ pub enum Fault {
         tolerance: f64,
     },
     /// The handle encoder did not change while the spring's force on the handle changed more than
-    /// any plausible hold of the handle allows ([`check_handle_moves`]): a frozen or slipping handle
+    /// any plausible hold of the handle allows ([`crate::safety::check_handle_moves`]): a frozen or slipping handle
     /// encoder (or a broken handle belt).
     HandleEncoderFrozen {
         /// Change of the estimated handle force since the handle count last changed. Unit: \[N\].

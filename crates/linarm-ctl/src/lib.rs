@@ -1,15 +1,21 @@
-//! linarm-ctl: the LINarm controller, its serial protocol, and a device simulator (issue 5).
+//! linarm-ctl: the LINarm host — its session runner, controller, safety stage, serial link and
+//! protocol, and a device simulator behind a real pseudo-terminal.
 //!
-//! * Protocol types ([`Message`], [`DeviceState`], [`MotorTargets`], …) are the contract with
-//!   the Arduino Due firmware (`docs/protocol.md`); encoder counts exist only there, with SI accessors.
-//! * [`Link`] is the host side of the serial link over `serialport`.
-//! * [`Simulator`] is the device (firmware + physics) behind a real pseudo-terminal.
-//! * [`Controller`] is the pure per-tick control law (setpoints (x_e, k_d) → carriage targets through
-//!   the quadrangular spring, force estimate, eq 7 admittance, the four modes); [`Safety`] the latching
-//!   safety stage of pure checks ([`safety`]); [`rt_loop`] the absolute-deadline loop timing and the
-//!   injectable [`Clock`]; [`Session`] runs read → update → safety → write on any [`Device`] (a
-//!   [`Link`], or the lockstep [`SimDevice`]) with a crash-safe [`SessionLog`]; [`PointToPoint`]
-//!   gives the reaching and hand-to-mouth exercises, [`run_bilateral`] couples two devices.
+//! What a controller integrator uses (the crate root):
+//! * [`run_exercise`] — the one session runner: an [`ExerciseSpec`] and [`RunOptions`] in
+//!   (validated against the device's limits), a [`RunOutcome`] out. The `linarm` CLI and the
+//!   Python binding only parse arguments and call it.
+//! * [`Session`] — the loop itself (read → check every answer → update → safety → write), for
+//!   custom exercises ([`Exercise`]); [`Session::begin`] returns an [`ActiveRun`] guard whose
+//!   `Drop` runs the safe stop if a run is left by `?` or a panic.
+//! * [`Device`] — the hardware trait, implemented by [`Link`] (a serial port), [`SimDevice`]
+//!   (lockstep simulator) and [`RealtimeSimDevice`].
+//! * [`Controller`] (the pure per-tick control law), [`Limits`] and [`Safety`] (limits as data,
+//!   latching faults), [`Fault`] (every stop, named, with the offending values and what to do).
+//! * The modules hold the rest: [`protocol`] (the wire, `docs/protocol.md`), [`sim`] (the
+//!   simulator, its faults and patient models), [`answers`] (what the host checks of the device's
+//!   answers), [`safety`] (the pure checks), [`rt_loop`] (clocks and the absolute-deadline loop),
+//!   [`exercise`], [`session_log`], [`link`], [`runner`] (the request limits).
 //!
 //! # Model (Malosio et al., §II–IV)
 //! Two belt carriages carry the vertices V1, V2 of the quadrangular variable-stiffness spring at
@@ -25,7 +31,7 @@
 //!   2's; the handle's 600 mm stroke is [0.1, 0.7] m, its encoder index at 0.4 m.
 //! * Forces are positive toward +x; f_m is the force the patient applies to the handle.
 //! * Encoder counts (0.02 mm per motor count, 0.95 mm per handle count) exist only in the protocol
-//!   types ([`DeviceState::x1_m`], [`MotorTargets::from_m`], the [`protocol units`](MOTOR_M_PER_COUNT)).
+//!   types ([`protocol::DeviceState::x1_m`], [`protocol::MotorTargets::from_m`], the [`protocol units`](MOTOR_M_PER_COUNT)).
 //! * Times: the loop's clock in ns ([`Clock`]), session and device time in s.
 //!
 //! # Examples
@@ -40,25 +46,24 @@
 //! # Ok::<(), linarm_ctl::LinarmError>(())
 //! ```
 //!
-//! A whole session on the simulated device, in lockstep over a real pty (what the tests do):
-//! homing, then one reaching repetition in assistive mode, on a simulated clock.
+//! A whole session through the runner, on the simulated device in lockstep over a real pty
+//! (what the tests do): homing, then one reaching repetition in assistive mode, on a simulated
+//! clock, every answer of the device checked.
 //! ```
-//! use linarm_ctl::{
-//!     Controller, ExerciseParams, Limits, Mode, PointToPoint, Safety, Session, SessionConfig,
-//!     SessionEnd, SimClock, SimDevice,
-//! };
+//! use linarm_ctl::{run_exercise, ExerciseSpec, RunOptions, SessionEnd, SimClock, SimDevice};
+//! use std::sync::{atomic::AtomicBool, Arc};
 //! let dev = SimDevice::linarm_prototype()?; // simulator + Link over a pty, handshaken
 //! let mut clock = SimClock::new();
 //! clock.advance_to(u64::try_from(dev.now().as_nanos()).unwrap_or(u64::MAX));
-//! let safety = Safety::new(Limits::linarm_prototype());
-//! let ctl = Controller::linarm_prototype()?;
-//! let mut s = Session::new(dev, ctl, safety, SessionConfig::default())?;
-//! s.home(&mut clock, 60.0)?; // about 7 s of simulated time
-//! let params = ExerciseParams { mode: Mode::Assistive, k_d: 200.0, reps: 1, ..Default::default() };
-//! let mut ex = PointToPoint::reaching(0.33, 0.48, 1.5, 0.3, params)?;
-//! let summary = s.run(&mut ex, &mut clock, |_, _| {})?;
-//! assert_eq!(summary.end, SessionEnd::Completed);
-//! assert_eq!(summary.reps, 1);
+//! let spec = ExerciseSpec { reps: 1, ..ExerciseSpec::default() }; // 0.33 → 0.48 m, 200 N/m
+//! let stop = Arc::new(AtomicBool::new(false)); // raise it (Ctrl-C) to stop safely
+//! let out = run_exercise(dev, &mut clock, &spec, &RunOptions::default(), stop, &mut |_| {})?;
+//! assert_eq!(out.summary.end, SessionEnd::Completed);
+//! assert_eq!(out.summary.reps, 1);
+//! assert_eq!(out.summary.answers.nacks(), 0); // the device refused nothing
+//! // A goal off the rail is refused before anything moves, naming the limit:
+//! let bad = ExerciseSpec { goal: 5.0, ..spec };
+//! assert!(bad.validate().unwrap_err().to_string().contains("[0.15, 0.65] m"));
 //! # Ok::<(), linarm_ctl::LinarmError>(())
 //! ```
 //!

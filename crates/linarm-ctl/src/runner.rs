@@ -50,10 +50,12 @@ pub const MAX_REPS: u32 = 1000;
 pub const MAX_SESSION_S: f64 = 3600.0;
 /// Shortest and longest host state watchdog. Unit: \[s\].
 pub const STATE_WATCHDOG_RANGE_S: (f64, f64) = (0.003, 1.0);
-/// The state rate the controller needs at least (a 4 ms period). Unit: \[Hz\].
-pub const MIN_STATE_RATE_HZ: f64 = 250.0;
+/// The state rate the controller needs at least (a 5 ms period). Unit: \[Hz\].
+pub const MIN_STATE_RATE_HZ: f64 = 200.0;
 /// Highest baud rate accepted. Unit: \[bit/s\].
 pub const MAX_BAUD: u32 = 12_000_000;
+/// The usual serial rates, for naming one that works. Unit: \[bit/s\].
+const STANDARD_BAUDS: [u32; 6] = [115_200, 230_400, 460_800, 921_600, 1_000_000, 2_000_000];
 
 fn in_range(
     name: &'static str,
@@ -101,13 +103,18 @@ pub fn check_baud(baud: u32) -> Result<()> {
     let bits_per_state = f64::from(frame) * 10.0 * 1.5;
     let max_rate_hz = f64::from(baud) / bits_per_state;
     if max_rate_hz < MIN_STATE_RATE_HZ {
-        let min_baud = (MIN_STATE_RATE_HZ * bits_per_state).ceil();
+        // The lowest standard rate that carries it (the exact bound, if none does).
+        let exact = (MIN_STATE_RATE_HZ * bits_per_state).ceil() as u32;
+        let min_baud = STANDARD_BAUDS
+            .into_iter()
+            .find(|&b| b >= exact)
+            .unwrap_or(exact);
         return Err(LinarmError::BaudTooLow {
             baud,
             frame_bytes: frame,
             max_rate_hz,
             needed_hz: MIN_STATE_RATE_HZ,
-            min_baud: min_baud as u32,
+            min_baud,
         });
     }
     Ok(())
@@ -553,12 +560,16 @@ mod tests {
         for ok in [115_200, 460_800, 1_000_000] {
             assert!(check_baud(ok).is_ok(), "{ok}");
         }
-        // The refusal names a baud rate that is accepted.
+        // The refusal names a standard baud rate that is accepted.
         if let Err(LinarmError::BaudTooLow { min_baud, .. }) = check_baud(57_600) {
+            assert_eq!(min_baud, 115_200);
             assert!(check_baud(min_baud).is_ok());
-            assert!(check_baud(min_baud - 1).is_err());
         } else {
             panic!("57 600 baud should be too low");
         }
+        // The exact bound: 200 states/s of the state frame with 50 % margin, 10 bits per byte.
+        let exact = (MIN_STATE_RATE_HZ * f64::from(state_frame_bytes()) * 15.0).ceil() as u32;
+        assert!(check_baud(exact).is_ok());
+        assert!(check_baud(exact - 1).is_err());
     }
 }

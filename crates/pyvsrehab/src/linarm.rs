@@ -531,11 +531,13 @@ pub fn run_exercise(
             Patient::Free => PatientSpec::Free,
             Patient::Reaching => PatientSpec::default(),
         };
+        // Every argument is checked before the device leaves its object: a refusal loses nothing.
+        let o = opts(if sim.realtime { 0.1 } else { 0.025 }, patient)?;
         let taken = std::mem::replace(&mut *lock(&sim.inner), SimInner::Closed);
         *lock(&sim.running) = Some(Arc::clone(&stop));
         let r = match taken {
             SimInner::Closed => Err(input("the Simulator is closed")),
-            SimInner::Lockstep(dev) => opts(0.025, patient).and_then(|o| {
+            SimInner::Lockstep(dev) => {
                 let r = run_interruptible(py, &stop, || {
                     run_on(RunDevice::Lockstep(*dev), &spec, &o, Arc::clone(&stop))
                 });
@@ -546,18 +548,16 @@ pub fn run_exercise(
                     }
                 }
                 r
-            }),
+            }
             SimInner::Realtime(rt) => {
                 let port = PathBuf::from(&sim.port);
-                let r = opts(0.1, patient).and_then(|o| {
-                    run_interruptible(py, &stop, || {
-                        run_on(
-                            RunDevice::Realtime(&rt, port, b),
-                            &spec,
-                            &o,
-                            Arc::clone(&stop),
-                        )
-                    })
+                let r = run_interruptible(py, &stop, || {
+                    run_on(
+                        RunDevice::Realtime(&rt, port, b),
+                        &spec,
+                        &o,
+                        Arc::clone(&stop),
+                    )
                 });
                 if sim.closed.load(Ordering::SeqCst) {
                     py.detach(move || drop(rt.stop()));
