@@ -9,7 +9,7 @@
 use crate::error::{LinarmError, Result};
 use crate::protocol::{
     DeviceState, FaultReport, Hello, HelloAck, Message, MotorTargets, Nack, NackReason,
-    PacketDecoder, DEFAULT_STATE_PERIOD_US, PROTOCOL_VERSION,
+    PacketDecoder, DEFAULT_STATE_PERIOD_US, PROTOCOL_VERSION, STATE_FRAME_BYTES,
 };
 use serialport::{SerialPort, TTYPort};
 use std::collections::VecDeque;
@@ -20,8 +20,6 @@ use std::time::Duration;
 
 /// The baud rate that resets/erases an Arduino Due ("1200 bps touch"). Unit: \[bit/s\].
 pub const FORBIDDEN_BAUD: u32 = 1200;
-/// A state frame on the wire (5 header + 19 payload + 2 CRC + COBS + delimiter). Unit: \[byte\].
-const STATE_FRAME_BYTES: u64 = 28;
 /// Largest number of undelivered events kept; older ones are dropped (and counted).
 const EVENT_CAPACITY: usize = 64;
 
@@ -341,6 +339,24 @@ impl Link {
         }
     }
 
+    /// Writes `bytes` to the port as they are, in one `write_all`, without touching the command
+    /// sequence: for tests and diagnostic tools that replay captured traffic (e.g. to check that the
+    /// device refuses a replayed frame with `NACK Replayed`). Any I/O error closes the port.
+    pub fn write_raw(&mut self, bytes: &[u8]) -> Result<()> {
+        let Some(port) = self.port.as_mut() else {
+            return Err(LinarmError::Disconnected {
+                reason: "port not open".into(),
+            });
+        };
+        match port.write_all(bytes) {
+            Ok(()) => {
+                self.stats.bytes_tx += bytes.len() as u64;
+                Ok(())
+            }
+            Err(e) => Err(self.disconnect(format!("write: {e}"))),
+        }
+    }
+
     /// Sends the hello (protocol version, watchdog, state period from the config).
     pub fn send_hello(&mut self, now: Duration) -> Result<u16> {
         let hello = Hello {
@@ -354,13 +370,14 @@ impl Link {
     }
 
     /// The state period the hello asks for: the configured one, or — when it is 0 (firmware default,
-    /// 1 ms) but the wire cannot carry a 28-byte state per millisecond with 50 % margin at this baud —
-    /// the next whole millisecond that fits (4 ms = 250 Hz at 115 200 baud). Unit: \[µs\].
+    /// 1 ms) but the wire cannot carry a 32-byte v2 state per millisecond with 50 % margin at this
+    /// baud — the next whole millisecond that fits (5 ms = 200 Hz at 115 200 baud, 3 ms at 230 400).
+    /// Unit: \[µs\].
     pub fn requested_state_period_us(&self) -> u16 {
         if self.cfg.state_period_us != 0 {
             return self.cfg.state_period_us;
         }
-        let frame_us = STATE_FRAME_BYTES * 10 * 1_000_000 / u64::from(self.cfg.baud.max(1));
+        let frame_us = STATE_FRAME_BYTES as u64 * 10 * 1_000_000 / u64::from(self.cfg.baud.max(1));
         let needed = frame_us * 3 / 2;
         if needed <= u64::from(DEFAULT_STATE_PERIOD_US) {
             0
@@ -392,6 +409,22 @@ impl Link {
     /// Latches the device e-stop.
     pub fn estop(&mut self) -> Result<u16> {
         self.send(Message::EStop)
+    }
+
+    /// The operator's deliberate exit from a latched e-stop (protocol v2): sends `CLEAR_ESTOP` with the
+    /// challenge of the newest state this link received. The device ends **disabled** (send
+    /// [`Link::enable`] next); a challenge that is no longer current is answered `NACK BadChallenge`
+    /// (the e-stop stays latched; read a newer state and retry). `Err(BadFrame)` when no state has been
+    /// received on this session yet (nothing to answer).
+    pub fn clear_estop(&mut self) -> Result<u16> {
+        let Some(s) = self.newest_state else {
+            return Err(LinarmError::BadFrame {
+                reason: "clear_estop: no state received yet on this session (no challenge)",
+            });
+        };
+        self.send(Message::ClearEStop {
+            challenge: s.challenge,
+        })
     }
 
     /// Feeds the device watchdog without moving.
@@ -508,6 +541,13 @@ impl Link {
                 true
             }
             Message::HelloAck(a) => {
+                // The header `ack` is the device's fresh-sequence baseline: continue after it if it
+                // is ahead of us (another host, or an earlier process, used the device since its
+                // boot), else our next command would be refused `NACK Replayed`.
+                let ahead = p.ack.wrapping_sub(self.tx_seq);
+                if (1..=0x8000).contains(&ahead) {
+                    self.tx_seq = p.ack;
+                }
                 if let Some(old) = self.boot_id {
                     if old != a.boot_id {
                         self.stats.reboots += 1;

@@ -470,6 +470,20 @@ fn e_stop_and_out_of_range_targets_latch_faults() {
     r.link.estop().unwrap();
     r.run_until(|r| r.status().contains(Status::ESTOP), 5);
     assert!(r.sim.faults().contains(Faults::ESTOP) && !r.sim.status().contains(Status::ENABLED));
+    // v2: ENABLE does not leave the e-stop; CLEAR_ESTOP with the state's challenge does (disabled).
+    r.link.enable().unwrap();
+    r.run_until(
+        |r| {
+            r.events()
+                .iter()
+                .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::EStopLatched))
+        },
+        5,
+    );
+    assert!(r.sim.status().contains(Status::ESTOP) && !r.sim.status().contains(Status::ENABLED));
+    r.link.clear_estop().unwrap();
+    r.run_until(|r| !r.status().contains(Status::ESTOP), 5);
+    assert!(!r.status().contains(Status::ENABLED));
     r.link.enable().unwrap();
     r.run_until(|r| r.status().contains(Status::ENABLED), 5);
     assert!(!r.status().contains(Status::ESTOP));

@@ -28,7 +28,7 @@ impl Rng {
 }
 
 fn random_message(r: &mut Rng) -> Message {
-    match r.below(4) {
+    match r.below(5) {
         0 => Message::Targets(MotorTargets {
             v1: r.next() as i32,
             v2: r.next() as i32,
@@ -43,8 +43,12 @@ fn random_message(r: &mut Rng) -> Message {
             switches: Switches(r.next() as u8),
             status: Status(r.next() as u16),
             faults: Faults(r.next() as u16),
+            challenge: r.next() as u32,
         }),
         2 => Message::Heartbeat,
+        3 => Message::ClearEStop {
+            challenge: r.next() as u32,
+        },
         _ => Message::Home,
     }
 }

@@ -1,5 +1,7 @@
-//! Test vectors: exact frame bytes, as listed in `docs/protocol.md` ("Test vectors"). A C firmware
-//! checks the same bytes.
+//! Test vectors: exact frame bytes, as listed in `docs/protocol.md` ("Test vectors"), protocol v2. A C
+//! firmware checks the same bytes. Three independent sources agree: the hand-packed bodies and the
+//! CRC/COBS computed by a reference implementation in this file (a transcription of the doc's C
+//! receiver's arithmetic, not the crate's code), the crate's encoder/decoder, and the doc's table.
 
 #![allow(
     clippy::unwrap_used,
@@ -8,17 +10,22 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::{
-    decode_body, framing, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets,
-    Nack, NackReason, PacketDecoder, Status, Switches,
+use linarm_ctl::protocol::{
+    decode_body, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets, Nack,
+    NackReason, PacketDecoder, Status, Switches, PROTOCOL_VERSION, STATE_FRAME_BYTES,
 };
+use linarm_ctl::protocol::{MAX_BODY, MAX_FRAME};
+
+mod framing {
+    pub use linarm_ctl::protocol::crc16;
+}
 
 fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
     vec![
         (
             "hello",
             Message::Hello(Hello {
-                protocol_version: 1,
+                protocol_version: 2,
                 watchdog_ms: 0,
                 state_period_us: 0,
             }),
@@ -40,9 +47,17 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
         ("heartbeat", Message::Heartbeat, 0xFFFF, 0),
         ("estop", Message::EStop, 7, 7),
         (
+            "clear_estop",
+            Message::ClearEStop {
+                challenge: 0x1234_5678,
+            },
+            9,
+            0x2A,
+        ),
+        (
             "hello_ack",
             Message::HelloAck(HelloAck {
-                protocol_version: 1,
+                protocol_version: 2,
                 firmware_version: 0x0100,
                 boot_id: 0xBEEF,
                 watchdog_ms: 50,
@@ -63,6 +78,7 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
                 switches: Switches::HANDLE_INDEX,
                 status: Status(0x004D),
                 faults: Faults::EMPTY,
+                challenge: 0x1234_5678,
             }),
             42,
             41,
@@ -96,6 +112,42 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
             45,
             41,
         ),
+        (
+            "nack_replayed",
+            Message::Nack(Nack {
+                rejected_type: 0x03,
+                reason: NackReason::Replayed,
+            }),
+            46,
+            41,
+        ),
+        (
+            "nack_estop_latched",
+            Message::Nack(Nack {
+                rejected_type: 0x03,
+                reason: NackReason::EStopLatched,
+            }),
+            47,
+            41,
+        ),
+        (
+            "nack_bad_challenge",
+            Message::Nack(Nack {
+                rejected_type: 0x08,
+                reason: NackReason::BadChallenge,
+            }),
+            48,
+            41,
+        ),
+        (
+            "nack_no_estop",
+            Message::Nack(Nack {
+                rejected_type: 0x08,
+                reason: NackReason::NoEStop,
+            }),
+            49,
+            41,
+        ),
     ]
 }
 
@@ -108,78 +160,23 @@ fn hex(b: &[u8]) -> String {
 
 /// The frames as documented: (name, body = header ‖ payload, CRC-16/XMODEM of the body, wire bytes).
 const EXPECTED: &[(&str, &str, u16, &str)] = &[
-    (
-        "hello",
-        "01 01 00 00 00 01 00 00 00 00 00",
-        0xF2AC,
-        "03 01 01 01 01 02 01 01 01 01 01 03 AC F2 00",
-    ),
-    (
-        "home",
-        "02 02 00 05 00",
-        0x561E,
-        "03 02 02 02 05 03 1E 56 00",
-    ),
-    (
-        "enable",
-        "03 03 00 02 01",
-        0x034D,
-        "03 03 03 05 02 01 4D 03 00",
-    ),
-    (
-        "disable",
-        "04 04 00 02 01",
-        0x35B4,
-        "03 04 04 05 02 01 B4 35 00",
-    ),
-    (
-        "targets",
-        "05 34 12 FF 00 5C 44 00 00 E4 57 00 00",
-        0xDFDC,
-        "05 05 34 12 FF 03 5C 44 01 03 E4 57 01 03 DC DF 00",
-    ),
-    (
-        "heartbeat",
-        "06 FF FF 00 00",
-        0x4945,
-        "04 06 FF FF 01 03 45 49 00",
-    ),
-    (
-        "estop",
-        "07 07 00 07 00",
-        0xAF6E,
-        "03 07 07 02 07 03 6E AF 00",
-    ),
-    (
-        "hello_ack",
-        "81 01 00 01 00 01 00 00 01 EF BE 32 00 E8 03",
-        0x928A,
-        "03 81 01 02 01 02 01 01 05 01 EF BE 32 05 E8 03 8A 92 00",
-    ),
-    (
-        "state",
-        "82 2A 00 29 00 40 42 0F 00 5C 44 00 00 E4 57 00 00 FD FF 10 4D 00 00 00",
-        0xD607,
-        "03 82 2A 02 29 04 40 42 0F 03 5C 44 01 03 E4 57 01 05 FD FF 10 4D 01 01 03 07 D6 00",
-    ),
-    (
-        "fault",
-        "83 2B 00 29 00 01 00 01 00 33 00 00 00 D2 04",
-        0xC076,
-        "03 83 2B 02 29 02 01 02 01 02 33 01 01 05 D2 04 76 C0 00",
-    ),
-    (
-        "nack",
-        "84 2C 00 29 00 05 03",
-        0x5F7B,
-        "03 84 2C 02 29 05 05 03 7B 5F 00",
-    ),
-    (
-        "nack_not_homed",
-        "84 2D 00 29 00 03 02",
-        0xA05C,
-        "03 84 2D 02 29 05 03 02 5C A0 00",
-    ),
+    ("hello", "01 01 00 00 00 02 00 00 00 00 00", 0x3C4C, "03 01 01 01 01 02 02 01 01 01 01 03 4C 3C 00"),
+    ("home", "02 02 00 05 00", 0x561E, "03 02 02 02 05 03 1E 56 00"),
+    ("enable", "03 03 00 02 01", 0x034D, "03 03 03 05 02 01 4D 03 00"),
+    ("disable", "04 04 00 02 01", 0x35B4, "03 04 04 05 02 01 B4 35 00"),
+    ("targets", "05 34 12 FF 00 5C 44 00 00 E4 57 00 00", 0xDFDC, "05 05 34 12 FF 03 5C 44 01 03 E4 57 01 03 DC DF 00"),
+    ("heartbeat", "06 FF FF 00 00", 0x4945, "04 06 FF FF 01 03 45 49 00"),
+    ("estop", "07 07 00 07 00", 0xAF6E, "03 07 07 02 07 03 6E AF 00"),
+    ("clear_estop", "08 09 00 2A 00 78 56 34 12", 0x1306, "03 08 09 02 2A 07 78 56 34 12 06 13 00"),
+    ("hello_ack", "81 01 00 01 00 02 00 00 01 EF BE 32 00 E8 03", 0x2345, "03 81 01 02 01 02 02 01 05 01 EF BE 32 05 E8 03 45 23 00"),
+    ("state", "82 2A 00 29 00 40 42 0F 00 5C 44 00 00 E4 57 00 00 FD FF 10 4D 00 00 00 78 56 34 12", 0xDAF0, "03 82 2A 02 29 04 40 42 0F 03 5C 44 01 03 E4 57 01 05 FD FF 10 4D 01 01 07 78 56 34 12 F0 DA 00"),
+    ("fault", "83 2B 00 29 00 01 00 01 00 33 00 00 00 D2 04", 0xC076, "03 83 2B 02 29 02 01 02 01 02 33 01 01 05 D2 04 76 C0 00"),
+    ("nack", "84 2C 00 29 00 05 03", 0x5F7B, "03 84 2C 02 29 05 05 03 7B 5F 00"),
+    ("nack_not_homed", "84 2D 00 29 00 03 02", 0xA05C, "03 84 2D 02 29 05 03 02 5C A0 00"),
+    ("nack_replayed", "84 2E 00 29 00 03 0B", 0xFF95, "03 84 2E 02 29 05 03 0B 95 FF 00"),
+    ("nack_estop_latched", "84 2F 00 29 00 03 0C", 0xCAD2, "03 84 2F 02 29 05 03 0C D2 CA 00"),
+    ("nack_bad_challenge", "84 30 00 29 00 08 0D", 0xD98E, "03 84 30 02 29 05 08 0D 8E D9 00"),
+    ("nack_no_estop", "84 31 00 29 00 08 0E", 0xAC4D, "03 84 31 02 29 05 08 0E 4D AC 00"),
 ];
 
 fn unhex(s: &str) -> Vec<u8> {
@@ -279,4 +276,81 @@ fn the_documented_table_is_checked_byte_for_byte() {
         rows += 1;
     }
     assert_eq!(rows, EXPECTED.len());
+}
+
+/// CRC-16/XMODEM, bit by bit, as in the doc's C reference.
+fn ref_crc(b: &[u8]) -> u16 {
+    let mut crc: u16 = 0;
+    for &x in b {
+        crc ^= u16::from(x) << 8;
+        for _ in 0..8 {
+            crc = if crc & 0x8000 != 0 {
+                (crc << 1) ^ 0x1021
+            } else {
+                crc << 1
+            };
+        }
+    }
+    crc
+}
+
+/// COBS as Cheshire & Baker define it (blocks of ≤ 254 non-zero bytes), then the 0x00 delimiter.
+fn ref_frame(body: &[u8]) -> Vec<u8> {
+    let mut raw = body.to_vec();
+    raw.extend_from_slice(&ref_crc(body).to_le_bytes());
+    let mut out = Vec::new();
+    let mut block = Vec::new();
+    for b in raw {
+        if b == 0 {
+            out.push(u8::try_from(block.len() + 1).unwrap());
+            out.append(&mut block);
+        } else {
+            block.push(b);
+            if block.len() == 254 {
+                out.push(0xFF);
+                out.append(&mut block);
+            }
+        }
+    }
+    out.push(u8::try_from(block.len() + 1).unwrap());
+    out.append(&mut block);
+    out.push(0);
+    out
+}
+
+#[test]
+fn an_independent_reference_frames_the_documented_bodies() {
+    assert_eq!(ref_crc(b"123456789"), 0x31C3);
+    for (name, body, crc, wire) in EXPECTED {
+        let b = unhex(body);
+        assert_eq!(ref_crc(&b), *crc, "{name}: crc");
+        assert_eq!(hex(&ref_frame(&b)), *wire, "{name}: wire");
+    }
+}
+
+#[test]
+fn v2_layouts_and_sizes() {
+    assert_eq!(PROTOCOL_VERSION, 2);
+    // The challenge is the last 4 bytes of the state payload, little-endian.
+    let state = EXPECTED.iter().find(|e| e.0 == "state").unwrap();
+    let b = unhex(state.1);
+    assert_eq!(b.len(), 5 + 23);
+    assert_eq!(&b[24..28], &0x1234_5678u32.to_le_bytes());
+    assert_eq!(unhex(state.3).len(), STATE_FRAME_BYTES);
+    assert_eq!(STATE_FRAME_BYTES, 32);
+    assert_eq!(Message::payload_len(0x08), Some(4));
+    assert_eq!(Message::payload_len(0x82), Some(23));
+    // Every type's largest frame fits the decoder's bounds.
+    for t in 0u8..=0xFF {
+        if let Some(n) = Message::payload_len(t) {
+            assert!(5 + n <= MAX_BODY, "type {t:#x}");
+            assert!(5 + n + 2 + 2 <= MAX_FRAME, "type {t:#x}");
+        }
+    }
+    // Every reason code round-trips; 0 and 15 are unknown.
+    for r in NackReason::ALL {
+        assert_eq!(NackReason::from_u8(r as u8), Some(r));
+    }
+    assert_eq!(NackReason::from_u8(0), None);
+    assert_eq!(NackReason::from_u8(15), None);
 }

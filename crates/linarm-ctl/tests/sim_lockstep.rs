@@ -248,8 +248,29 @@ fn enable_before_homing_is_refused_with_not_homed_and_changes_nothing() {
         .collect();
     assert_eq!(nacks.len(), 1, "{nacks:?}");
     assert_eq!(nacks[0].rejected_type, 0x03);
-    assert_eq!(nacks[0].reason, NackReason::NotHomed);
-    // After homing (which clears the e-stop) the same ENABLE is accepted.
+    // Protocol v2: the latched e-stop is named first; HOME does not clear it either. Only
+    // CLEAR_ESTOP (with the state's challenge) leaves it, disabled; then ENABLE says NotHomed.
+    assert_eq!(nacks[0].reason, NackReason::EStopLatched);
+    link.clear_estop().unwrap();
+    for _ in 0..5 {
+        tick(&mut sim, &mut link);
+        link.heartbeat().unwrap();
+    }
+    assert!(!sim.status().contains(Status::ESTOP));
+    let _: Vec<_> = link.take_events().collect();
+    link.enable().unwrap();
+    let mut nack = None;
+    for _ in 0..10 {
+        tick(&mut sim, &mut link);
+        link.heartbeat().unwrap();
+        nack = nack.or(link.take_events().find_map(|e| match e {
+            LinkEvent::Nack(n) => Some(n),
+            _ => None,
+        }));
+    }
+    assert_eq!(nack.map(|n| n.reason), Some(NackReason::NotHomed));
+    assert!(!sim.status().contains(Status::ENABLED));
+    // After homing the same ENABLE is accepted.
     link.home().unwrap();
     let mut s = None;
     for _ in 0..30_000 {

@@ -154,8 +154,8 @@ fn a_reaching_patient_moves_a_soft_device_along_the_profile() {
 
 #[test]
 fn at_115200_baud_the_wire_limits_the_state_stream() {
-    // 28-byte states take 2.43 ms at 115 200 baud: a 1 kHz stream cannot fit, the device buffer fills
-    // and drops whole frames, and the host sees about 411 states per second.
+    // 32-byte v2 states take 2.78 ms at 115 200 baud: a 1 kHz stream cannot fit, the device buffer
+    // fills and drops whole frames, and the host sees about 360 states per second.
     let cfg = SimConfig {
         baud: 115_200,
         ..SimConfig::default()
@@ -177,7 +177,7 @@ fn at_115200_baud_the_wire_limits_the_state_stream() {
         }
     }
     let rate = (link.stats().states_rx - before) as f64 / 2.0;
-    assert!((rate - 411.0).abs() < 15.0, "states per second {rate}");
+    assert!((rate - 360.0).abs() < 15.0, "states per second {rate}");
     assert!(sim.stats().frames_dropped > 1000);
     // Dropped frames show as sequence gaps at the host.
     assert!(link.stats().states_lost > 1000);
@@ -193,14 +193,15 @@ fn at_115200_baud_the_link_asks_for_a_period_the_wire_can_carry() {
     let mut lc = LinkConfig::new(sim.port_path());
     lc.baud = 115_200;
     let mut link = Link::connect(lc, sim.now()).unwrap();
-    assert_eq!(link.requested_state_period_us(), 4000);
+    // 2.78 ms per 32-byte state × 1.5 margin = 4.17 ms → the next whole millisecond, 5 ms.
+    assert_eq!(link.requested_state_period_us(), 5000);
     for _ in 0..1000 {
         sim.step(TICK).unwrap();
         link.poll(sim.now()).unwrap();
         link.heartbeat().unwrap();
     }
-    assert_eq!(link.hello_ack().unwrap().state_period_us, 4000);
-    assert!(link.stats().states_rx >= 240);
+    assert_eq!(link.hello_ack().unwrap().state_period_us, 5000);
+    assert!(link.stats().states_rx >= 190);
     assert_eq!(link.stats().states_lost, 0);
     assert_eq!(sim.stats().frames_dropped, 0);
 }

@@ -10,8 +10,12 @@ pub const CRC16: Crc<u16> = Crc::<u16>::new(&CRC_16_XMODEM);
 
 /// Largest body (header + payload, without the CRC). Unit: \[byte\].
 pub const MAX_BODY: usize = 48;
-/// Largest encoded frame including the 0x00 delimiter. Unit: \[byte\].
-pub const MAX_FRAME: usize = MAX_BODY + 2 + 2;
+/// Largest encoded frame without the delimiter: COBS adds exactly one byte to the 50-byte
+/// `body ‖ crc` (any block shorter than 254 bytes). The decoder buffers at most this many non-zero
+/// bytes; one more without a 0x00 is an overflow. Unit: \[byte\].
+pub const MAX_ENCODED: usize = MAX_BODY + 2 + 1;
+/// Largest encoded frame including the 0x00 delimiter (51 + 1 = 52). Unit: \[byte\].
+pub const MAX_FRAME: usize = MAX_ENCODED + 1;
 
 /// CRC-16/XMODEM of `bytes`.
 pub fn crc16(bytes: &[u8]) -> u16 {
@@ -96,7 +100,7 @@ pub fn encode_frame(body: &[u8], out: &mut [u8; MAX_FRAME]) -> Option<usize> {
 /// Why the decoder dropped bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FrameFault {
-    /// More than [`MAX_FRAME`] bytes without a delimiter: discarded up to the next 0x00.
+    /// More than [`MAX_ENCODED`] (51) non-zero bytes without a delimiter: discarded up to the next 0x00.
     Overflow,
     /// Invalid COBS encoding.
     Cobs,
@@ -113,7 +117,7 @@ pub struct DecoderStats {
     pub frames: u64,
     /// Frames dropped for bad COBS, CRC or length.
     pub bad_frames: u64,
-    /// Buffer overflows (runs of more than [`MAX_FRAME`] bytes without a delimiter).
+    /// Buffer overflows (runs of more than [`MAX_ENCODED`] non-zero bytes without a delimiter).
     pub overflows: u64,
     /// Bytes consumed in total. Unit: \[byte\].
     pub bytes: u64,
@@ -122,7 +126,7 @@ pub struct DecoderStats {
 /// Incremental frame decoder with a bounded buffer.
 #[derive(Debug, Clone)]
 pub struct FrameDecoder {
-    buf: [u8; MAX_FRAME],
+    buf: [u8; MAX_ENCODED],
     len: usize,
     overflowed: bool,
     body: [u8; MAX_BODY + 2],
@@ -140,7 +144,7 @@ impl FrameDecoder {
     /// An empty decoder.
     pub const fn new() -> Self {
         Self {
-            buf: [0; MAX_FRAME],
+            buf: [0; MAX_ENCODED],
             len: 0,
             overflowed: false,
             body: [0; MAX_BODY + 2],

@@ -3,7 +3,9 @@
 //! Every frame body is `header ‖ payload`, framed by [`framing`] (COBS + CRC-16/XMODEM, 0x00 delimiter).
 //! Header (5 bytes): `type: u8, seq: u16, ack: u16`. Host frames: `seq` is the host's command sequence,
 //! `ack` the newest state sequence the host has received. Device frames: `seq` is the device's frame
-//! sequence (reset to 0 on boot), `ack` the newest command sequence it accepted. See `docs/protocol.md`.
+//! sequence (restarts at 1 after boot), `ack` the newest command sequence it processed (see
+//! `docs/protocol.md` §3 for exactly which). Version 2 adds the e-stop challenge (`STATE.challenge`,
+//! `CLEAR_ESTOP`) and the fresh-sequence rule (`NACK Replayed`).
 
 pub(crate) mod flags;
 pub(crate) mod framing;
@@ -11,12 +13,21 @@ pub(crate) mod units;
 
 use crate::error::{LinarmError, Result};
 pub use flags::{Faults, Status, Switches};
-pub use framing::{FrameDecoder, FrameFault, MAX_BODY, MAX_FRAME};
+pub use framing::{
+    cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats, FrameDecoder, FrameFault,
+    MAX_BODY, MAX_ENCODED, MAX_FRAME,
+};
 
-/// Protocol version spoken by this crate (hello / hello-ack).
-pub const PROTOCOL_VERSION: u16 = 1;
+/// Protocol version spoken by this crate (hello / hello-ack). A device speaking v2 answers a v1 hello
+/// `NACK BadVersion`.
+pub const PROTOCOL_VERSION: u16 = 2;
 /// Header length. Unit: \[byte\].
 pub const HEADER_LEN: usize = 5;
+/// STATE payload length (v2: v1's 19 bytes + the 4-byte challenge). Unit: \[byte\].
+pub const STATE_PAYLOAD_LEN: usize = 23;
+/// A STATE frame on the wire: COBS(5 header + 23 payload + 2 CRC) + 1 delimiter = 32 bytes (COBS adds
+/// exactly one byte to any block shorter than 254 bytes). Unit: \[byte\].
+pub const STATE_FRAME_BYTES: usize = HEADER_LEN + STATE_PAYLOAD_LEN + 2 + 1 + 1;
 /// Firmware's default command watchdog, used when the hello asks for 0. Unit: \[ms\].
 pub const DEFAULT_WATCHDOG_MS: u16 = 50;
 /// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). Unit: \[ms\].
@@ -30,7 +41,7 @@ pub mod msg_type {
     pub const HELLO: u8 = 0x01;
     /// Host → device: start homing.
     pub const HOME: u8 = 0x02;
-    /// Host → device: clear latched faults whose cause is gone, then enable.
+    /// Host → device: clear latched faults (never the e-stop), then enable.
     pub const ENABLE: u8 = 0x03;
     /// Host → device: disable (motors hold nothing, brake).
     pub const DISABLE: u8 = 0x04;
@@ -40,6 +51,8 @@ pub mod msg_type {
     pub const HEARTBEAT: u8 = 0x06;
     /// Host → device: e-stop (latched).
     pub const ESTOP: u8 = 0x07;
+    /// Host → device: leave a latched e-stop, carrying the device's current challenge (v2).
+    pub const CLEAR_ESTOP: u8 = 0x08;
     /// Device → host: hello acknowledgement.
     pub const HELLO_ACK: u8 = 0x81;
     /// Device → host: state.
@@ -103,7 +116,7 @@ impl MotorTargets {
     }
 }
 
-/// One state frame (device → host), 19-byte payload, in wire units; SI accessors below.
+/// One state frame (device → host), 23-byte payload (v2), in wire units; SI accessors below.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct DeviceState {
     /// The frame's sequence number (header `seq`).
@@ -124,6 +137,9 @@ pub struct DeviceState {
     pub status: Status,
     /// Latched faults.
     pub faults: Faults,
+    /// The device's current e-stop challenge (v2): a random nonce, renewed whenever the e-stop latches
+    /// and after every `CLEAR_ESTOP`; a `CLEAR_ESTOP` must carry it.
+    pub challenge: u32,
 }
 
 impl DeviceState {
@@ -183,10 +199,39 @@ pub enum NackReason {
     /// Targets computed from a state too old: the command's `ack` lags the device's frame sequence by
     /// more than the firmware's limit (the host is behind; the previous targets are held).
     StaleState = 10,
+    /// The command's `seq` is not newer than the newest command of this session (v2): a replayed or
+    /// duplicated frame; not executed, does not feed the watchdog.
+    Replayed = 11,
+    /// `ENABLE` or `HOME` while the e-stop is latched (v2): only `CLEAR_ESTOP` leaves it.
+    EStopLatched = 12,
+    /// `CLEAR_ESTOP` whose challenge is not the device's current one (v2); the e-stop stays latched
+    /// and the challenge is renewed.
+    BadChallenge = 13,
+    /// `CLEAR_ESTOP` while no e-stop is latched (v2); the challenge is renewed.
+    NoEStop = 14,
 }
 
 impl NackReason {
-    fn from_u8(v: u8) -> Option<Self> {
+    /// Every reason, in code order.
+    pub const ALL: [Self; 14] = [
+        Self::NotHandshaken,
+        Self::NotHomed,
+        Self::NotEnabled,
+        Self::Faulted,
+        Self::BadVersion,
+        Self::OutOfRange,
+        Self::UnknownType,
+        Self::BadLength,
+        Self::Busy,
+        Self::StaleState,
+        Self::Replayed,
+        Self::EStopLatched,
+        Self::BadChallenge,
+        Self::NoEStop,
+    ];
+
+    /// The reason from its wire code; `None` for an unknown code.
+    pub fn from_u8(v: u8) -> Option<Self> {
         Some(match v {
             1 => Self::NotHandshaken,
             2 => Self::NotHomed,
@@ -198,6 +243,10 @@ impl NackReason {
             8 => Self::BadLength,
             9 => Self::Busy,
             10 => Self::StaleState,
+            11 => Self::Replayed,
+            12 => Self::EStopLatched,
+            13 => Self::BadChallenge,
+            14 => Self::NoEStop,
             _ => return None,
         })
     }
@@ -219,7 +268,7 @@ pub enum Message {
     Hello(Hello),
     /// Host → device: start homing.
     Home,
-    /// Host → device: clear faults whose cause is gone and enable.
+    /// Host → device: clear latched faults (not the e-stop) and enable.
     Enable,
     /// Host → device: disable.
     Disable,
@@ -229,6 +278,11 @@ pub enum Message {
     Heartbeat,
     /// Host → device: e-stop.
     EStop,
+    /// Host → device: leave the latched e-stop (v2); ends disabled.
+    ClearEStop {
+        /// The device's current challenge (from the newest `STATE`).
+        challenge: u32,
+    },
     /// Device → host: handshake answer.
     HelloAck(HelloAck),
     /// Device → host: state (its `seq`/`ack` fields are filled from the header on decode).
@@ -327,6 +381,7 @@ impl Message {
             Self::Targets(_) => TARGETS,
             Self::Heartbeat => HEARTBEAT,
             Self::EStop => ESTOP,
+            Self::ClearEStop { .. } => CLEAR_ESTOP,
             Self::HelloAck(_) => HELLO_ACK,
             Self::State(_) => STATE,
             Self::Fault(_) => FAULT,
@@ -341,8 +396,9 @@ impl Message {
             HELLO => 6,
             HOME | ENABLE | DISABLE | HEARTBEAT | ESTOP => 0,
             TARGETS => 8,
+            CLEAR_ESTOP => 4,
             HELLO_ACK => 10,
-            STATE => 19,
+            STATE => STATE_PAYLOAD_LEN,
             FAULT => 10,
             NACK => 2,
             _ => return None,
@@ -374,6 +430,7 @@ impl Message {
                 w.put(&t.v1.to_le_bytes());
                 w.put(&t.v2.to_le_bytes());
             }
+            Self::ClearEStop { challenge } => w.put(&challenge.to_le_bytes()),
             Self::HelloAck(a) => {
                 w.put(&a.protocol_version.to_le_bytes());
                 w.put(&a.firmware_version.to_le_bytes());
@@ -389,6 +446,7 @@ impl Message {
                 w.put(&[s.switches.0]);
                 w.put(&s.status.0.to_le_bytes());
                 w.put(&s.faults.0.to_le_bytes());
+                w.put(&s.challenge.to_le_bytes());
             }
             Self::Fault(f) => {
                 w.put(&f.faults.0.to_le_bytes());
@@ -408,7 +466,7 @@ impl Message {
             bytes: [0; MAX_FRAME],
             len: 0,
         };
-        // Every body is ≤ 5 + 19 bytes < MAX_BODY, so encoding cannot fail; len 0 otherwise.
+        // Every body is ≤ 5 + 23 bytes < MAX_BODY, so encoding cannot fail; len 0 otherwise.
         out.len = w
             .buf
             .get(..w.len)
@@ -452,6 +510,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
         DISABLE => Message::Disable,
         HEARTBEAT => Message::Heartbeat,
         ESTOP => Message::EStop,
+        CLEAR_ESTOP => Message::ClearEStop { challenge: r.u32() },
         TARGETS => Message::Targets(MotorTargets {
             v1: r.i32(),
             v2: r.i32(),
@@ -473,6 +532,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
             switches: Switches(r.u8()),
             status: Status(r.u16()),
             faults: Faults(r.u16()),
+            challenge: r.u32(),
         }),
         FAULT => Message::Fault(FaultReport {
             faults: Faults(r.u16()),

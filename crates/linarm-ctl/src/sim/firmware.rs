@@ -1,5 +1,6 @@
 //! The simulated firmware (what the C firmware on the Arduino Due does): protocol, homing, position
-//! servo, command watchdog, fault latching, e-stop, bounded receive queue.
+//! servo, command watchdog, fault latching, e-stop with its challenge, the fresh-sequence rule, bounded
+//! receive queue (protocol v2, `docs/protocol.md`).
 
 use super::physics::Plant;
 use crate::protocol::units::{
@@ -82,7 +83,14 @@ pub(crate) struct Firmware {
     pub boot_id: u16,
     boot_ns: u64,
     tx_seq: u16,
-    rx_ack: u16,
+    /// Newest command `seq` processed since boot (`None` before the first hello): the header `ack`
+    /// of every device frame, and the fresh-sequence baseline.
+    newest_seq: Option<u16>,
+    /// The e-stop challenge in every state; renewed when the e-stop latches and after every
+    /// `CLEAR_ESTOP`.
+    challenge: u32,
+    /// Challenge generator (the firmware's TRNG; here xorshift64*, seeded per boot).
+    rng: u64,
     handshaken: bool,
     watchdog_ns: u64,
     state_period_ns: u64,
@@ -128,13 +136,25 @@ pub struct FirmwareStats {
 
 impl Firmware {
     /// Power-on / reboot at `now` with the carriages and handle at the plant's positions (counts 0 there).
-    pub fn boot(p: FirmwareParams, boot_id: u16, now_ns: u64, plant: &Plant) -> Self {
+    /// `rng_seed` seeds the challenge generator (a TRNG on the Due).
+    pub fn boot(
+        p: FirmwareParams,
+        boot_id: u16,
+        rng_seed: u64,
+        now_ns: u64,
+        plant: &Plant,
+    ) -> Self {
+        // Decorrelated from the simulator's boot-id stream; xorshift must not start at 0.
+        let mut rng = (rng_seed ^ 0xA076_1D64_78BD_642F) | 1;
+        let challenge = next_challenge(&mut rng);
         Self {
             p,
             boot_id,
             boot_ns: now_ns,
             tx_seq: 0,
-            rx_ack: 0,
+            newest_seq: None,
+            challenge,
+            rng,
             handshaken: false,
             watchdog_ns: u64::from(DEFAULT_WATCHDOG_MS) * 1_000_000,
             state_period_ns: u64::from(DEFAULT_STATE_PERIOD_US) * 1000,
@@ -184,6 +204,23 @@ impl Firmware {
     /// Latched faults now.
     pub fn faults(&self) -> Faults {
         self.faults
+    }
+
+    /// The current e-stop challenge.
+    pub fn challenge(&self) -> u32 {
+        self.challenge
+    }
+
+    /// Largest accepted spring span `v2 − v1` of a target: floor(l_q,max / 0.02 mm). Unit: \[count\].
+    pub fn max_span_counts(&self) -> i32 {
+        let c = (self.p.l_q_max / MOTOR_M_PER_COUNT).floor();
+        #[allow(clippy::cast_possible_truncation)]
+        let c = c.clamp(0.0, f64::from(V2_HOME_COUNTS)) as i32;
+        c
+    }
+
+    fn renew_challenge(&mut self) {
+        self.challenge = next_challenge(&mut self.rng);
     }
 
     fn motors_active(&self) -> bool {
@@ -252,7 +289,8 @@ impl Firmware {
 
     fn send(&mut self, msg: Message) {
         self.tx_seq = self.tx_seq.wrapping_add(1);
-        self.outbox.push(msg.encode(self.tx_seq, self.rx_ack));
+        self.outbox
+            .push(msg.encode(self.tx_seq, self.newest_seq.unwrap_or(0)));
     }
 
     fn nack(&mut self, rejected_type: u8, reason: NackReason) {
@@ -283,14 +321,35 @@ impl Firmware {
         }
     }
 
-    /// Explicit operator action (Enable, Home): clears latched faults and the e-stop.
+    /// Explicit operator action (Enable, Home, never while the e-stop is latched): clears the latched
+    /// faults. The e-stop (and its fault bit) is left only by `CLEAR_ESTOP`.
     fn clear_faults(&mut self) {
-        self.faults = Faults::EMPTY;
-        self.estop = false;
+        let keep = if self.estop {
+            Faults::ESTOP
+        } else {
+            Faults::EMPTY
+        };
+        self.faults = Faults(self.faults.0 & keep.0);
         self.watchdog_tripped = false;
     }
 
+    /// Whether `seq` is newer than the newest processed command (`docs/protocol.md` §3: newer iff
+    /// `(seq − newest) mod 2¹⁶ ∈ [1, 0x8000]`); always true before the first hello since boot.
+    fn is_fresh(&self, seq: u16) -> bool {
+        self.newest_seq
+            .is_none_or(|n| (1..=0x8000).contains(&seq.wrapping_sub(n)))
+    }
+
     fn on_packet(&mut self, p: Packet, now_ns: u64, plant: &Plant) {
+        self.execute(p, now_ns, plant);
+        // Every CLEAR_ESTOP attempt the device decodes, whatever the outcome, consumes the challenge:
+        // a recorded CLEAR_ESTOP never matches again.
+        if matches!(p.msg, Message::ClearEStop { .. }) {
+            self.renew_challenge();
+        }
+    }
+
+    fn execute(&mut self, p: Packet, now_ns: u64, plant: &Plant) {
         let t = p.msg.msg_type();
         if !p.msg.is_host_to_device() {
             self.nack(t, NackReason::UnknownType);
@@ -300,6 +359,13 @@ impl Firmware {
             if h.protocol_version != PROTOCOL_VERSION {
                 self.nack(t, NackReason::BadVersion);
                 return;
+            }
+            // A hello always (re)starts the session, disabled, faults and e-stop kept. It moves the
+            // fresh-sequence baseline only forwards: a replayed (old) hello leaves it where it is, so
+            // the frames recorded after it stay refused; the hello-ack's header `ack` tells the host
+            // the baseline to continue from.
+            if self.is_fresh(p.seq) {
+                self.newest_seq = Some(p.seq);
             }
             let wd = if h.watchdog_ms == 0 {
                 DEFAULT_WATCHDOG_MS
@@ -319,7 +385,6 @@ impl Firmware {
             if self.homing.take().is_some() {
                 self.homed = false;
             }
-            self.rx_ack = p.seq;
             self.last_cmd_ns = now_ns;
             self.watchdog_tripped = false;
             self.next_state_ns = now_ns + self.state_period_ns;
@@ -337,8 +402,21 @@ impl Firmware {
             self.nack(t, NackReason::NotHandshaken);
             return;
         }
-        // Any valid command feeds the watchdog.
-        self.rx_ack = p.seq;
+        if !self.is_fresh(p.seq) {
+            // Replayed or duplicated: no watchdog feed, `ack` unchanged. A stop is never refused: a
+            // replayed ESTOP still latches the e-stop (it can only make the device safer).
+            if matches!(p.msg, Message::EStop) {
+                self.estop = true;
+                self.renew_challenge();
+                self.latch(Faults::ESTOP, 0, now_ns);
+            } else {
+                self.nack(t, NackReason::Replayed);
+            }
+            return;
+        }
+        // Every fresh command of the session is processed: it becomes the `ack` and feeds the
+        // watchdog, whether it is executed or refused below.
+        self.newest_seq = Some(p.seq);
         self.last_cmd_ns = now_ns;
         self.watchdog_tripped = false;
         self.stats.commands += 1;
@@ -346,7 +424,21 @@ impl Firmware {
             Message::Heartbeat => {}
             Message::EStop => {
                 self.estop = true;
+                self.renew_challenge();
                 self.latch(Faults::ESTOP, 0, now_ns);
+            }
+            Message::ClearEStop { challenge } => {
+                if !self.estop {
+                    self.nack(t, NackReason::NoEStop);
+                } else if challenge != self.challenge {
+                    self.nack(t, NackReason::BadChallenge);
+                } else {
+                    // Leaves the e-stop only: other latched faults stay, and the device stays
+                    // disabled until a (fresh) ENABLE.
+                    self.estop = false;
+                    self.faults.remove(Faults::ESTOP);
+                    self.enabled = false;
+                }
             }
             Message::Disable => {
                 self.enabled = false;
@@ -355,6 +447,10 @@ impl Firmware {
                 }
             }
             Message::Home => {
+                if self.estop {
+                    self.nack(t, NackReason::EStopLatched);
+                    return;
+                }
                 if self.homing.is_some() {
                     self.nack(t, NackReason::Busy);
                     return;
@@ -368,17 +464,24 @@ impl Firmware {
                 self.reset_follow(plant, now_ns);
             }
             Message::Enable => {
+                if self.estop {
+                    self.nack(t, NackReason::EStopLatched);
+                    return;
+                }
                 if self.homing.is_some() {
                     self.nack(t, NackReason::Busy);
                     return;
                 }
                 if !self.homed {
-                    // No motion before homing: refused, and nothing changes (latched faults and the
-                    // e-stop stay; `HOME` is what clears them on an unhomed device).
+                    // No motion before homing: refused, and nothing changes (latched faults stay;
+                    // `HOME` is what clears them on an unhomed device).
                     self.nack(t, NackReason::NotHomed);
                     return;
                 }
                 self.clear_faults();
+                // Switch checks are edge-triggered against `prev_switches`; clearing it makes every
+                // switch already closed at enable count as a closing edge at the next tick (a level
+                // check): END_STROKE / SPRING_LIMIT latch again if their cause persists.
                 let (m1, m2, _) = self.counts(plant);
                 self.targets = MotorTargets { v1: m1, v2: m2 };
                 self.enabled = true;
@@ -395,10 +498,10 @@ impl Firmware {
                 } else if !self.enabled {
                     self.nack(t, NackReason::NotEnabled);
                 } else {
-                    let span_max = self.p.l_q_max / MOTOR_M_PER_COUNT;
-                    let span = f64::from(tg.v2) - f64::from(tg.v1);
+                    let span_max = i64::from(self.max_span_counts());
+                    let span = i64::from(tg.v2) - i64::from(tg.v1);
                     let in_rail = |v: i32| (0..=V2_HOME_COUNTS).contains(&v);
-                    if !in_rail(tg.v1) || !in_rail(tg.v2) || span < 0.0 || span > span_max {
+                    if !in_rail(tg.v1) || !in_rail(tg.v2) || span < 0 || span > span_max {
                         self.nack(t, NackReason::OutOfRange);
                         let detail = if in_rail(tg.v1) { tg.v2 } else { tg.v1 };
                         self.latch(Faults::TARGET_RANGE, detail, now_ns);
@@ -586,6 +689,7 @@ impl Firmware {
                 switches,
                 status: self.status(),
                 faults: self.faults,
+                challenge: self.challenge,
             };
             self.rx_overflow = false;
             self.stats.states += 1;
@@ -593,4 +697,17 @@ impl Firmware {
         }
         (u1, u2)
     }
+}
+
+fn next_challenge(state: &mut u64) -> u32 {
+    // xorshift64*, upper 32 bits.
+    let mut x = *state;
+    x ^= x >> 12;
+    x ^= x << 25;
+    x ^= x >> 27;
+    *state = x;
+    let v = x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 32;
+    #[allow(clippy::cast_possible_truncation)]
+    let v = v as u32;
+    v
 }

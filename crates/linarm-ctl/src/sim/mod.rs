@@ -261,7 +261,7 @@ impl Simulator {
         };
         let mut rng = cfg.seed ^ 0x9E37_79B9_7F4A_7C15;
         let boot_id = next_rand(&mut rng);
-        let fw = Firmware::boot(cfg.firmware, boot_id, 0, &plant);
+        let fw = Firmware::boot(cfg.firmware, boot_id, rng, 0, &plant);
         let to_device = Wire::new(cfg.baud, cfg.emulate_byte_time, 0);
         let to_host = Wire::new(cfg.baud, cfg.emulate_byte_time, cfg.tx_buffer);
         let rx_service_ns = dur_ns(cfg.rx_service_period).max(1);
@@ -344,6 +344,11 @@ impl Simulator {
         self.fw.faults()
     }
 
+    /// The firmware's current e-stop challenge (the value its next state carries).
+    pub fn estop_challenge(&self) -> u32 {
+        self.fw.challenge()
+    }
+
     /// The true physical state.
     pub fn truth(&self) -> TrueState {
         let p = &self.plant;
@@ -416,7 +421,7 @@ impl Simulator {
             SimFault::Reboot => {
                 let boot_id = next_rand(&mut self.rng);
                 let stats = self.fw.stats;
-                self.fw = Firmware::boot(self.cfg.firmware, boot_id, now, &self.plant);
+                self.fw = Firmware::boot(self.cfg.firmware, boot_id, self.rng, now, &self.plant);
                 self.fw.stats = stats;
                 self.to_host.clear(now);
                 self.pending_out.clear();
