@@ -90,3 +90,50 @@ fn bad_crc_and_bad_cobs_are_reported_not_delivered() {
     assert_eq!(got, vec![Some(FrameFault::Cobs)]);
     assert_eq!(d.stats().bad_frames, 2);
 }
+
+/// COBS(body ‖ crc) ‖ 0x00 for any body length (the crate's encoder refuses bodies > MAX_BODY).
+fn frame_any(body: &[u8]) -> Vec<u8> {
+    let mut raw = body.to_vec();
+    raw.extend_from_slice(&crc16(body).to_le_bytes());
+    let mut enc = vec![0u8; raw.len() + 2];
+    let n = cobs_encode(&raw, &mut enc).unwrap();
+    enc.truncate(n);
+    enc.push(0);
+    enc
+}
+
+#[test]
+fn the_longest_frame_is_52_bytes_with_its_delimiter_and_one_more_is_an_overflow() {
+    use linarm_ctl::protocol::{MAX_BODY, MAX_ENCODED};
+    assert_eq!((MAX_BODY, MAX_ENCODED, MAX_FRAME), (48, 51, 52));
+    // A 48-byte body (no zero byte): 50 bytes with the CRC, 51 after COBS, 52 with the 0x00.
+    let body: Vec<u8> = (1..=48u8).collect();
+    let wire = frame_any(&body);
+    assert_eq!(wire.len(), MAX_FRAME);
+    let mut out = [0u8; MAX_FRAME];
+    assert_eq!(encode_frame(&body, &mut out), Some(MAX_FRAME));
+    assert_eq!(&out[..], &wire[..]);
+    let mut d = FrameDecoder::new();
+    let got: Vec<_> = wire
+        .iter()
+        .filter_map(|&b| d.push(b).map(|r| r.map(<[u8]>::to_vec)))
+        .collect();
+    assert_eq!(got, vec![Ok(body.clone())]);
+    // A 49-byte body: 52 non-zero bytes before the 0x00 — the 52nd is an overflow, nothing delivered.
+    let long: Vec<u8> = (1..=49u8).collect();
+    assert!(encode_frame(&long, &mut out).is_none());
+    let wire = frame_any(&long);
+    assert_eq!(wire.len(), MAX_FRAME + 1);
+    let got: Vec<_> = wire
+        .iter()
+        .filter_map(|&b| d.push(b).map(|r| r.map(<[u8]>::to_vec)))
+        .collect();
+    assert_eq!(got, vec![Err(FrameFault::Overflow)]);
+    assert_eq!(d.stats().overflows, 1);
+    // The decoder is in sync again right after: the 48-byte frame decodes.
+    let got: Vec<_> = frame_any(&body)
+        .iter()
+        .filter_map(|&b| d.push(b).map(|r| r.map(<[u8]>::to_vec)))
+        .collect();
+    assert_eq!(got, vec![Ok(body)]);
+}

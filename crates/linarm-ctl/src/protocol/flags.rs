@@ -108,3 +108,156 @@ bitword! {
         SPRING_END = 0x20;
     }
 }
+
+/// What one latched fault bit means and what the operator should do (for error messages and logs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultInfo {
+    /// The bit.
+    pub bit: Faults,
+    /// Its name as in `docs/protocol.md` §5 (`WATCHDOG`, …).
+    pub name: &'static str,
+    /// What tripped it.
+    pub meaning: &'static str,
+    /// What to do about it.
+    pub action: &'static str,
+}
+
+const FAULT_INFO: [FaultInfo; 9] = [
+    FaultInfo {
+        bit: Faults::WATCHDOG,
+        name: "WATCHDOG",
+        meaning: "no valid command for the watchdog period in force (50 ms by default) — the host \
+                  stalled or the link dropped; motors disabled, homing aborted",
+        action: "check the link and the host's load (and that it sends TARGETS or HEARTBEAT every \
+                 period), then re-enable (ENABLE; HOME first if homing was aborted)",
+    },
+    FaultInfo {
+        bit: Faults::ESTOP,
+        name: "ESTOP",
+        meaning:
+            "the e-stop was commanded; motors disabled; ENABLE and HOME are refused while it is \
+                  latched",
+        action:
+            "make the device safe, then leave the e-stop deliberately with CLEAR_ESTOP carrying \
+                 the current challenge (it ends disabled), then ENABLE",
+    },
+    FaultInfo {
+        bit: Faults::END_STROKE,
+        name: "END_STROKE",
+        meaning: "a carriage home switch (V1_HOME or V2_HOME) was closed while the motors were \
+                  enabled — a carriage hit its end of the rail (also checked as a level at ENABLE)",
+        action: "keep targets at least the rail margin inside the rail; move the carriage off the \
+                 switch (HOME does), then re-enable",
+    },
+    FaultInfo {
+        bit: Faults::SPRING_LIMIT,
+        name: "SPRING_LIMIT",
+        meaning:
+            "a coil spring reached its mechanical end stroke (SPRING_END closed, l_s ≥ 150.4 mm) \
+                  while enabled — pretension plus handle deflection too large",
+        action: "lower the pretension (v2 − v1) or the force on the handle, then re-enable",
+    },
+    FaultInfo {
+        bit: Faults::FOLLOWING,
+        name: "FOLLOWING",
+        meaning: "a motor commanded faster than 0.02 m/s showed no encoder change for 100 ms — a \
+                  stall, a blocked carriage or a frozen motor encoder (the detail names the motor)",
+        action:
+            "check the carriage for obstructions and the motor encoder's cable, then HOME again",
+    },
+    FaultInfo {
+        bit: Faults::ENCODER,
+        name: "ENCODER",
+        meaning: "the handle encoder did not read 0 (±2 counts) when the handle crossed the index \
+                  switch — lost counts or a frozen handle encoder",
+        action:
+            "check the handle encoder and its cable, then HOME again (it re-references the handle)",
+    },
+    FaultInfo {
+        bit: Faults::SWITCH,
+        name: "SWITCH",
+        meaning:
+            "a switch reads closed far from where the encoders say (a stuck or miswired switch, \
+                  or an encoder that lost its reference)",
+        action: "check the switch named by the detail value and its wiring, then HOME again",
+    },
+    FaultInfo {
+        bit: Faults::HOMING,
+        name: "HOMING",
+        meaning:
+            "homing did not complete within 20 s, or the handle index was not seen within 2 s \
+                  of parking",
+        action:
+            "check that the carriages move freely and the home and index switches work, move the \
+                 handle across the centre, then HOME again",
+    },
+    FaultInfo {
+        bit: Faults::TARGET_RANGE,
+        name: "TARGET_RANGE",
+        meaning: "a TARGETS frame was outside the stroke (0 ≤ v1 ≤ v2 ≤ 40 000 counts, \
+                  v2 − v1 ≤ 14 369 counts) — a host bug",
+        action:
+            "fix the host's target computation (it must clamp to the rail margin and the spring \
+                 span), then re-enable",
+    },
+];
+
+impl Faults {
+    /// Every defined bit, in bit order.
+    pub const ALL: [Self; 9] = [
+        Self::WATCHDOG,
+        Self::ESTOP,
+        Self::END_STROKE,
+        Self::SPRING_LIMIT,
+        Self::FOLLOWING,
+        Self::ENCODER,
+        Self::SWITCH,
+        Self::HOMING,
+        Self::TARGET_RANGE,
+    ];
+
+    /// Name, meaning and action of a single defined bit; `None` for an undefined bit or for a value
+    /// with zero or several bits set.
+    pub fn info(self) -> Option<FaultInfo> {
+        FAULT_INFO.iter().copied().find(|i| i.bit == self)
+    }
+
+    /// The descriptions of the defined bits set in `self`, in bit order.
+    pub fn infos(self) -> impl Iterator<Item = FaultInfo> {
+        FAULT_INFO
+            .iter()
+            .copied()
+            .filter(move |i| self.contains(i.bit))
+    }
+
+    /// Bits set in `self` that this protocol version does not define.
+    pub fn unknown_bits(self) -> Self {
+        Self(Self::ALL.iter().fold(self.0, |acc, b| acc & !b.0))
+    }
+
+    /// A full, human-readable decoding of the word for error messages, e.g.
+    /// `"0x0001 WATCHDOG: no valid command … — check the link …"`; bits set but undefined are named
+    /// `"0x0200 unknown fault bit"`; an empty word is `"no fault"`.
+    pub fn describe(self) -> String {
+        if self.is_empty() {
+            return "no fault".to_owned();
+        }
+        let mut parts: Vec<String> = self
+            .infos()
+            .map(|i| {
+                format!(
+                    "0x{:04X} {}: {}. What to do: {}.",
+                    i.bit.0, i.name, i.meaning, i.action
+                )
+            })
+            .collect();
+        let unknown = self.unknown_bits();
+        for bit in 0..16 {
+            let b = 1u16 << bit;
+            if unknown.0 & b != 0 {
+                parts.push(format!("0x{b:04X} unknown fault bit (newer firmware?)."));
+            }
+        }
+        parts.join(" ")
+    }
+}

@@ -12,7 +12,7 @@ pub(crate) mod framing;
 pub(crate) mod units;
 
 use crate::error::{LinarmError, Result};
-pub use flags::{Faults, Status, Switches};
+pub use flags::{FaultInfo, Faults, Status, Switches};
 pub use framing::{
     cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats, FrameDecoder, FrameFault,
     MAX_BODY, MAX_ENCODED, MAX_FRAME,
@@ -230,6 +230,69 @@ impl NackReason {
         Self::NoEStop,
     ];
 
+    /// The reason's name (as in `docs/protocol.md` §4: `StaleState`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotHandshaken => "NotHandshaken",
+            Self::NotHomed => "NotHomed",
+            Self::NotEnabled => "NotEnabled",
+            Self::Faulted => "Faulted",
+            Self::BadVersion => "BadVersion",
+            Self::OutOfRange => "OutOfRange",
+            Self::UnknownType => "UnknownType",
+            Self::BadLength => "BadLength",
+            Self::Busy => "Busy",
+            Self::StaleState => "StaleState",
+            Self::Replayed => "Replayed",
+            Self::EStopLatched => "EStopLatched",
+            Self::BadChallenge => "BadChallenge",
+            Self::NoEStop => "NoEStop",
+        }
+    }
+
+    /// What the refusal means for the host, and what to do.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Self::NotHandshaken => {
+                "the device has no session (it rebooted or the USB link was reset): send HELLO;                  the device is disabled, and unhomed after a reboot"
+            }
+            Self::NotHomed => "motion before homing: send HOME and wait for HOMED",
+            Self::NotEnabled => "targets while the motors are disabled: the operator must ENABLE",
+            Self::Faulted => {
+                "a fault is latched (see the state's fault word): nothing moves until it is                  cleared by ENABLE (or HOME; the e-stop only by CLEAR_ESTOP)"
+            }
+            Self::BadVersion => {
+                "the hello's protocol version is not the device's: update the host or the firmware"
+            }
+            Self::OutOfRange => {
+                "a target outside the stroke (0 ≤ v1 ≤ v2 ≤ 40 000, v2 − v1 ≤ 14 369 counts);                  TARGET_RANGE latched — a host bug"
+            }
+            Self::UnknownType => {
+                "a message type the device does not execute (e.g. a device→host type): a host bug                  or line noise"
+            }
+            Self::BadLength => "payload length wrong for the type (reserved, not sent)",
+            Self::Busy => "homing is in progress: wait for it to finish",
+            Self::StaleState => {
+                "targets computed from a state more than 50 device frames old (the host fell                  behind reading): the previous targets are held; read the newest state first"
+            }
+            Self::Replayed => {
+                "the command's sequence number is not newer than the newest the device processed                  this session: a replayed or duplicated frame; not executed, the watchdog not fed"
+            }
+            Self::EStopLatched => {
+                "ENABLE or HOME while the e-stop is latched: leave it first with CLEAR_ESTOP (the                  current challenge), then ENABLE"
+            }
+            Self::BadChallenge => {
+                "CLEAR_ESTOP with a challenge that is not the device's current one (old, recorded                  or already used): the e-stop stays latched and a new challenge is issued; read a                  newer state and retry"
+            }
+            Self::NoEStop => "CLEAR_ESTOP while no e-stop is latched: nothing to clear",
+        }
+    }
+
+    /// `"StaleState (10): targets computed from …"`.
+    pub fn describe(self) -> String {
+        format!("{} ({}): {}", self.name(), self as u8, self.meaning())
+    }
+
     /// The reason from its wire code; `None` for an unknown code.
     pub fn from_u8(v: u8) -> Option<Self> {
         Some(match v {
@@ -249,6 +312,12 @@ impl NackReason {
             14 => Self::NoEStop,
             _ => return None,
         })
+    }
+}
+
+impl std::fmt::Display for NackReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -592,5 +661,45 @@ impl PacketDecoder {
     /// Drops any partial frame.
     pub fn reset(&mut self) {
         self.frames.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn every_fault_bit_has_a_distinct_name_and_a_description() {
+        let mut names = HashSet::new();
+        let mut all = Faults::EMPTY;
+        for b in Faults::ALL {
+            assert_eq!(b.0.count_ones(), 1);
+            let i = b.info().unwrap();
+            assert_eq!(i.bit, b);
+            assert!(names.insert(i.name), "{}", i.name);
+            assert_eq!(Some(i.name), b.names().next(), "same name as the bit word");
+            assert!(i.meaning.len() > 20 && i.action.len() > 10, "{}", i.name);
+            assert!(b.describe().contains(i.name));
+            all.insert(b);
+        }
+        assert_eq!(all.0, 0x01FF);
+        assert_eq!(Faults::EMPTY.describe(), "no fault");
+        assert!(Faults(0x0201).describe().contains("WATCHDOG"));
+        assert!(Faults(0x0201).describe().contains("0x0200 unknown"));
+        assert!(Faults(0x0003).info().is_none());
+        assert!(Faults::WATCHDOG.describe().contains("50 ms"));
+    }
+
+    #[test]
+    fn every_nack_reason_has_a_distinct_name_and_a_description() {
+        let mut names = HashSet::new();
+        for (k, r) in NackReason::ALL.into_iter().enumerate() {
+            assert_eq!(usize::from(r as u8), k + 1);
+            assert!(names.insert(r.name()), "{}", r.name());
+            assert!(r.meaning().len() > 20, "{}", r.name());
+            assert_eq!(r.to_string(), r.name());
+            assert!(r.describe().starts_with(r.name()));
+        }
     }
 }
