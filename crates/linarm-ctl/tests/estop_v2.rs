@@ -463,3 +463,37 @@ fn a_carriage_switch_closed_at_enable_latches_end_stroke() {
     let s = r.state();
     assert!(s.faults.contains(Faults::END_STROKE) && !s.status.contains(Status::ENABLED));
 }
+
+#[test]
+fn a_second_host_continues_after_the_devices_sequence_baseline() {
+    let mut r = Rig::new();
+    for _ in 0..200 {
+        r.tick();
+        r.link.heartbeat().unwrap();
+    }
+    let baseline = r.link.last_command_seq();
+    assert!(baseline > 200);
+    // A new host process on the same device: its counter restarts, its hello (seq 1) is not fresh.
+    let Rig { mut sim, link, .. } = r;
+    drop(link);
+    let mut link = Link::connect(LinkConfig::new(sim.port_path()), sim.now()).unwrap();
+    assert_eq!(link.last_command_seq(), 1);
+    for _ in 0..20 {
+        sim.step(TICK).unwrap();
+        link.latest_state(sim.now()).unwrap();
+        if link.is_handshaken() && link.last_state().is_some() {
+            break;
+        }
+    }
+    assert!(link.is_handshaken());
+    // The hello-ack's `ack` was the baseline: the link continues after it, so it is not refused.
+    assert_eq!(link.last_command_seq(), baseline);
+    let _: Vec<_> = link.take_events().collect();
+    for _ in 0..100 {
+        sim.step(TICK).unwrap();
+        link.latest_state(sim.now()).unwrap();
+        link.heartbeat().unwrap();
+    }
+    assert!(!link.take_events().any(|e| matches!(e, LinkEvent::Nack(_))));
+    assert!(!sim.faults().contains(Faults::WATCHDOG));
+}
