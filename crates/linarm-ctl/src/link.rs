@@ -116,6 +116,9 @@ pub struct LinkStats {
     pub events_dropped: u64,
     /// States dropped by `latest_state` draining to the newest.
     pub states_skipped: u64,
+    /// Device frames received twice (same sequence number as the previous frame); duplicated states
+    /// are dropped, other duplicated frames are delivered again.
+    pub duplicates: u64,
 }
 
 /// Connection state of the link.
@@ -512,6 +515,9 @@ impl Link {
         // are always delivered (after a reboot the sequence restarts, and the Nack saying so must pass).
         if let (Some(prev), true) = (self.last_rx_seq, self.handshaken) {
             let delta = p.seq.wrapping_sub(prev);
+            if delta == 0 {
+                self.stats.duplicates += 1;
+            }
             if delta == 0 || delta > 0x8000 {
                 if matches!(p.msg, Message::State(_)) {
                     return false;

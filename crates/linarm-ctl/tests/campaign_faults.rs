@@ -1,9 +1,17 @@
 //! The fault campaign: every fault the simulator can inject, repeatedly, during a reaching session
-//! over the pty in lockstep. For every run: no panic, no command outside the limits, the log complete
-//! up to the fault; for link losses, detection within 3 state periods and the simulated device safe
-//! (disabled) within its command watchdog; every trip latched until the explicit re-enable; a frozen
-//! handle encoder latched within [`FROZEN_HANDLE_BOUND_NS`] of the fault, by the host's own
-//! plausibility check where the firmware cannot see it (a handle that never crosses the index).
+//! over the pty in lockstep. For every run: no panic, no command outside the limits, no step between
+//! two consecutive enabled commands larger than `Limits::max_target_rate` × the simulated time
+//! between them + one count (0.02 mm), the log complete up to the fault; and for **every** scenario a
+//! detection-latency bound on the simulated clock (see [`Expect`]): a damaged frame to the host
+//! counted by the link (bad frame, gap or duplicate) within 3–4 state periods; a damaged frame to the
+//! device rejected by the firmware's CRC/COBS within 3 periods; a busy receive thread flagged
+//! `RX_OVERFLOW` within 7 periods; link losses detected within 3 state periods and the simulated
+//! device safe (disabled) within its command watchdog; stuck switches latched (`SWITCH`, by the
+//! firmware) on the next state; a frozen motor encoder latched `FOLLOWING` within 100 ms + 3 periods
+//! of the servo being commanded to move; a frozen handle encoder latched within
+//! [`FROZEN_HANDLE_BOUND_NS`] of the fault, by the host's own plausibility check where the firmware
+//! cannot see it (a handle that never crosses the index). Every trip stays latched until the explicit
+//! re-enable.
 //!
 //! CI time: homing (≈ 6.8 s of simulated time per run, pure waiting) is polled every 10 ms instead
 //! of every 1 ms, and the runs go in parallel threads (each has its own simulator and pty); every
@@ -17,6 +25,7 @@
     clippy::indexing_slicing
 )]
 
+use linarm_ctl::protocol::Faults;
 use linarm_ctl::{
     read_log, Controller, Device, Direction, Encoder, ExerciseParams, Fault, Limits, LinkConfig,
     LogOptions, Mode, PatientModel, PointToPoint, ReachingProfile, Safety, Session, SessionConfig,
@@ -43,19 +52,42 @@ const REACH_NO_INDEX: (f64, f64) = (0.45, 0.60);
 /// Homing poll period: heartbeats every 10 ms keep the 50 ms device watchdog fed. Unit: [ms].
 const HOMING_POLL_MS: u64 = 10;
 
+/// The firmware's following-error time (docs/protocol.md §5 `FOLLOWING`). Unit: [ns].
+const FOLLOWING_NS: u64 = 100_000_000;
+/// The firmware commands a motor at 60 /s × its position error; `FOLLOWING` watches only motors
+/// commanded faster than 0.02 m/s, i.e. with an error above 0.02 / 60 m. Unit: [m].
+const FOLLOWING_ARM_ERROR_M: f64 = 0.02 / 60.0;
+/// One motor count (the rounding of a target to counts). Unit: [m].
+const COUNT_M: f64 = 0.02e-3;
+
+/// What the campaign asserts for a scenario, each with a detection-latency bound on the simulated
+/// clock, measured from the injection to the first host tick that shows the evidence.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Expect {
     /// The link is lost: detected within 3 state periods, device disabled within its watchdog.
     LinkLoss,
-    /// The session must end in a latched fault (device-detected or host-detected).
-    Trip,
-    /// Either outcome is fine (a corrupted byte may cost a state or nothing).
-    Either,
-    /// A latched fault named one of these, detected within `within_ns` of the injection.
+    /// A frame towards the host is damaged, lost or doubled: the link counts it (bad frame, sequence
+    /// gap or duplicate) within `within_ns`. The session may go on (a lost state is not a fault).
+    HostSees { within_ns: u64 },
+    /// A frame towards the device is damaged: the firmware's receive thread rejects it (COBS/CRC,
+    /// nothing executed) within `within_ns`, and the host sees the loss as its command not being
+    /// acknowledged (the state's `ack` skips it) — or the session trips.
+    DeviceRejects { within_ns: u64 },
+    /// The firmware's receive thread falls behind: `RX_OVERFLOW` in a state the host reads within
+    /// `within_ns`.
+    RxOverflow { within_ns: u64 },
+    /// A latched fault named one of these, detected within `within_ns` of the injection; a
+    /// `device_fault` must then carry one of the `device_bits` (if not empty).
     TripWithin {
         faults: &'static [&'static str],
+        device_bits: u16,
         within_ns: u64,
     },
+    /// A frozen motor encoder: the device's `FOLLOWING` (in the state's fault word) within 100 ms +
+    /// `slack_ns` of the first tick at which the frozen reading leaves the servo an error large enough
+    /// to command more than 0.02 m/s (the freeze itself if the carriage is moving, else the start of
+    /// the next movement); the session ends in that device fault.
+    Following { slack_ns: u64 },
 }
 
 struct Scenario {
@@ -84,6 +116,7 @@ fn scenarios() -> Vec<Scenario> {
         // Only the host can catch it here.
         expect: Expect::TripWithin {
             faults: &["handle_encoder_frozen"],
+            device_bits: 0,
             within_ns: FROZEN_HANDLE_BOUND_NS,
         },
         reach: REACH_NO_INDEX,
@@ -100,7 +133,9 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 dir: ToHost,
                 count: 3,
             },
-            Expect::Either,
+            Expect::HostSees {
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "drop 3 bytes to device",
@@ -108,7 +143,9 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 dir: ToDevice,
                 count: 3,
             },
-            Expect::Either,
+            Expect::DeviceRejects {
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "flip 2 bytes to host",
@@ -117,7 +154,9 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 count: 2,
                 mask: 0x10,
             },
-            Expect::Either,
+            Expect::HostSees {
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "flip 2 bytes to device",
@@ -126,7 +165,9 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 count: 2,
                 mask: 0x41,
             },
-            Expect::Either,
+            Expect::DeviceRejects {
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "insert garbage to host",
@@ -134,7 +175,9 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 dir: ToHost,
                 bytes: vec![0x00, 0x13, 0x37, 0xFF, 0x00],
             },
-            Expect::Either,
+            Expect::HostSees {
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "insert garbage to device",
@@ -142,13 +185,25 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 dir: ToDevice,
                 bytes: vec![0x55, 0x00, 0xAA],
             },
-            Expect::Either,
+            Expect::DeviceRejects {
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
-        ("duplicate frame", SimFault::DuplicateFrame, Expect::Either),
+        (
+            "duplicate frame",
+            SimFault::DuplicateFrame,
+            Expect::HostSees {
+                within_ns: 3 * PERIOD_NS,
+            },
+        ),
         (
             "truncate frame",
             SimFault::TruncateFrame { keep: 7 },
-            Expect::Either,
+            // The truncated frame loses its delimiter and swallows the next one: the CRC failure
+            // shows at the delimiter of the frame after, two frames on (+ one host tick).
+            Expect::HostSees {
+                within_ns: 4 * PERIOD_NS,
+            },
         ),
         (
             "stall 30 ms",
@@ -172,7 +227,28 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 closed: true,
                 duration: Some(Duration::from_millis(50)),
             },
-            Expect::Trip,
+            // The firmware's stuck-switch check (SWITCH: HANDLE_MIN closed with the handle count far
+            // from the stroke's end) or the host's switch check, on the next state.
+            Expect::TripWithin {
+                faults: &["device_fault", "switch_inconsistent"],
+                device_bits: Faults::SWITCH.0,
+                within_ns: 3 * PERIOD_NS,
+            },
+        ),
+        (
+            "stuck V2-home switch",
+            SimFault::StuckSwitch {
+                switch: Switches::V2_HOME,
+                closed: true,
+                duration: Some(Duration::from_millis(50)),
+            },
+            // The firmware: END_STROKE (closing edge while enabled) and SWITCH (motor2 far from
+            // 40 000), or the host's switch check, on the next state.
+            Expect::TripWithin {
+                faults: &["device_fault", "switch_inconsistent"],
+                device_bits: Faults::SWITCH.0 | Faults::END_STROKE.0,
+                within_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "frozen motor-1 encoder",
@@ -180,7 +256,9 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
                 encoder: Encoder::Motor1,
                 duration: None,
             },
-            Expect::Either,
+            Expect::Following {
+                slack_ns: 3 * PERIOD_NS,
+            },
         ),
         (
             "frozen handle encoder",
@@ -191,6 +269,7 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
             // The host's plausibility check or the firmware at the index crossing, whichever first.
             Expect::TripWithin {
                 faults: &["handle_encoder_frozen", "device_fault"],
+                device_bits: Faults::ENCODER.0,
                 within_ns: FROZEN_HANDLE_BOUND_NS,
             },
         ),
@@ -199,15 +278,89 @@ fn basic_scenarios() -> Vec<(&'static str, SimFault, Expect)> {
             SimFault::RxServicePeriod {
                 period: Duration::from_millis(5),
             },
-            Expect::Either,
+            Expect::RxOverflow {
+                within_ns: 7 * PERIOD_NS,
+            },
         ),
     ]
 }
 
 struct Outcome {
     end: SessionEnd,
-    detect_ns: Option<u64>,
+    /// The latency asserted for this scenario (evidence or trip, per its `Expect`). Unit: [ns].
+    latency_ns: Option<u64>,
     commands_outside: u64,
+    /// Consecutive enabled commands whose step exceeded `max_target_rate` × their time apart + 1 count.
+    rate_violations: u64,
+    /// The largest such excess. Unit: [m].
+    worst_rate_excess_m: f64,
+    /// Frozen motor: when the servo was first commanded past 0.02 m/s after the freeze. Unit: [ns].
+    armed_ns: Option<u64>,
+}
+
+/// What the observer saw after the injection, on the simulated clock (ns since the injection).
+#[derive(Default)]
+struct Watch {
+    /// Counters at the last tick before the injection: (host bad+lost+duplicate frames, device
+    /// rejected frames).
+    base: (u64, u64),
+    host_sees_ns: Option<u64>,
+    device_rejects_ns: Option<u64>,
+    rx_overflow_ns: Option<u64>,
+    following_ns: Option<u64>,
+    following_armed_ns: Option<u64>,
+    prev_cmd: Option<(u64, f64, f64)>,
+    rate_violations: u64,
+    worst_rate_excess_m: f64,
+}
+
+impl Watch {
+    fn observe(&mut self, r: &linarm_ctl::TickReport, d: &SimDevice, fault_ns: u64, max_rate: f64) {
+        let now = r.now_ns;
+        // Rate: every step between two consecutive enabled commands, in absolute time.
+        let c = r.command;
+        if c.enable {
+            if let Some((t0, x1, x2)) = self.prev_cmd {
+                let dt = now.saturating_sub(t0) as f64 * 1e-9;
+                let allowed = max_rate * dt + COUNT_M + 1e-12;
+                let step = (c.x1 - x1).abs().max((c.x2 - x2).abs());
+                if step > allowed {
+                    self.rate_violations += 1;
+                    self.worst_rate_excess_m = self.worst_rate_excess_m.max(step - allowed);
+                }
+            }
+            self.prev_cmd = Some((now, c.x1, c.x2));
+        } else {
+            self.prev_cmd = None;
+        }
+        let ls = d.link().stats();
+        let host = ls.bad_frames + ls.states_lost + ls.duplicates;
+        let dev = d.sim().stats().firmware.rx_bad_frames;
+        if now < fault_ns {
+            self.base = (host, dev);
+            return;
+        }
+        let since = now - fault_ns;
+        if host > self.base.0 {
+            self.host_sees_ns.get_or_insert(since);
+        }
+        if dev > self.base.1 {
+            self.device_rejects_ns.get_or_insert(since);
+        }
+        if let Some(st) = d.link().last_state() {
+            if st.status.contains(Status::RX_OVERFLOW) {
+                self.rx_overflow_ns.get_or_insert(since);
+            }
+            if st.faults.contains(Faults::FOLLOWING) {
+                self.following_ns.get_or_insert(since);
+            }
+        }
+        if let Some(m) = r.measured {
+            if c.enable && (c.x1 - m.x1).abs() > FOLLOWING_ARM_ERROR_M + COUNT_M {
+                self.following_armed_ns.get_or_insert(since);
+            }
+        }
+    }
 }
 
 /// Home in lockstep, polling every [`HOMING_POLL_MS`] (homing is pure waiting; the session's own
@@ -282,8 +435,12 @@ fn run_one(sc: &Scenario, fault_at_s: f64, rep: usize) -> Outcome {
 
     let lim = *s.safety().limits();
     let mut outside = 0u64;
+    let fault_ns = u64::try_from(fault_at.as_nanos()).unwrap();
+    let max_rate = lim.max_target_rate.unwrap();
+    let mut watch = Watch::default();
     let summary = s
-        .run(&mut ex, &mut clock, |r, _| {
+        .run(&mut ex, &mut clock, |r, d| {
+            watch.observe(r, d, fault_ns, max_rate);
             let c = r.command;
             let ok = c.x1.is_finite()
                 && c.x2.is_finite()
@@ -295,7 +452,6 @@ fn run_one(sc: &Scenario, fault_at_s: f64, rep: usize) -> Outcome {
         })
         .unwrap();
     let stats = s.finish_log().unwrap().unwrap();
-    let fault_ns = u64::try_from(fault_at.as_nanos()).unwrap();
     let detect_ns = summary.fault_at_ns.map(|t| t.saturating_sub(fault_ns));
 
     // The log is complete up to the fault: nothing dropped, the fault line after the last record,
@@ -322,7 +478,49 @@ fn run_one(sc: &Scenario, fault_at_s: f64, rep: usize) -> Outcome {
     }
     let _ = std::fs::remove_file(&path);
 
+    let tripped = matches!(summary.end, SessionEnd::Faulted(_));
+    // Evidence, or the trip if the session ended first (the trip is then the detection).
+    let seen = |e: Option<u64>| match (e, detect_ns) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    };
+    let latency_ns = match expect {
+        Expect::LinkLoss | Expect::TripWithin { .. } => detect_ns,
+        Expect::HostSees { .. } => seen(watch.host_sees_ns),
+        Expect::DeviceRejects { .. } => seen(watch.device_rejects_ns),
+        Expect::RxOverflow { .. } => seen(watch.rx_overflow_ns),
+        Expect::Following { .. } => watch.following_ns,
+    };
     match expect {
+        Expect::HostSees { within_ns }
+        | Expect::DeviceRejects { within_ns }
+        | Expect::RxOverflow { within_ns } => {
+            let det =
+                latency_ns.unwrap_or_else(|| panic!("{name}: never detected ({:?})", summary.end));
+            assert!(
+                det <= within_ns,
+                "{name}: detected after {det} ns > {within_ns}"
+            );
+        }
+        Expect::Following { slack_ns } => {
+            assert!(tripped, "{name}: {:?}", summary.end);
+            let f = summary.fault().unwrap();
+            assert!(
+                matches!(f, Fault::DeviceFault { code } if code & Faults::FOLLOWING.0 != 0),
+                "{name}: {f:?}"
+            );
+            let det = watch
+                .following_ns
+                .unwrap_or_else(|| panic!("{name}: no FOLLOWING in the states ({f:?})"));
+            let armed = watch
+                .following_armed_ns
+                .unwrap_or_else(|| panic!("{name}: the servo was never commanded to move"));
+            let bound = armed + FOLLOWING_NS + slack_ns;
+            assert!(
+                det <= bound,
+                "{name}: FOLLOWING {det} ns after the freeze, armed at {armed} ns, bound {bound}"
+            );
+        }
         Expect::LinkLoss => {
             assert!(
                 matches!(summary.end, SessionEnd::Faulted(_)),
@@ -343,19 +541,25 @@ fn run_one(sc: &Scenario, fault_at_s: f64, rep: usize) -> Outcome {
                 "{name}: device still enabled: {st}"
             );
         }
-        Expect::Trip => assert!(
-            matches!(summary.end, SessionEnd::Faulted(_)),
-            "{name}: {:?}",
-            summary.end
-        ),
-        Expect::Either => {}
-        Expect::TripWithin { faults, within_ns } => {
+        Expect::TripWithin {
+            faults,
+            device_bits,
+            within_ns,
+        } => {
             let f = summary.fault();
             assert!(
                 f.is_some_and(|f| faults.contains(&f.name())),
                 "{name}: {:?}, expected one of {faults:?}",
                 summary.end
             );
+            if let Some(Fault::DeviceFault { code }) = f {
+                assert!(
+                    device_bits == 0 || code & device_bits != 0,
+                    "{name}: device fault {} , expected one of {}",
+                    Faults(code),
+                    Faults(device_bits)
+                );
+            }
             let det = detect_ns.unwrap();
             assert!(det <= within_ns, "{name}: detected after {det} ns");
         }
@@ -383,8 +587,13 @@ fn run_one(sc: &Scenario, fault_at_s: f64, rep: usize) -> Outcome {
     }
     Outcome {
         end: summary.end,
-        detect_ns,
+        latency_ns,
         commands_outside: outside,
+        rate_violations: watch.rate_violations,
+        worst_rate_excess_m: watch.worst_rate_excess_m,
+        armed_ns: matches!(expect, Expect::Following { .. })
+            .then_some(watch.following_armed_ns)
+            .flatten(),
     }
 }
 
@@ -429,6 +638,8 @@ fn fault_campaign() {
     assert_eq!(results.len(), jobs.len(), "every run reported");
     let mut panics = 0;
     let mut outside = 0;
+    let mut rate_violations = 0;
+    let mut worst_excess: f64 = 0.0;
     let mut table = Vec::new();
     for (k, r) in results {
         let (i, _, at) = jobs[k];
@@ -437,13 +648,22 @@ fn fault_campaign() {
             match r {
                 Ok(o) => {
                     outside += o.commands_outside;
+                    rate_violations += o.rate_violations;
+                    worst_excess = worst_excess.max(o.worst_rate_excess_m);
                     let end = match o.end {
+                        SessionEnd::Faulted(Fault::DeviceFault { code }) => {
+                            format!("device {}", Faults(code))
+                        }
                         SessionEnd::Faulted(f) => f.name().to_owned(),
                         e => format!("{e:?}"),
                     };
                     table.push(format!(
-                        "{name:26} t={at:5.3}s → {end:16} detect {:?} µs",
-                        o.detect_ns.map(|n| n / 1000)
+                        "{name:26} t={at:5.3}s → {end:22} latency {:?} µs{}, rate violations {}",
+                        o.latency_ns.map(|n| n / 1000),
+                        o.armed_ns
+                            .map(|a| format!(" (servo armed at {} µs)", a / 1000))
+                            .unwrap_or_default(),
+                        o.rate_violations
                     ));
                 }
                 Err(e) => {
@@ -462,6 +682,10 @@ fn fault_campaign() {
     }
     assert_eq!(panics, 0, "panics in the campaign");
     assert_eq!(outside, 0, "commands outside the limits");
+    assert_eq!(
+        rate_violations, 0,
+        "command steps beyond max_target_rate × elapsed time + 1 count (worst excess {worst_excess:e} m)"
+    );
 }
 
 #[test]

@@ -13,6 +13,9 @@ use crate::protocol::{
 };
 use std::collections::VecDeque;
 
+/// Handle counts from the index to either end of the 600 mm handle stroke: 300 mm / 0.95 mm.
+const HANDLE_END_COUNTS: i16 = 316;
+
 /// Firmware parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FirmwareParams {
@@ -110,6 +113,8 @@ pub(crate) struct Firmware {
     off_h: f64,
     rx_overflow: bool,
     decoder: PacketDecoder,
+    /// The decoder's bad-frame count already added to `stats` (the stats survive a reboot).
+    bad_seen: u64,
     rx_queue: VecDeque<u8>,
     prev_switches: Switches,
     follow1: Follow,
@@ -132,6 +137,11 @@ pub struct FirmwareStats {
     pub states: u64,
     /// Watchdog trips.
     pub watchdog_trips: u64,
+    /// Frames the receive thread dropped: bad COBS or CRC, overflow, or a body that does not decode
+    /// (unknown type, wrong length). None of them is executed.
+    pub rx_bad_frames: u64,
+    /// Commands refused as replayed (`NACK Replayed`).
+    pub replayed: u64,
 }
 
 impl Firmware {
@@ -174,6 +184,7 @@ impl Firmware {
             off_h: plant.xm,
             rx_overflow: false,
             decoder: PacketDecoder::new(),
+            bad_seen: 0,
             rx_queue: VecDeque::with_capacity(p.rx_queue),
             prev_switches: Switches::EMPTY,
             follow1: Follow::default(),
@@ -251,6 +262,10 @@ impl Firmware {
                 self.on_packet(p, now_ns, plant);
             }
         }
+        let f = self.decoder.frame_stats();
+        let bad = f.bad_frames + f.overflows + self.decoder.bad_bodies;
+        self.stats.rx_bad_frames += bad.saturating_sub(self.bad_seen);
+        self.bad_seen = bad;
     }
 
     fn counts(&self, plant: &Plant) -> (i32, i32, i16) {
@@ -410,6 +425,7 @@ impl Firmware {
                 self.renew_challenge();
                 self.latch(Faults::ESTOP, 0, now_ns);
             } else {
+                self.stats.replayed += 1;
                 self.nack(t, NackReason::Replayed);
             }
             return;
@@ -642,6 +658,14 @@ impl Firmware {
                 self.latch(Faults::SWITCH, m2, now_ns);
             }
             if switches.contains(Switches::HANDLE_INDEX) && h.abs() > 20 {
+                self.latch(Faults::SWITCH, i32::from(h), now_ns);
+            }
+            // The handle stroke's end switches sit ±300 mm from the index (±316 counts).
+            let end = HANDLE_END_COUNTS - 20;
+            if switches.contains(Switches::HANDLE_MIN) && h > -end {
+                self.latch(Faults::SWITCH, i32::from(h), now_ns);
+            }
+            if switches.contains(Switches::HANDLE_MAX) && h < end {
                 self.latch(Faults::SWITCH, i32::from(h), now_ns);
             }
         }
