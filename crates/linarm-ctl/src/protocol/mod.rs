@@ -254,35 +254,35 @@ impl NackReason {
     pub fn meaning(self) -> &'static str {
         match self {
             Self::NotHandshaken => {
-                "the device has no session (it rebooted or the USB link was reset): send HELLO;                  the device is disabled, and unhomed after a reboot"
+                "the device has no session (it rebooted or the USB link was reset): send HELLO; the device is disabled, and unhomed after a reboot"
             }
             Self::NotHomed => "motion before homing: send HOME and wait for HOMED",
             Self::NotEnabled => "targets while the motors are disabled: the operator must ENABLE",
             Self::Faulted => {
-                "a fault is latched (see the state's fault word): nothing moves until it is                  cleared by ENABLE (or HOME; the e-stop only by CLEAR_ESTOP)"
+                "a fault is latched (see the state's fault word): nothing moves until it is cleared by ENABLE (or HOME; the e-stop only by CLEAR_ESTOP)"
             }
             Self::BadVersion => {
                 "the hello's protocol version is not the device's: update the host or the firmware"
             }
             Self::OutOfRange => {
-                "a target outside the stroke (0 ≤ v1 ≤ v2 ≤ 40 000, v2 − v1 ≤ 14 369 counts);                  TARGET_RANGE latched — a host bug"
+                "a target outside the stroke (0 ≤ v1 ≤ v2 ≤ 40 000, v2 − v1 ≤ 14 369 counts); TARGET_RANGE latched — a host bug"
             }
             Self::UnknownType => {
-                "a message type the device does not execute (e.g. a device→host type): a host bug                  or line noise"
+                "a message type the device does not execute (e.g. a device→host type): a host bug or line noise"
             }
             Self::BadLength => "payload length wrong for the type (reserved, not sent)",
             Self::Busy => "homing is in progress: wait for it to finish",
             Self::StaleState => {
-                "targets computed from a state more than 50 device frames old (the host fell                  behind reading): the previous targets are held; read the newest state first"
+                "targets computed from a state more than 50 device frames old (the host fell behind reading): the previous targets are held; read the newest state first"
             }
             Self::Replayed => {
-                "the command's sequence number is not newer than the newest the device processed                  this session: a replayed or duplicated frame; not executed, the watchdog not fed"
+                "the command's sequence number is not newer than the newest the device processed this session: a replayed or duplicated frame; not executed, the watchdog not fed"
             }
             Self::EStopLatched => {
-                "ENABLE or HOME while the e-stop is latched: leave it first with CLEAR_ESTOP (the                  current challenge), then ENABLE"
+                "ENABLE or HOME while the e-stop is latched: leave it first with CLEAR_ESTOP (the current challenge), then ENABLE"
             }
             Self::BadChallenge => {
-                "CLEAR_ESTOP with a challenge that is not the device's current one (old, recorded                  or already used): the e-stop stays latched and a new challenge is issued; read a                  newer state and retry"
+                "CLEAR_ESTOP with a challenge that is not the device's current one (old, recorded or already used): the e-stop stays latched and a new challenge is issued; read a newer state and retry"
             }
             Self::NoEStop => "CLEAR_ESTOP while no e-stop is latched: nothing to clear",
         }
@@ -680,6 +680,7 @@ mod tests {
             assert!(names.insert(i.name), "{}", i.name);
             assert_eq!(Some(i.name), b.names().next(), "same name as the bit word");
             assert!(i.meaning.len() > 20 && i.action.len() > 10, "{}", i.name);
+            assert!(!b.describe().contains("  "), "{}", i.name);
             assert!(b.describe().contains(i.name));
             all.insert(b);
         }
@@ -698,6 +699,7 @@ mod tests {
             assert_eq!(usize::from(r as u8), k + 1);
             assert!(names.insert(r.name()), "{}", r.name());
             assert!(r.meaning().len() > 20, "{}", r.name());
+            assert!(!r.meaning().contains("  "), "{}", r.name());
             assert_eq!(r.to_string(), r.name());
             assert!(r.describe().starts_with(r.name()));
         }
