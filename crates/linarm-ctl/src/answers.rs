@@ -72,6 +72,9 @@ pub struct AnswerMonitor {
     awaiting_probe: bool,
     /// The session's enable command, once sent.
     enable_seq: Option<u16>,
+    /// A refusal that ends the run, held until the next state: if that state reports a device
+    /// fault or the e-stop, the safety stage names the cause instead (the refusal was its echo).
+    pending: Option<Fault>,
     prev_state: Option<(f64, u64)>,
 }
 
@@ -105,15 +108,16 @@ impl AnswerMonitor {
         }
     }
 
-    /// Whether the session expects the device enabled now.
-    fn expects_enabled(&self) -> bool {
-        self.enable_seq.is_some()
-    }
-
     /// One device event.
     pub fn on_event(&mut self, e: &LinkEvent, limits: &Limits) -> Result<(), Fault> {
         match *e {
-            LinkEvent::Nack(n) => {
+            LinkEvent::Nack(n, refused) => {
+                // Answers to commands from before this run's enable (the previous run's safe
+                // stop, homing) are not this run's.
+                match self.enable_seq {
+                    Some(e) if at_or_after(refused, e) => {}
+                    _ => return Ok(()),
+                }
                 if let Some(c) = self
                     .stats
                     .nacks_by_reason
@@ -121,18 +125,18 @@ impl AnswerMonitor {
                 {
                     *c += 1;
                 }
-                let ours = matches!(n.rejected_type, msg_type::TARGETS | msg_type::ENABLE);
-                if !(ours && self.expects_enabled()) {
+                if !matches!(n.rejected_type, msg_type::TARGETS | msg_type::ENABLE) {
                     return Ok(());
                 }
                 let tolerable = n.rejected_type == msg_type::TARGETS
                     && matches!(n.reason, NackReason::StaleState | NackReason::OutOfRange);
                 if !tolerable {
-                    return Err(Fault::Nacked {
+                    self.pending.get_or_insert(Fault::Nacked {
                         reason: n.reason,
                         count: 1,
                         max: 0,
                     });
+                    return Ok(());
                 }
                 self.consecutive = self.consecutive.saturating_add(1);
                 self.stats.max_consecutive_nacks =
@@ -197,6 +201,11 @@ impl AnswerMonitor {
                 self.probe_seq = None;
             }
         }
+        if let Some(f) = self.pending.take() {
+            if !(m.status.fault || m.status.estop) {
+                return Err(f);
+            }
+        }
         let prev = self.prev_state.replace((m.t, now_ns));
         check_carriage_order(m)?;
         if let Some((t_prev, ns_prev)) = prev {
@@ -256,10 +265,17 @@ mod tests {
     use crate::protocol::Nack;
 
     fn nack(reason: NackReason) -> LinkEvent {
-        LinkEvent::Nack(Nack {
-            rejected_type: msg_type::TARGETS,
-            reason,
-        })
+        nack_of(reason, 100)
+    }
+
+    fn nack_of(reason: NackReason, refused: u16) -> LinkEvent {
+        LinkEvent::Nack(
+            Nack {
+                rejected_type: msg_type::TARGETS,
+                reason,
+            },
+            refused,
+        )
     }
 
     #[test]
@@ -330,18 +346,54 @@ mod tests {
     }
 
     #[test]
-    fn a_not_enabled_nack_while_enabled_ends_the_run_at_once() {
+    fn a_not_enabled_nack_while_enabled_ends_the_run_at_the_next_state() {
         let limits = Limits::linarm_prototype();
         let mut mon = AnswerMonitor::new();
+        let m = Measured {
+            x1: 0.3,
+            x2: 0.4,
+            t: 1.0,
+            ..Default::default()
+        };
         assert!(mon.on_event(&nack(NackReason::NotEnabled), &limits).is_ok()); // not running
+        assert!(mon.on_state(&m, 0, 0.001, 0.001, &limits).is_ok());
         mon.on_enable_sent(3);
+        // The answer to a command from before the enable (the last run's safe stop) is ignored.
+        assert!(mon
+            .on_event(&nack_of(NackReason::Faulted, 2), &limits)
+            .is_ok());
+        assert_eq!(mon.stats().nacks(), 0);
+        assert!(mon.on_event(&nack(NackReason::NotEnabled), &limits).is_ok());
+        let m2 = Measured { t: 1.001, ..m };
         assert!(matches!(
-            mon.on_event(&nack(NackReason::NotEnabled), &limits),
+            mon.on_state(&m2, 1_000_000, 0.001, 0.001, &limits),
             Err(Fault::Nacked {
                 reason: NackReason::NotEnabled,
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn a_faulted_nack_defers_to_the_device_fault_the_state_reports() {
+        let limits = Limits::linarm_prototype();
+        let mut mon = AnswerMonitor::new();
+        mon.on_enable_sent(3);
+        assert!(mon.on_event(&nack(NackReason::Faulted), &limits).is_ok());
+        let m = Measured {
+            x1: 0.3,
+            x2: 0.4,
+            t: 1.0,
+            ack: 9,
+            status: crate::types::DeviceStatus {
+                fault: true,
+                fault_code: 0x0010,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        // The safety stage trips on the fault word with its name (FOLLOWING), not on its echo.
+        assert!(mon.on_state(&m, 0, 0.001, 0.001, &limits).is_ok());
     }
 
     #[test]

@@ -157,11 +157,3 @@ impl Device for Link {
         )
     }
 }
-
-// MERGE(issue-9-proto): protocol v1 has no CLEAR_ESTOP; the v2 branch adds `Link::clear_estop`.
-impl Link {
-    /// Interim (protocol v1): the v1 device clears its e-stop on ENABLE.
-    pub fn clear_estop(&mut self) -> Result<u16> {
-        Link::enable(self)
-    }
-}

@@ -264,9 +264,10 @@ impl std::fmt::Display for Fault {
             Fault::Aborted => write!(f, "aborted: the run was stopped with an error; motors disabled"),
             Fault::Nacked { reason, count, max } => write!(
                 f,
-                "the device refused {count} target(s) in a row ({reason:?}; limit {max}): {} — \
-                 the session stopped; check the device state, then re-enable",
-                nack_meaning(*reason)
+                "the device refused {count} command(s) in a row ({}; limit {max}): {} — the \
+                 session stopped; check the device state, then re-enable",
+                reason.name(),
+                reason.meaning()
             ),
             Fault::EnableLost => write!(
                 f,
@@ -307,87 +308,8 @@ impl std::fmt::Display for Fault {
     }
 }
 
-/// What a NACK reason means for a running session.
-fn nack_meaning(r: NackReason) -> &'static str {
-    match r {
-        NackReason::StaleState => {
-            "the host's commands were computed from states too old (the host is behind)"
-        }
-        NackReason::OutOfRange => "targets outside the device's stroke",
-        NackReason::Faulted => "the device has a latched fault",
-        NackReason::NotEnabled => "the device is disabled",
-        NackReason::NotHomed => "the device is not homed",
-        NackReason::Busy => "the device is homing",
-        NackReason::NotHandshaken => "the device lost the session (reboot or USB reset)",
-        _ => "the device refused the command",
-    }
-}
-
-/// A device fault word, every set bit by name with what it means and what to do.
+/// A device fault word, every set bit by name with what it means and what to do
+/// ([`Faults::describe`], `docs/protocol.md` §5).
 fn write_device_faults(f: &mut std::fmt::Formatter<'_>, code: u16) -> std::fmt::Result {
-    write!(f, "device fault {code:#06x}")?;
-    let mut any = false;
-    let set = (0..16)
-        .map(|i| Faults(1u16 << i))
-        .filter(|b| Faults(code).contains(*b));
-    for bit in set {
-        let name = bit.names().next().unwrap_or("UNKNOWN");
-        let (meaning, action) = device_fault_text(bit);
-        write!(
-            f,
-            "{} {name}: {meaning} — {action}",
-            if any { ";" } else { ":" }
-        )?;
-        any = true;
-    }
-    if !any {
-        write!(f, ": no bit set")?;
-    }
-    Ok(())
-}
-
-/// What a device fault bit means and what to do about it (`docs/protocol.md` §5).
-pub fn device_fault_text(bit: Faults) -> (&'static str, &'static str) {
-    match bit {
-        Faults::WATCHDOG => (
-            "no command reached the device within its watchdog period (50 ms by default): the \
-             host stalled or the link dropped; motors disabled",
-            "check the link and the host's load, then re-enable",
-        ),
-        Faults::ESTOP => (
-            "the e-stop was pressed or commanded; motors disabled",
-            "make the patient safe, then clear the e-stop (an explicit operator action) and re-enable",
-        ),
-        Faults::END_STROKE => (
-            "a carriage reached its end-stroke switch while enabled",
-            "move the carriages off the end strokes by hand if needed, home, then re-enable",
-        ),
-        Faults::SPRING_LIMIT => (
-            "a coil spring reached its mechanical end stroke (l_s ≥ l_s,max)",
-            "lower the stiffness or the handle force, then re-enable",
-        ),
-        Faults::FOLLOWING => (
-            "a motor did not follow its command for 100 ms (stall, blocked carriage or a frozen \
-             motor encoder)",
-            "check the belt and the encoder cable, then home and re-enable",
-        ),
-        Faults::ENCODER => (
-            "the handle encoder disagrees with the index switch (lost counts or a frozen encoder)",
-            "check the handle belt and encoder, then home again",
-        ),
-        Faults::SWITCH => (
-            "a switch is closed far from where the encoders put it (stuck or miswired switch)",
-            "check the switch, then home again",
-        ),
-        Faults::HOMING => (
-            "homing did not complete in time",
-            "check that the carriages and the handle move freely and the switches work, then \
-             home again",
-        ),
-        Faults::TARGET_RANGE => (
-            "the host sent a target outside the device's stroke",
-            "a host bug or a wrong calibration: report it; re-enable after checking the limits",
-        ),
-        _ => ("unknown fault bit", "see the device's documentation"),
-    }
+    write!(f, "device fault {}", Faults(code).describe())
 }

@@ -114,7 +114,7 @@ pub use controller::{Controller, ControllerConfig, SpringModel, VelocityFilter};
 pub use device::{measured_from_state, Device};
 pub use error::{LinarmError, Result};
 pub use exercise::{Exercise, ExerciseParams, PointToPoint};
-pub use fault::{device_fault_text, Fault};
+pub use fault::Fault;
 pub use link::{Link, LinkConfig, LinkEvent};
 pub use protocol::units::{
     HANDLE_INDEX_M, HANDLE_M_PER_COUNT, HANDLE_STROKE_M, MOTOR_M_PER_COUNT, RAIL_LENGTH_M,

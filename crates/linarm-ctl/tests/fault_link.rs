@@ -151,7 +151,7 @@ fn watchdog_trips_when_the_host_goes_silent_and_stays_latched() {
         r.tick().unwrap();
         if r.events()
             .iter()
-            .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::Faulted))
+            .any(|e| matches!(e, LinkEvent::Nack(n, _) if n.reason == NackReason::Faulted))
         {
             nacked = true;
             break;
@@ -470,6 +470,20 @@ fn e_stop_and_out_of_range_targets_latch_faults() {
     r.link.estop().unwrap();
     r.run_until(|r| r.status().contains(Status::ESTOP), 5);
     assert!(r.sim.faults().contains(Faults::ESTOP) && !r.sim.status().contains(Status::ENABLED));
+    // v2: ENABLE does not leave the e-stop; CLEAR_ESTOP with the state's challenge does (disabled).
+    r.link.enable().unwrap();
+    r.run_until(
+        |r| {
+            r.events()
+                .iter()
+                .any(|e| matches!(e, LinkEvent::Nack(n, _) if n.reason == NackReason::EStopLatched))
+        },
+        5,
+    );
+    assert!(r.sim.status().contains(Status::ESTOP) && !r.sim.status().contains(Status::ENABLED));
+    r.link.clear_estop().unwrap();
+    r.run_until(|r| !r.status().contains(Status::ESTOP), 5);
+    assert!(!r.status().contains(Status::ENABLED));
     r.link.enable().unwrap();
     r.run_until(|r| r.status().contains(Status::ENABLED), 5);
     assert!(!r.status().contains(Status::ESTOP));
@@ -479,7 +493,7 @@ fn e_stop_and_out_of_range_targets_latch_faults() {
     assert!(r
         .events()
         .iter()
-        .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::OutOfRange)));
+        .any(|e| matches!(e, LinkEvent::Nack(n, _) if n.reason == NackReason::OutOfRange)));
 }
 
 #[test]
@@ -519,7 +533,7 @@ fn targets_computed_from_old_states_are_refused() {
     assert!(r
         .events()
         .iter()
-        .any(|e| matches!(e, LinkEvent::Nack(n) if n.reason == NackReason::StaleState)));
+        .any(|e| matches!(e, LinkEvent::Nack(n, _) if n.reason == NackReason::StaleState)));
     // The last 40 commands lag by more than 50 frames: refused, the carriage holds.
     let moved_by = (r.sim.truth().x1 - x1).abs();
     assert!(moved_by < 1e-4, "{moved_by}");

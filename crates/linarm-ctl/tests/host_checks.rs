@@ -211,10 +211,9 @@ fn stale_state_nacks_end_the_session_with_a_named_fault() {
         }),
         "{summary:?}"
     );
-    assert_eq!(
-        summary.answers.nacks_for(NackReason::StaleState),
-        u64::from(k)
-    );
+    // Counted to the end of the tick that tripped (the device answers in bursts).
+    let n = summary.answers.nacks_for(NackReason::StaleState);
+    assert!((u64::from(k)..u64::from(k) + 10).contains(&n), "{n}");
     assert!(
         summary.ticks < 100,
         "stopped within a few ticks: {}",
@@ -377,4 +376,44 @@ fn the_summary_counts_what_the_device_answered() {
     assert_eq!(summary.end, SessionEnd::Completed, "{summary:?}");
     assert!(summary.answers.seq_gaps >= 1 && summary.answers.frames_lost >= 2);
     assert_eq!(summary.answers.nacks(), 0);
+}
+
+#[test]
+fn leaving_an_e_stop_takes_the_challenge_then_an_explicit_enable() {
+    let dev = device(SimConfig::default(), LinkConfig::new);
+    let now = dev.now();
+    let (mut s, mut clock) = homed(dev, now, Limits::linarm_prototype());
+    s.estop().unwrap();
+    // The session refuses to run while the e-stop is latched.
+    assert!(s.run(&mut reaching(1), &mut clock, |_, _| {}).is_err());
+    // Clearing the host's latch and enabling is not enough: the device keeps its e-stop and
+    // refuses the enable (ENABLE never clears an e-stop in protocol v2).
+    s.clear_and_enable().unwrap();
+    let summary = s.run(&mut reaching(1), &mut clock, |_, _| {}).unwrap();
+    assert!(
+        matches!(
+            summary.end,
+            SessionEnd::Faulted(Fault::EStop)
+                | SessionEnd::Faulted(Fault::Nacked {
+                    reason: NackReason::EStopLatched,
+                    ..
+                })
+        ),
+        "{:?}",
+        summary.end
+    );
+    assert!(summary.states <= 2, "refused at once: {}", summary.states);
+    // The operator's deliberate action: answer the device's challenge, then re-enable.
+    s.clear_estop().unwrap();
+    let t = s.device().now() + Duration::from_millis(5);
+    s.device_mut().advance(t).unwrap();
+    clock.advance_to(u64::try_from(t.as_nanos()).unwrap());
+    assert!(!s
+        .device()
+        .sim()
+        .status()
+        .contains(linarm_ctl::protocol::Status::ESTOP));
+    s.clear_and_enable().unwrap();
+    let summary = s.run(&mut reaching(1), &mut clock, |_, _| {}).unwrap();
+    assert_eq!(summary.end, SessionEnd::Completed, "{summary:?}");
 }

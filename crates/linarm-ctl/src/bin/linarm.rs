@@ -476,7 +476,7 @@ fn cmd_estop(port: &PortArgs, clear: bool) -> Result<ExitCode, LinarmError> {
         let m = s.wait_state(clock, 1.0)?;
         let mut refused = Vec::new();
         s.device_mut().drain_events(&mut |e| {
-            if let linarm_ctl::LinkEvent::Nack(n) = e {
+            if let linarm_ctl::LinkEvent::Nack(n, _) = e {
                 refused.push(format!("{:?}", n.reason));
             }
         });

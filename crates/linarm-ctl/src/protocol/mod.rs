@@ -3,20 +3,31 @@
 //! Every frame body is `header ‖ payload`, framed by [`framing`] (COBS + CRC-16/XMODEM, 0x00 delimiter).
 //! Header (5 bytes): `type: u8, seq: u16, ack: u16`. Host frames: `seq` is the host's command sequence,
 //! `ack` the newest state sequence the host has received. Device frames: `seq` is the device's frame
-//! sequence (reset to 0 on boot), `ack` the newest command sequence it accepted. See `docs/protocol.md`.
+//! sequence (restarts at 1 after boot), `ack` the newest command sequence it processed (see
+//! `docs/protocol.md` §3 for exactly which). Version 2 adds the e-stop challenge (`STATE.challenge`,
+//! `CLEAR_ESTOP`) and the fresh-sequence rule (`NACK Replayed`).
 
 pub mod flags;
 pub mod framing;
 pub mod units;
 
 use crate::error::{LinarmError, Result};
-pub use flags::{Faults, Status, Switches};
-pub use framing::{FrameDecoder, FrameFault, MAX_BODY, MAX_FRAME};
+pub use flags::{FaultInfo, Faults, Status, Switches};
+pub use framing::{
+    cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats, FrameDecoder, FrameFault,
+    MAX_BODY, MAX_ENCODED, MAX_FRAME,
+};
 
-/// Protocol version spoken by this crate (hello / hello-ack).
-pub const PROTOCOL_VERSION: u16 = 1;
+/// Protocol version spoken by this crate (hello / hello-ack). A device speaking v2 answers a v1 hello
+/// `NACK BadVersion`.
+pub const PROTOCOL_VERSION: u16 = 2;
 /// Header length. Unit: \[byte\].
 pub const HEADER_LEN: usize = 5;
+/// STATE payload length (v2: v1's 19 bytes + the 4-byte challenge). Unit: \[byte\].
+pub const STATE_PAYLOAD_LEN: usize = 23;
+/// A STATE frame on the wire: COBS(5 header + 23 payload + 2 CRC) + 1 delimiter = 32 bytes (COBS adds
+/// exactly one byte to any block shorter than 254 bytes). Unit: \[byte\].
+pub const STATE_FRAME_BYTES: usize = HEADER_LEN + STATE_PAYLOAD_LEN + 2 + 1 + 1;
 /// Firmware's default command watchdog, used when the hello asks for 0. Unit: \[ms\].
 pub const DEFAULT_WATCHDOG_MS: u16 = 50;
 /// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). Unit: \[ms\].
@@ -30,7 +41,7 @@ pub mod msg_type {
     pub const HELLO: u8 = 0x01;
     /// Host → device: start homing.
     pub const HOME: u8 = 0x02;
-    /// Host → device: clear latched faults whose cause is gone, then enable.
+    /// Host → device: clear latched faults (never the e-stop), then enable.
     pub const ENABLE: u8 = 0x03;
     /// Host → device: disable (motors hold nothing, brake).
     pub const DISABLE: u8 = 0x04;
@@ -40,6 +51,8 @@ pub mod msg_type {
     pub const HEARTBEAT: u8 = 0x06;
     /// Host → device: e-stop (latched).
     pub const ESTOP: u8 = 0x07;
+    /// Host → device: leave a latched e-stop, carrying the device's current challenge (v2).
+    pub const CLEAR_ESTOP: u8 = 0x08;
     /// Device → host: hello acknowledgement.
     pub const HELLO_ACK: u8 = 0x81;
     /// Device → host: state.
@@ -103,7 +116,7 @@ impl MotorTargets {
     }
 }
 
-/// One state frame (device → host), 19-byte payload, in wire units; SI accessors below.
+/// One state frame (device → host), 23-byte payload (v2), in wire units; SI accessors below.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct DeviceState {
     /// The frame's sequence number (header `seq`).
@@ -124,6 +137,9 @@ pub struct DeviceState {
     pub status: Status,
     /// Latched faults.
     pub faults: Faults,
+    /// The device's current e-stop challenge (v2): a random nonce, renewed whenever the e-stop latches
+    /// and after every `CLEAR_ESTOP`; a `CLEAR_ESTOP` must carry it.
+    pub challenge: u32,
 }
 
 impl DeviceState {
@@ -183,10 +199,101 @@ pub enum NackReason {
     /// Targets computed from a state too old: the command's `ack` lags the device's frame sequence by
     /// more than the firmware's limit (the host is behind; the previous targets are held).
     StaleState = 10,
+    /// The command's `seq` is not newer than the newest command of this session (v2): a replayed or
+    /// duplicated frame; not executed, does not feed the watchdog.
+    Replayed = 11,
+    /// `ENABLE` or `HOME` while the e-stop is latched (v2): only `CLEAR_ESTOP` leaves it.
+    EStopLatched = 12,
+    /// `CLEAR_ESTOP` whose challenge is not the device's current one (v2); the e-stop stays latched
+    /// and the challenge is renewed.
+    BadChallenge = 13,
+    /// `CLEAR_ESTOP` while no e-stop is latched (v2); the challenge is renewed.
+    NoEStop = 14,
 }
 
 impl NackReason {
-    /// The reason for a wire code, `None` for an unknown code.
+    /// Every reason, in code order.
+    pub const ALL: [Self; 14] = [
+        Self::NotHandshaken,
+        Self::NotHomed,
+        Self::NotEnabled,
+        Self::Faulted,
+        Self::BadVersion,
+        Self::OutOfRange,
+        Self::UnknownType,
+        Self::BadLength,
+        Self::Busy,
+        Self::StaleState,
+        Self::Replayed,
+        Self::EStopLatched,
+        Self::BadChallenge,
+        Self::NoEStop,
+    ];
+
+    /// The reason's name (as in `docs/protocol.md` §4: `StaleState`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotHandshaken => "NotHandshaken",
+            Self::NotHomed => "NotHomed",
+            Self::NotEnabled => "NotEnabled",
+            Self::Faulted => "Faulted",
+            Self::BadVersion => "BadVersion",
+            Self::OutOfRange => "OutOfRange",
+            Self::UnknownType => "UnknownType",
+            Self::BadLength => "BadLength",
+            Self::Busy => "Busy",
+            Self::StaleState => "StaleState",
+            Self::Replayed => "Replayed",
+            Self::EStopLatched => "EStopLatched",
+            Self::BadChallenge => "BadChallenge",
+            Self::NoEStop => "NoEStop",
+        }
+    }
+
+    /// What the refusal means for the host, and what to do.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Self::NotHandshaken => {
+                "the device has no session (it rebooted or the USB link was reset): send HELLO; the device is disabled, and unhomed after a reboot"
+            }
+            Self::NotHomed => "motion before homing: send HOME and wait for HOMED",
+            Self::NotEnabled => "targets while the motors are disabled: the operator must ENABLE",
+            Self::Faulted => {
+                "a fault is latched (see the state's fault word): nothing moves until it is cleared by ENABLE (or HOME; the e-stop only by CLEAR_ESTOP)"
+            }
+            Self::BadVersion => {
+                "the hello's protocol version is not the device's: update the host or the firmware"
+            }
+            Self::OutOfRange => {
+                "a target outside the stroke (0 ≤ v1 ≤ v2 ≤ 40 000, v2 − v1 ≤ 14 369 counts); TARGET_RANGE latched — a host bug"
+            }
+            Self::UnknownType => {
+                "a message type the device does not execute (e.g. a device→host type): a host bug or line noise"
+            }
+            Self::BadLength => "payload length wrong for the type (reserved, not sent)",
+            Self::Busy => "homing is in progress: wait for it to finish",
+            Self::StaleState => {
+                "targets computed from a state more than 50 device frames old (the host fell behind reading): the previous targets are held; read the newest state first"
+            }
+            Self::Replayed => {
+                "the command's sequence number is not newer than the newest the device processed this session: a replayed or duplicated frame; not executed, the watchdog not fed"
+            }
+            Self::EStopLatched => {
+                "ENABLE or HOME while the e-stop is latched: leave it first with CLEAR_ESTOP (the current challenge), then ENABLE"
+            }
+            Self::BadChallenge => {
+                "CLEAR_ESTOP with a challenge that is not the device's current one (old, recorded or already used): the e-stop stays latched and a new challenge is issued; read a newer state and retry"
+            }
+            Self::NoEStop => "CLEAR_ESTOP while no e-stop is latched: nothing to clear",
+        }
+    }
+
+    /// `"StaleState (10): targets computed from …"`.
+    pub fn describe(self) -> String {
+        format!("{} ({}): {}", self.name(), self as u8, self.meaning())
+    }
+
+    /// The reason from its wire code; `None` for an unknown code.
     pub fn from_u8(v: u8) -> Option<Self> {
         Some(match v {
             1 => Self::NotHandshaken,
@@ -199,8 +306,18 @@ impl NackReason {
             8 => Self::BadLength,
             9 => Self::Busy,
             10 => Self::StaleState,
+            11 => Self::Replayed,
+            12 => Self::EStopLatched,
+            13 => Self::BadChallenge,
+            14 => Self::NoEStop,
             _ => return None,
         })
+    }
+}
+
+impl std::fmt::Display for NackReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -220,7 +337,7 @@ pub enum Message {
     Hello(Hello),
     /// Host → device: start homing.
     Home,
-    /// Host → device: clear faults whose cause is gone and enable.
+    /// Host → device: clear latched faults (not the e-stop) and enable.
     Enable,
     /// Host → device: disable.
     Disable,
@@ -230,6 +347,11 @@ pub enum Message {
     Heartbeat,
     /// Host → device: e-stop.
     EStop,
+    /// Host → device: leave the latched e-stop (v2); ends disabled.
+    ClearEStop {
+        /// The device's current challenge (from the newest `STATE`).
+        challenge: u32,
+    },
     /// Device → host: handshake answer.
     HelloAck(HelloAck),
     /// Device → host: state (its `seq`/`ack` fields are filled from the header on decode).
@@ -328,6 +450,7 @@ impl Message {
             Self::Targets(_) => TARGETS,
             Self::Heartbeat => HEARTBEAT,
             Self::EStop => ESTOP,
+            Self::ClearEStop { .. } => CLEAR_ESTOP,
             Self::HelloAck(_) => HELLO_ACK,
             Self::State(_) => STATE,
             Self::Fault(_) => FAULT,
@@ -342,8 +465,9 @@ impl Message {
             HELLO => 6,
             HOME | ENABLE | DISABLE | HEARTBEAT | ESTOP => 0,
             TARGETS => 8,
+            CLEAR_ESTOP => 4,
             HELLO_ACK => 10,
-            STATE => 19,
+            STATE => STATE_PAYLOAD_LEN,
             FAULT => 10,
             NACK => 2,
             _ => return None,
@@ -375,6 +499,7 @@ impl Message {
                 w.put(&t.v1.to_le_bytes());
                 w.put(&t.v2.to_le_bytes());
             }
+            Self::ClearEStop { challenge } => w.put(&challenge.to_le_bytes()),
             Self::HelloAck(a) => {
                 w.put(&a.protocol_version.to_le_bytes());
                 w.put(&a.firmware_version.to_le_bytes());
@@ -390,6 +515,7 @@ impl Message {
                 w.put(&[s.switches.0]);
                 w.put(&s.status.0.to_le_bytes());
                 w.put(&s.faults.0.to_le_bytes());
+                w.put(&s.challenge.to_le_bytes());
             }
             Self::Fault(f) => {
                 w.put(&f.faults.0.to_le_bytes());
@@ -409,7 +535,7 @@ impl Message {
             bytes: [0; MAX_FRAME],
             len: 0,
         };
-        // Every body is ≤ 5 + 19 bytes < MAX_BODY, so encoding cannot fail; len 0 otherwise.
+        // Every body is ≤ 5 + 23 bytes < MAX_BODY, so encoding cannot fail; len 0 otherwise.
         out.len = w
             .buf
             .get(..w.len)
@@ -453,6 +579,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
         DISABLE => Message::Disable,
         HEARTBEAT => Message::Heartbeat,
         ESTOP => Message::EStop,
+        CLEAR_ESTOP => Message::ClearEStop { challenge: r.u32() },
         TARGETS => Message::Targets(MotorTargets {
             v1: r.i32(),
             v2: r.i32(),
@@ -474,6 +601,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
             switches: Switches(r.u8()),
             status: Status(r.u16()),
             faults: Faults(r.u16()),
+            challenge: r.u32(),
         }),
         FAULT => Message::Fault(FaultReport {
             faults: Faults(r.u16()),
@@ -533,5 +661,47 @@ impl PacketDecoder {
     /// Drops any partial frame.
     pub fn reset(&mut self) {
         self.frames.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    #[test]
+    fn every_fault_bit_has_a_distinct_name_and_a_description() {
+        let mut names = HashSet::new();
+        let mut all = Faults::EMPTY;
+        for b in Faults::ALL {
+            assert_eq!(b.0.count_ones(), 1);
+            let i = b.info().unwrap();
+            assert_eq!(i.bit, b);
+            assert!(names.insert(i.name), "{}", i.name);
+            assert_eq!(Some(i.name), b.names().next(), "same name as the bit word");
+            assert!(i.meaning.len() > 20 && i.action.len() > 10, "{}", i.name);
+            assert!(!b.describe().contains("  "), "{}", i.name);
+            assert!(b.describe().contains(i.name));
+            all.insert(b);
+        }
+        assert_eq!(all.0, 0x01FF);
+        assert_eq!(Faults::EMPTY.describe(), "no fault");
+        assert!(Faults(0x0201).describe().contains("WATCHDOG"));
+        assert!(Faults(0x0201).describe().contains("0x0200 unknown"));
+        assert!(Faults(0x0003).info().is_none());
+        assert!(Faults::WATCHDOG.describe().contains("50 ms"));
+    }
+
+    #[test]
+    fn every_nack_reason_has_a_distinct_name_and_a_description() {
+        let mut names = HashSet::new();
+        for (k, r) in NackReason::ALL.into_iter().enumerate() {
+            assert_eq!(usize::from(r as u8), k + 1);
+            assert!(names.insert(r.name()), "{}", r.name());
+            assert!(r.meaning().len() > 20, "{}", r.name());
+            assert!(!r.meaning().contains("  "), "{}", r.name());
+            assert_eq!(r.to_string(), r.name());
+            assert!(r.describe().starts_with(r.name()));
+        }
     }
 }
