@@ -171,6 +171,12 @@ pub enum LinarmError {
         /// The path.
         path: PathBuf,
     },
+    /// Clearing the e-stop needs the device's current challenge, from a state of this session.
+    #[error(
+        "cannot clear the e-stop yet: no state received on this connection (the challenge to \
+         answer comes in the state stream); wait for a state and retry"
+    )]
+    NoChallenge,
     /// An unknown exercise name.
     #[error("unknown exercise {name:?}: expected reaching or hand_to_mouth")]
     UnknownExercise {

@@ -418,13 +418,11 @@ impl Link {
     /// The operator's deliberate exit from a latched e-stop (protocol v2): sends `CLEAR_ESTOP` with the
     /// challenge of the newest state this link received. The device ends **disabled** (send
     /// [`Link::enable`] next); a challenge that is no longer current is answered `NACK BadChallenge`
-    /// (the e-stop stays latched; read a newer state and retry). `Err(BadFrame)` when no state has been
-    /// received on this session yet (nothing to answer).
+    /// (the e-stop stays latched; read a newer state and retry). `Err(NoChallenge)` when no state has
+    /// been received on this session yet (nothing to answer).
     pub fn clear_estop(&mut self) -> Result<u16> {
         let Some(s) = self.newest_state else {
-            return Err(LinarmError::BadFrame {
-                reason: "clear_estop: no state received yet on this session (no challenge)",
-            });
+            return Err(LinarmError::NoChallenge);
         };
         self.send(Message::ClearEStop {
             challenge: s.challenge,
