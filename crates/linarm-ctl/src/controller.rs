@@ -53,6 +53,16 @@
 use crate::error::{LinarmError, Result};
 use crate::types::{Command, Measured, Mode, Setpoint, Telemetry};
 
+impl std::str::FromStr for Mode {
+    type Err = LinarmError;
+    fn from_str(s: &str) -> Result<Self> {
+        Mode::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or(LinarmError::UnknownMode { name: s.to_owned() })
+    }
+}
+
 /// The spring model the controller needs, in the names of `vsm_core::QuadSpring`.
 ///
 /// Implemented for `vsm_core::QuadSpring`; a calibrated model (the paper plans a dynamometer

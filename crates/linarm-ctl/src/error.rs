@@ -242,3 +242,32 @@ pub enum LinarmError {
 
 /// `Result` with [`LinarmError`].
 pub type Result<T> = std::result::Result<T, LinarmError>;
+
+impl From<crate::protocol::ProtocolError> for LinarmError {
+    fn from(e: crate::protocol::ProtocolError) -> Self {
+        use crate::protocol::ProtocolError as P;
+        match e {
+            P::BadBody { reason } => LinarmError::BadFrame { reason },
+            P::UnknownMessage { msg_type } => LinarmError::UnknownMessage { msg_type },
+            P::PayloadLength {
+                msg_type,
+                len,
+                expected,
+            } => LinarmError::PayloadLength {
+                msg_type,
+                len,
+                expected,
+            },
+            P::PositionOutOfRange {
+                value_m,
+                min_m,
+                max_m,
+            } => LinarmError::PositionOutOfRange {
+                value_m,
+                min_m,
+                max_m,
+            },
+            // `ProtocolError` is non-exhaustive only for its users outside the crate.
+        }
+    }
+}

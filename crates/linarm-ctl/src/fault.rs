@@ -238,7 +238,12 @@ impl std::fmt::Display for Fault {
                 write!(f, "no state for {age} s (watchdog {timeout} s)")
             }
             Fault::DeviceFault { code } => write_device_faults(f, *code),
-            Fault::EStop => write!(f, "e-stop"),
+            Fault::EStop => write!(
+                f,
+                "e-stop latched: motors disabled; make the patient safe, then leave it \
+                 deliberately (CLEAR_ESTOP with the device's challenge: `linarm clear-estop`) and \
+                 re-enable"
+            ),
             Fault::SwitchInconsistent {
                 switch,
                 position,

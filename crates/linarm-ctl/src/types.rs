@@ -4,8 +4,6 @@
 //! the controller, the safety stage, the session and the log import them, and they import nothing of
 //! those.
 
-use crate::error::{LinarmError, Result};
-
 /// Number of microswitches on the device (end strokes and encoder resets; Malosio §IV).
 pub const SWITCH_COUNT: usize = 6;
 
@@ -146,16 +144,6 @@ impl Mode {
     /// Inverse of [`Mode::code`].
     pub fn from_code(code: u8) -> Option<Self> {
         Mode::ALL.into_iter().find(|m| m.code() == code)
-    }
-}
-
-impl std::str::FromStr for Mode {
-    type Err = LinarmError;
-    fn from_str(s: &str) -> Result<Self> {
-        Mode::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or(LinarmError::UnknownMode { name: s.to_owned() })
     }
 }
 

@@ -11,8 +11,49 @@ pub mod flags;
 pub mod framing;
 pub mod units;
 
-use crate::error::{LinarmError, Result};
 pub use flags::{FaultInfo, Faults, Status, Switches};
+
+/// What the wire layer can refuse. It depends on nothing else in the crate (the crate's
+/// `LinarmError` converts from it), so the protocol sits on the ground floor.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProtocolError {
+    /// A frame body too short or otherwise malformed.
+    #[error("bad frame: {reason}")]
+    BadBody {
+        /// Why it was rejected.
+        reason: &'static str,
+    },
+    /// An unknown message type byte.
+    #[error("unknown message type {msg_type:#04x}")]
+    UnknownMessage {
+        /// The message type byte.
+        msg_type: u8,
+    },
+    /// A payload of the wrong length for its message type.
+    #[error("message type {msg_type:#04x}: payload {len} bytes, expected {expected}")]
+    PayloadLength {
+        /// The message type byte.
+        msg_type: u8,
+        /// The received payload length. Unit: \[byte\].
+        len: usize,
+        /// The length this type needs. Unit: \[byte\].
+        expected: usize,
+    },
+    /// A rail position that cannot be encoded (outside the rail, or not finite).
+    #[error("position {value_m} m outside the rail [{min_m}, {max_m}] m")]
+    PositionOutOfRange {
+        /// The requested position. Unit: \[m\].
+        value_m: f64,
+        /// Lowest encodable. Unit: \[m\].
+        min_m: f64,
+        /// Highest encodable. Unit: \[m\].
+        max_m: f64,
+    },
+}
+
+/// Results of the wire layer.
+pub type Result<T> = std::result::Result<T, ProtocolError>;
 pub use framing::{
     cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats, FrameDecoder, FrameFault,
     MAX_BODY, MAX_ENCODED, MAX_FRAME,
@@ -553,12 +594,12 @@ impl Message {
 
 /// Decodes a frame body (as returned by [`FrameDecoder::push`]): header and payload.
 pub fn decode_body(body: &[u8]) -> Result<Packet> {
-    let (&t, rest) = body.split_first().ok_or(LinarmError::BadFrame {
+    let (&t, rest) = body.split_first().ok_or(ProtocolError::BadBody {
         reason: "empty body",
     })?;
-    let expected = Message::payload_len(t).ok_or(LinarmError::UnknownMessage { msg_type: t })?;
+    let expected = Message::payload_len(t).ok_or(ProtocolError::UnknownMessage { msg_type: t })?;
     if rest.len() != HEADER_LEN - 1 + expected {
-        return Err(LinarmError::PayloadLength {
+        return Err(ProtocolError::PayloadLength {
             msg_type: t,
             len: rest.len().saturating_sub(HEADER_LEN - 1),
             expected,
@@ -612,7 +653,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
         NACK => {
             let rejected_type = r.u8();
             let code = r.u8();
-            let reason = NackReason::from_u8(code).ok_or(LinarmError::BadFrame {
+            let reason = NackReason::from_u8(code).ok_or(ProtocolError::BadBody {
                 reason: "unknown nack reason",
             })?;
             Message::Nack(Nack {
@@ -620,7 +661,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
                 reason,
             })
         }
-        _ => return Err(LinarmError::UnknownMessage { msg_type: t }),
+        _ => return Err(ProtocolError::UnknownMessage { msg_type: t }),
     };
     Ok(Packet { seq, ack, msg })
 }

@@ -4,7 +4,7 @@
 //! x = [`RAIL_LENGTH_M`] at carriage 2's outer end stroke. After homing the motor counts are absolute in
 //! this frame; the handle count is zero at the index switch at [`HANDLE_INDEX_M`] (the rail centre).
 
-use crate::error::{LinarmError, Result};
+use super::{ProtocolError, Result};
 
 /// Carriage (belt) resolution: 0.02 mm per motor encoder count (Malosio et al. §IV). Unit: \[m/count\].
 pub const MOTOR_M_PER_COUNT: f64 = 0.02e-3;
@@ -33,7 +33,7 @@ pub fn handle_counts_to_m(counts: i16) -> f64 {
 /// or if not finite.
 pub fn m_to_motor_counts(x_m: f64) -> Result<i32> {
     if !x_m.is_finite() || !(0.0..=RAIL_LENGTH_M).contains(&x_m) {
-        return Err(LinarmError::PositionOutOfRange {
+        return Err(ProtocolError::PositionOutOfRange {
             value_m: x_m,
             min_m: 0.0,
             max_m: RAIL_LENGTH_M,
