@@ -7,12 +7,25 @@
 //!   --bench controller -- realtime-only`; the filter matches no criterion bench, so only this runs):
 //!   a 1 kHz session with absolute deadlines (`clock_nanosleep`, TIMER_ABSTIME)
 //!   over a real pty to the simulator running in real time on its own thread, at `LINARM_RT_BAUD`
-//!   (default 460 800) with byte-time emulation; prints p50/p99/max period error and missed deadlines.
+//!   (default 1 000 000: protocol v2 state frames are 32 bytes, so the link asks for 1 kHz from
+//!   921 600 baud up and 2 ms at 460 800) with byte-time emulation; prints p50/p99/max period error
+//!   and missed deadlines.
 //!   `LINARM_RT_CLOCKING=device` runs it device-clocked instead (one tick per state; the period
 //!   error is then that of the device time stamps, the lateness that of the arrivals).
 //!   Never a test: wall-clock timing depends on the machine.
 //!
 //! # Results log (newest first)
+//! * 2026-12-16 06:00 UTC, v0.1.0 + protocol v2 and the host's answer checks, shared 2-core VM with
+//!   two other engineers compiling (load ≈ 3–5), SCHED_FIFO + mlockall granted
+//!   (`cargo bench -p linarm-ctl --bench controller -- --warm-up-time 1 --measurement-time 3`):
+//!   - `controller_tick` 83 ns, `safety_step` 83 ns, `controller_tick_plus_safety` 222 ns (load), and
+//!     the new `answers_on_state` (every state's checks: device time, x1 ≤ x2, ENABLED, the run of
+//!     refusals) 18.7 ns — well inside the 2 µs budget together.
+//!   - real time (`LINARM_RT_SECONDS=10 … -- realtime-only`), 10 s, `Clocking::Deadline`:
+//!     1 000 000 baud: 9 799 ticks, 9 661 states, completed; period error p50 12 µs, p99 699 µs, max
+//!     6.0 ms; 203 missed deadlines (load ≈ 4.6). 460 800 baud: the link now asks for a 2 ms state
+//!     period (32-byte v2 frames, 50 % margin): 9 957 ticks, 4 991 states, completed; p99 132 µs,
+//!     max 4.0 ms, 47 missed.
 //! * 2026-12-12 13:00 UTC, v0.1.0, the same machine quiet (load ≈ 1.2), SCHED_FIFO + mlockall granted:
 //!   - `controller_tick` 66 ns (median), `safety_step` 55 ns, `controller_tick_plus_safety` 131 ns.
 //!   - real time, 30 s, 1 kHz, 460 800 baud, `Clocking::Deadline`: 30 160 ticks, 29 992 states,
@@ -40,6 +53,7 @@
 #![allow(clippy::panic)]
 
 use criterion::Criterion;
+use linarm_ctl::answers::AnswerMonitor;
 use linarm_ctl::exercise::Progress;
 use linarm_ctl::sim::PatientModel;
 use linarm_ctl::{
@@ -99,6 +113,24 @@ fn bench_tick(c: &mut Criterion) {
             let k = ctl.update(&m, 1e-3);
             let tel = *ctl.telemetry();
             black_box(safety.step(&m, &tel, &k, 1e-3))
+        })
+    });
+    // The host's checks of every answer (answers.rs), once per state: device time, x1 ≤ x2,
+    // ENABLED once the enable was processed, the run of refusals.
+    let limits = Limits::linarm_prototype();
+    let mut mon = AnswerMonitor::new();
+    mon.on_enable_sent(0);
+    let mut now_ns = 0u64;
+    let mut n = 0u32;
+    c.bench_function("answers_on_state", |b| {
+        b.iter(|| {
+            n = n.wrapping_add(1);
+            now_ns += 1_000_000;
+            let m = Measured {
+                t: f64::from(n) * 1e-3,
+                ..state(n)
+            };
+            black_box(mon.on_state(black_box(&m), now_ns, 1e-3, 1e-3, &limits))
         })
     });
 }
@@ -199,7 +231,7 @@ fn main() {
         let baud = std::env::var("LINARM_RT_BAUD")
             .ok()
             .and_then(|s| s.parse().ok())
-            .unwrap_or(460_800);
+            .unwrap_or(1_000_000);
         let clocking = match std::env::var("LINARM_RT_CLOCKING").as_deref() {
             Ok("device") => Clocking::DeviceClocked,
             _ => Clocking::Deadline,
