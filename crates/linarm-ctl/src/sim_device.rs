@@ -100,38 +100,45 @@ impl SimDevice {
     }
 }
 
+/// The commands of a simulated device go straight to its link (only reading and time differ).
+macro_rules! commands_via_link {
+    () => {
+        fn send_command(&mut self, cmd: &Command) -> Result<u16> {
+            self.link.send_command(cmd)
+        }
+        fn enable(&mut self) -> Result<u16> {
+            Device::enable(&mut self.link)
+        }
+        fn disable(&mut self) -> Result<u16> {
+            Device::disable(&mut self.link)
+        }
+        fn home(&mut self) -> Result<u16> {
+            Device::home(&mut self.link)
+        }
+        fn estop(&mut self) -> Result<u16> {
+            Device::estop(&mut self.link)
+        }
+        fn clear_estop(&mut self) -> Result<u16> {
+            Device::clear_estop(&mut self.link)
+        }
+        fn heartbeat(&mut self) -> Result<u16> {
+            Device::heartbeat(&mut self.link)
+        }
+        fn drain_events(&mut self, f: &mut dyn FnMut(&LinkEvent)) {
+            self.link.drain_events(f);
+        }
+        fn state_period(&self) -> Duration {
+            self.link.state_period()
+        }
+    };
+}
+
 impl Device for SimDevice {
     fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>> {
         self.sim.run_until(now, self.max_step)?;
         self.link.poll_state(now)
     }
-    fn send_command(&mut self, cmd: &Command) -> Result<u16> {
-        self.link.send_command(cmd)
-    }
-    fn enable(&mut self) -> Result<u16> {
-        Device::enable(&mut self.link)
-    }
-    fn disable(&mut self) -> Result<u16> {
-        Device::disable(&mut self.link)
-    }
-    fn home(&mut self) -> Result<u16> {
-        Device::home(&mut self.link)
-    }
-    fn estop(&mut self) -> Result<u16> {
-        Device::estop(&mut self.link)
-    }
-    fn clear_estop(&mut self) -> Result<u16> {
-        Device::clear_estop(&mut self.link)
-    }
-    fn heartbeat(&mut self) -> Result<u16> {
-        Device::heartbeat(&mut self.link)
-    }
-    fn drain_events(&mut self, f: &mut dyn FnMut(&LinkEvent)) {
-        self.link.drain_events(f);
-    }
-    fn state_period(&self) -> Duration {
-        self.link.state_period()
-    }
+    commands_via_link!();
     fn with_simulator(&mut self, f: &mut dyn FnMut(&mut Simulator)) -> bool {
         f(&mut self.sim);
         true
@@ -205,33 +212,7 @@ impl Device for RealtimeSimDevice<'_> {
     fn poll_state(&mut self, now: Duration) -> Result<Option<Measured>> {
         self.link.poll_state(now)
     }
-    fn send_command(&mut self, cmd: &Command) -> Result<u16> {
-        self.link.send_command(cmd)
-    }
-    fn enable(&mut self) -> Result<u16> {
-        Device::enable(&mut self.link)
-    }
-    fn disable(&mut self) -> Result<u16> {
-        Device::disable(&mut self.link)
-    }
-    fn home(&mut self) -> Result<u16> {
-        Device::home(&mut self.link)
-    }
-    fn estop(&mut self) -> Result<u16> {
-        Device::estop(&mut self.link)
-    }
-    fn clear_estop(&mut self) -> Result<u16> {
-        Device::clear_estop(&mut self.link)
-    }
-    fn heartbeat(&mut self) -> Result<u16> {
-        Device::heartbeat(&mut self.link)
-    }
-    fn drain_events(&mut self, f: &mut dyn FnMut(&LinkEvent)) {
-        self.link.drain_events(f);
-    }
-    fn state_period(&self) -> Duration {
-        self.link.state_period()
-    }
+    commands_via_link!();
     fn wait_readable(&mut self, timeout: Duration) -> Result<bool> {
         Device::wait_readable(&mut self.link, timeout)
     }
