@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # Every test: set up (system packages), the whole Rust workspace's tests (unit, integration, property,
-# doc tests; the default members, which never need Python), then the Python wheel's tests and stub
-# check (building the wheel into .venv first if needed).
+# doc tests; the default members, which never need Python), the no_std build of the wire crate for the
+# firmware's target, then the Python wheel's tests and stub check (building the wheel into .venv first
+# if needed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 cargo test
+# The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
+rustup target list --installed | grep -qx thumbv7m-none-eabi || rustup target add thumbv7m-none-eabi
+cargo build -q -p linarm-proto --no-default-features --target thumbv7m-none-eabi
 bash scripts/py-test.sh

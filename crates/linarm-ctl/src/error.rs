@@ -177,6 +177,12 @@ pub enum LinarmError {
          answer comes in the state stream); wait for a state and retry"
     )]
     NoChallenge,
+    /// Another error of the wire layer (`linarm_proto::ProtocolError`).
+    #[error("protocol: {reason}")]
+    Protocol {
+        /// What the protocol layer said.
+        reason: String,
+    },
     /// An unknown exercise name.
     #[error("unknown exercise {name:?}: expected reaching or hand_to_mouth")]
     UnknownExercise {
@@ -267,7 +273,10 @@ impl From<crate::protocol::ProtocolError> for LinarmError {
                 min_m,
                 max_m,
             },
-            // `ProtocolError` is non-exhaustive only for its users outside the crate.
+            // A variant added by a newer protocol crate: its message is kept.
+            other => LinarmError::Protocol {
+                reason: other.to_string(),
+            },
         }
     }
 }

@@ -70,7 +70,7 @@
 //! # Testing (`TESTING.md` levels)
 //! * **Pure**: the controller, the safety checks (inside, at and beyond each bound), framing and
 //!   the protocol vectors of `docs/protocol.md`: `cargo test -p linarm-ctl --test controller_pure
-//!   --test safety_limits --test protocol_vectors --test protocol_fuzz`.
+//!   --test safety_limits` and `cargo test -p linarm-proto` (framing, fuzz, the documented test vectors).
 //! * **Simulated device, lockstep** (simulated clock, no wall-clock assertion):
 //!   `sim_*.rs`, `e2e_pty.rs`, `session_*.rs`.
 //! * **Pseudo-terminal**: real serial I/O through `serialport` over a pty — `link_*.rs`,
@@ -98,7 +98,6 @@ mod error;
 pub mod exercise;
 mod fault;
 pub mod link;
-pub mod protocol;
 pub mod rt_loop;
 pub mod runner;
 pub mod safety;
@@ -107,6 +106,9 @@ pub mod session_log;
 pub mod sim;
 mod sim_device;
 mod types;
+
+/// The wire: the `linarm-proto` crate (messages, framing, words, units; `docs/protocol.md`).
+pub use linarm_proto as protocol;
 
 pub use bilateral::run_bilateral;
 pub use connect::{connect_realtime, HANDSHAKE_TIMEOUT_S};

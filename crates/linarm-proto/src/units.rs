@@ -39,7 +39,8 @@ pub fn m_to_motor_counts(x_m: f64) -> Result<i32> {
             max_m: RAIL_LENGTH_M,
         });
     }
-    // In range by the check above: |x| ≤ 0.8 m → ≤ 40 000 counts.
+    // In range by the check above: 0 ≤ x ≤ 0.8 m → 0 … 40 000 counts; for a non-negative value,
+    // truncating value + ½ is rounding half away from zero (`f64::round`, which core lacks).
     #[allow(clippy::cast_possible_truncation)]
-    Ok((x_m / MOTOR_M_PER_COUNT).round() as i32)
+    Ok((x_m / MOTOR_M_PER_COUNT + 0.5) as i32)
 }

@@ -1,4 +1,18 @@
-//! The LINarm serial protocol: message types, fixed little-endian payloads, encode/decode.
+//! linarm-proto: the LINarm serial protocol, version 2 — message types, fixed little-endian
+//! payloads, encode/decode, COBS + CRC-16/XMODEM framing, the status/fault/switch words and the wire
+//! units. The one definition of the wire: the host (`linarm-ctl`, which re-exports this crate as
+//! `linarm_ctl::protocol`), its simulator and firmware use it. `#![no_std]` without the default `std`
+//! feature, and it never allocates (frames are fixed-size arrays); `std` adds the `String`
+//! descriptions and `Message::body_bytes`. The byte-exact specification, with test vectors, is
+//! `docs/protocol.md` in the repository.
+//!
+//! ```
+//! use linarm_proto::{Message, MotorTargets, PacketDecoder};
+//! let frame = Message::Targets(MotorTargets { v1: 17_500, v2: 22_500 }).encode(0x1234, 0x00FF);
+//! let mut rx = PacketDecoder::new();
+//! let got = frame.as_bytes().iter().find_map(|&b| rx.push(b)).unwrap();
+//! assert_eq!((got.seq, got.ack), (0x1234, 0x00FF));
+//! ```
 //!
 //! Every frame body is `header ‖ payload`, framed by [`framing`] (COBS + CRC-16/XMODEM, 0x00 delimiter).
 //! Header (5 bytes): `type: u8, seq: u16, ack: u16`. Host frames: `seq` is the host's command sequence,
@@ -6,6 +20,14 @@
 //! sequence (restarts at 1 after boot), `ack` the newest command sequence it processed (see
 //! `docs/protocol.md` §3 for exactly which). Version 2 adds the e-stop challenge (`STATE.challenge`,
 //! `CLEAR_ESTOP`) and the fresh-sequence rule (`NACK Replayed`).
+
+#![cfg_attr(not(feature = "std"), no_std)]
+#![deny(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
 
 pub mod flags;
 pub mod framing;
@@ -53,7 +75,7 @@ pub enum ProtocolError {
 }
 
 /// Results of the wire layer.
-pub type Result<T> = std::result::Result<T, ProtocolError>;
+pub type Result<T> = core::result::Result<T, ProtocolError>;
 pub use framing::{
     cobs_decode, cobs_encode, crc16, encode_frame, DecoderStats, FrameDecoder, FrameFault,
     MAX_BODY, MAX_ENCODED, MAX_FRAME,
@@ -330,6 +352,7 @@ impl NackReason {
     }
 
     /// `"StaleState (10): targets computed from …"`.
+    #[cfg(feature = "std")]
     pub fn describe(self) -> String {
         format!("{} ({}): {}", self.name(), self as u8, self.meaning())
     }
@@ -356,8 +379,8 @@ impl NackReason {
     }
 }
 
-impl std::fmt::Display for NackReason {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Display for NackReason {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.write_str(self.name())
     }
 }
@@ -428,8 +451,8 @@ impl EncodedFrame {
     }
 }
 
-impl std::fmt::Debug for EncodedFrame {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for EncodedFrame {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(f, "EncodedFrame({:02X?})", self.as_bytes())
     }
 }
@@ -586,6 +609,7 @@ impl Message {
     }
 
     /// The unframed body bytes (header ‖ payload), for test vectors.
+    #[cfg(feature = "std")]
     pub fn body_bytes(&self, seq: u16, ack: u16) -> Vec<u8> {
         let w = self.body(seq, ack);
         w.buf.get(..w.len).map(<[u8]>::to_vec).unwrap_or_default()

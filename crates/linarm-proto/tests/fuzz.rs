@@ -9,7 +9,7 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::protocol::{
+use linarm_proto::{
     DeviceState, Faults, Message, MotorTargets, Packet, PacketDecoder, Status, Switches,
 };
 use proptest::prelude::*;

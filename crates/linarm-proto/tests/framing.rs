@@ -7,8 +7,8 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::protocol::framing::{cobs_decode, cobs_encode, crc16, encode_frame};
-use linarm_ctl::protocol::{FrameDecoder, FrameFault, MAX_FRAME};
+use linarm_proto::framing::{cobs_decode, cobs_encode, crc16, encode_frame};
+use linarm_proto::{FrameDecoder, FrameFault, MAX_FRAME};
 
 #[test]
 fn crc_check_value() {
@@ -104,7 +104,7 @@ fn frame_any(body: &[u8]) -> Vec<u8> {
 
 #[test]
 fn the_longest_frame_is_52_bytes_with_its_delimiter_and_one_more_is_an_overflow() {
-    use linarm_ctl::protocol::{MAX_BODY, MAX_ENCODED};
+    use linarm_proto::{MAX_BODY, MAX_ENCODED};
     assert_eq!((MAX_BODY, MAX_ENCODED, MAX_FRAME), (48, 51, 52));
     // A 48-byte body (no zero byte): 50 bytes with the CRC, 51 after COBS, 52 with the 0x00.
     let body: Vec<u8> = (1..=48u8).collect();

@@ -26,12 +26,12 @@ macro_rules! bitword {
                 [$((stringify!($flag), $v),)*].into_iter().filter(move |(_, v)| self.0 & v != 0).map(|(n, _)| n)
             }
         }
-        impl std::ops::BitOr for $name {
+        impl core::ops::BitOr for $name {
             type Output = Self;
             fn bitor(self, rhs: Self) -> Self { Self(self.0 | rhs.0) }
         }
-        impl std::fmt::Display for $name {
-            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        impl core::fmt::Display for $name {
+            fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
                 let mut first = true;
                 for n in self.names() {
                     if !first { f.write_str("|")?; }
@@ -238,6 +238,7 @@ impl Faults {
     /// A full, human-readable decoding of the word for error messages, e.g.
     /// `"0x0001 WATCHDOG: no valid command … — check the link …"`; bits set but undefined are named
     /// `"0x0200 unknown fault bit"`; an empty word is `"no fault"`.
+    #[cfg(feature = "std")]
     pub fn describe(self) -> String {
         if self.is_empty() {
             return "no fault".to_owned();

@@ -10,14 +10,14 @@
     clippy::indexing_slicing
 )]
 
-use linarm_ctl::protocol::{
+use linarm_proto::{
     decode_body, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets, Nack,
     NackReason, PacketDecoder, Status, Switches, PROTOCOL_VERSION, STATE_FRAME_BYTES,
 };
-use linarm_ctl::protocol::{MAX_BODY, MAX_FRAME};
+use linarm_proto::{MAX_BODY, MAX_FRAME};
 
 mod framing {
-    pub use linarm_ctl::protocol::crc16;
+    pub use linarm_proto::crc16;
 }
 
 fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
