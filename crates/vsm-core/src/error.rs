@@ -111,6 +111,17 @@ pub enum VsmError {
         /// The largest reachable stiffness. Unit: \[N·m/rad\].
         max: f64,
     },
+    /// The sampled joint stiffness is not monotone between its extremes, so the inverse map would
+    /// not be single-valued there.
+    #[error("joint stiffness is not monotone on the carriage branch [{dl_min}, {dl_max}] (turns near dl = {dl_turn})")]
+    NonMonotoneBranch {
+        /// Lower end of the branch. Unit: \[m\].
+        dl_min: f64,
+        /// Upper end of the branch. Unit: \[m\].
+        dl_max: f64,
+        /// A sample where the monotonicity breaks. Unit: \[m\].
+        dl_turn: f64,
+    },
     /// An interval whose lower end is not below its upper end.
     #[error("{name}: empty interval [{min}, {max}]")]
     EmptyInterval {

@@ -65,20 +65,24 @@
 //! ```
 #![forbid(unsafe_code)]
 
+mod antagonistic;
 mod belt_idler;
 mod calibration;
 mod design;
 mod elastica;
 mod error;
+mod inverse_map;
 mod prbm;
 mod presets;
 mod quad_spring;
 mod roots;
 mod triangular;
 
+pub use antagonistic::AntagonisticVsm;
 pub use belt_idler::{
-    BeltIdlerVsm, DlSolution, ExactState, JointStiffness, JointStiffnessRange, PrbmError, VsmState,
+    BeltIdlerVsm, Equilibrium, ExactState, JointStiffness, JointStiffnessRange, PrbmError, VsmState,
 };
+pub use inverse_map::{DlSolution, StiffnessMap};
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
 pub use design::{DesignPoint, DesignSweep};
 pub use elastica::{

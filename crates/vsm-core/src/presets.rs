@@ -1,8 +1,18 @@
 //! The paper's two VSM examples (Nelson et al. 2020, §7, Figs 8 and 9) with the claims made about them,
 //! and the per-dl table and summary that set the model beside those claims.
 //!
-//! The paper's numbers are unitless (c = 10, EI = 3); the pulley radius is not given there and is
-//! taken as r = 1 (it only scales the joint torque and stiffness: τ ∝ r, dτ/dΔ ∝ r²).
+//! The paper's numbers are unitless (c = 10, EI = 3). The paper gives no pulley radius: the presets
+//! take r = 1 and say so ([`VsmPreset::pulley_radius`], printed beside every joint-stiffness
+//! result); [`VsmPreset::with_pulley_radius`] sets another (τ ∝ r, dτ/dΔ ∝ r²; the ratios the
+//! paper's claims are judged by do not depend on r).
+//!
+//! **Judging the claims.** The paper's ">10x" (Fig. 8) and "about 20x" (Fig. 9) are statements about
+//! K_app = M/α (eq. 39), which it calls "proportional to" the stiffness. K_app is zero at the
+//! neutral carriage position (no preload, M = 0), which lies inside both ranges, so the ratio of its
+//! extremes is unbounded and the ratio between the two ends of the range depends only on which ends
+//! are chosen (and how close one comes to the neutral position). The physical quantity is the joint
+//! stiffness dτ/dΔ; the verdict ([`PresetSummary::joint_k_ratio`],
+//! [`PresetSummary::verdict_agrees`]) is its max/min over the documented range.
 
 use crate::belt_idler::{BeltIdlerVsm, ExactState, JointStiffness, VsmState};
 use crate::error::VsmError;
@@ -92,6 +102,14 @@ pub struct PresetSummary {
     pub joint_k_exact_max: f64,
     /// `true` when every PRBM and exact solve converged.
     pub all_converged: bool,
+    /// The verdict's number: max/min of the true joint stiffness dτ/dΔ over the range.
+    pub joint_k_ratio: f64,
+    /// Whether `joint_k_ratio` agrees with the paper's stiffness-change claim
+    /// ([`PaperClaims::stiffness_change_agrees`]).
+    pub verdict_agrees: bool,
+    /// Whether K_app's end ratio would agree with the claim (what the paper's proxy says; it
+    /// depends on the ends chosen, see the module docs).
+    pub k_app_agrees: bool,
 }
 
 impl PaperClaims {
@@ -155,6 +173,24 @@ impl VsmPreset {
         }
     }
 
+    /// The pulley radius r of the preset (r = 1: the paper gives none). Unit: \[m\].
+    #[must_use]
+    pub fn pulley_radius(&self) -> f64 {
+        self.vsm.pulley_radius()
+    }
+
+    /// The same preset with pulley radius `r` \[m\].
+    ///
+    /// # Errors
+    /// [`VsmError::NotPositive`] / [`VsmError::NonFinite`] for a bad `r`.
+    pub fn with_pulley_radius(&self, r: f64) -> Result<Self, VsmError> {
+        let v = self.vsm;
+        Ok(Self {
+            vsm: BeltIdlerVsm::new(v.c(), v.l_b(), v.phi(), v.ei(), r)?,
+            ..*self
+        })
+    }
+
     /// The table at `points` (≥ 2) evenly spaced carriage positions over \[dl_min, dl_max\].
     ///
     /// # Errors
@@ -165,11 +201,16 @@ impl VsmPreset {
             .map(|i| {
                 let dl = self.dl_min
                     + (self.dl_max - self.dl_min) * f64::from(i) / f64::from(points - 1);
-                let exact = self.vsm.state_exact(dl)?;
+                // One PRBM solve serves the state, the joint stiffness and the exact start.
+                let eq = self.vsm.equilibrium(dl, true)?;
+                let exact = match eq.exact {
+                    Some(e) => e,
+                    None => self.vsm.state_exact(dl)?,
+                };
                 Ok(VsmRow {
-                    prbm: exact.prbm,
+                    prbm: eq.state,
                     exact,
-                    joint: self.vsm.joint_stiffness(dl)?,
+                    joint: eq.joint,
                     joint_exact: self.vsm.joint_stiffness_exact(dl)?,
                 })
             })
@@ -194,6 +235,9 @@ impl VsmPreset {
             joint_k_exact_min: f64::INFINITY,
             joint_k_exact_max: f64::NEG_INFINITY,
             all_converged: true,
+            joint_k_ratio: f64::NAN,
+            verdict_agrees: false,
+            k_app_agrees: false,
         };
         for r in rows {
             s.k_app_min = s.k_app_min.min(r.prbm.k_app);
@@ -217,6 +261,9 @@ impl VsmPreset {
         if let (Some(first), Some(last)) = (rows.first(), rows.last()) {
             s.k_app_end_ratio = last.prbm.k_app / first.prbm.k_app;
         }
+        s.joint_k_ratio = s.joint_k_max / s.joint_k_min;
+        s.verdict_agrees = self.claims.stiffness_change_agrees(s.joint_k_ratio);
+        s.k_app_agrees = self.claims.stiffness_change_agrees(s.k_app_end_ratio);
         s
     }
 }
@@ -236,6 +283,9 @@ mod tests {
             assert_eq!(VsmPreset::by_name(p.name), Some(p));
         }
         assert!(VsmPreset::by_name("fig10").is_none());
+        let p = VsmPreset::fig9().with_pulley_radius(0.02).unwrap();
+        assert_eq!(p.pulley_radius(), 0.02);
+        assert!(VsmPreset::fig9().with_pulley_radius(-1.0).is_err());
     }
 
     #[test]
@@ -254,8 +304,14 @@ mod tests {
                 p.claims.stiffness_change_agrees(s.k_app_end_ratio),
                 p.name == "fig8"
             );
-            // The true joint stiffness changes far less (see the CLI summary for the reason).
+            // The true joint stiffness changes far less: the verdict on dτ/dΔ disagrees with both
+            // claims (fig8 ≈ 4.3× against ">10x", fig9 ≈ 2.8× against "about 20x"), while the K_app
+            // proxy agrees for fig8 only.
             assert!(s.joint_k_max / s.joint_k_min < p.claims.stiffness_change);
+            assert_eq!(s.joint_k_ratio, s.joint_k_max / s.joint_k_min);
+            assert!(!s.verdict_agrees, "{}: {}", p.name, s.joint_k_ratio);
+            assert_eq!(s.k_app_agrees, p.name == "fig8");
+            assert!(s.neutral_inside);
             assert!(s.max_prbm_error < 0.06);
         }
     }
