@@ -3,9 +3,10 @@
 
 use robot_kin::nalgebra::Vector3;
 use robot_kin::shaping::{
-    shape_path, shape_waypoint, Bounds, Elbow, Objective, RedundancyOptions, ShapingError,
+    shape_path, shape_path_with, shape_waypoint, Bounds, Elbow, Objective, RedundancyOptions,
+    ShapingError,
 };
-use robot_kin::{paper_helix, paper_line, Path, Robot};
+use robot_kin::{paper_helix, paper_line, HumanArm, Path, Robot};
 
 #[test]
 fn free_psi_is_never_worse_than_the_fixed_elbow() {
@@ -28,13 +29,109 @@ fn free_psi_is_never_worse_than_the_fixed_elbow() {
         ..opts
     };
     let free = shape_path(&robot, &line, Objective::Isotropy, Elbow::Free, &b, &per).unwrap();
+    // (In the certified optimum κ*: the reported κ is the practical choice within (1 + ε) of it.)
     for (f, r) in free.waypoints.iter().zip(&z0.waypoints) {
         assert!(
-            f.kappa <= r.kappa * (1.0 + 1e-9),
+            f.kappa_star <= r.kappa_star * (1.0 + 1e-9),
             "{} > {}",
-            f.kappa,
-            r.kappa
+            f.kappa_star,
+            r.kappa_star
         );
+        assert!(f.kappa <= f.kappa_star * (1.0 + opts.epsilon));
+    }
+}
+
+#[test]
+fn free_psi_keeps_its_rates_and_the_arm_clearance() {
+    let robot = Robot::paper();
+    let b = Bounds::paper();
+    let opts = RedundancyOptions::default();
+    let arm = HumanArm::synthetic();
+    for path in [paper_line(), paper_helix(40).unwrap()] {
+        let free = shape_path_with(
+            &robot,
+            &path,
+            Objective::Isotropy,
+            Elbow::Free,
+            &b,
+            &opts,
+            Some(&arm),
+        )
+        .unwrap();
+        assert!(free.constraints_met);
+        assert!(
+            free.max_psi_step() <= opts.psi_rate + 1e-12,
+            "{}",
+            free.max_psi_step()
+        );
+        assert!(free.max_joint_step() <= opts.joint_rate + 1e-12);
+        assert!(free.waypoints.iter().all(|w| w.clearance >= opts.clearance));
+        assert!(free.min_clearance() >= opts.clearance);
+        assert!(
+            free.max_log10_c_step() <= 0.5,
+            "{}",
+            free.max_log10_c_step()
+        );
+        for w in &free.waypoints {
+            assert!(w.certified && w.kappa <= (1.0 + opts.epsilon) * w.kappa_star);
+        }
+        // The fixed elbow only reports its clearance.
+        let z0 = shape_path_with(
+            &robot,
+            &path,
+            Objective::Isotropy,
+            Elbow::Z0,
+            &b,
+            &opts,
+            Some(&arm),
+        )
+        .unwrap();
+        assert!(z0.waypoints.iter().all(|w| w.clearance.is_finite()));
+    }
+    // Without an arm the clearance is NaN; a tight margin nobody can meet keeps the fixed elbow and
+    // says so.
+    let line = paper_line();
+    let free = shape_path(&robot, &line, Objective::Isotropy, Elbow::Free, &b, &opts).unwrap();
+    assert!(free.min_clearance().is_nan() && free.constraints_met);
+    let impossible = RedundancyOptions {
+        clearance: 10.0,
+        ..opts
+    };
+    let r = shape_path_with(
+        &robot,
+        &line,
+        Objective::Isotropy,
+        Elbow::Free,
+        &b,
+        &impossible,
+        Some(&arm),
+    )
+    .unwrap();
+    assert!(!r.constraints_met);
+    let psi = |w: &[robot_kin::shaping::WaypointShape]| w.iter().map(|s| s.psi).collect::<Vec<_>>();
+    assert_eq!(psi(&r.waypoints), psi(&r.reference));
+    for bad in [
+        RedundancyOptions {
+            psi_rate: 0.0,
+            ..opts
+        },
+        RedundancyOptions {
+            joint_rate: f64::NAN,
+            ..opts
+        },
+        RedundancyOptions {
+            clearance: -1.0,
+            ..opts
+        },
+        RedundancyOptions {
+            epsilon: -0.1,
+            ..opts
+        },
+    ] {
+        assert!(matches!(
+            shape_path(&robot, &line, Objective::Isotropy, Elbow::Free, &b, &bad),
+            Err(ShapingError::InvalidOption { .. })
+        ));
     }
 }
 

@@ -19,8 +19,9 @@
 use super::bounds::{normalised_jacobian, Bounds};
 use super::error::ShapingError;
 use super::fast_isotropy::{dual_bound, kappa_of, solve_fast, solve_fast_warm, weighted_gram};
+use super::practical::solve_practical;
 use super::result::{
-    Certificate, EigenStructure, IsotropyResult, Method, Start, Status, CERTIFIED_GAP,
+    Certificate, EigenStructure, IsotropyResult, Method, Selection, Start, Status, CERTIFIED_GAP,
 };
 use super::sdp::{smat3, ConicProblem};
 use nalgebra::{Matrix3, Matrix3x4, Vector4};
@@ -78,6 +79,200 @@ pub fn shape_isotropy_from(
     previous: &Vector4<f64>,
 ) -> Result<IsotropyResult, ShapingError> {
     isotropy(j, bounds, IsotropySolver::Auto, Some(previous))
+}
+
+/// The default tolerance ε of [`shape_isotropy_practical`]: 1 % above the certified optimum. Over
+/// the paper's line and helix this leaves a box ratio of 4–25 in c around the optimum, enough for the
+/// c of neighbouring waypoints to stay within a factor ≈ 3 of each other (tests/shaping_practical.rs).
+pub const DEFAULT_EPSILON: f64 = 0.01;
+
+/// Largest ε accepted by [`shape_isotropy_practical`] (a factor 11 above the optimum is no longer
+/// "near optimal").
+const MAX_EPSILON: f64 = 10.0;
+
+/// Practical, certified isotropy: the certified optimum κ* first ([`shape_isotropy`], warm-started
+/// from `previous` when given), then, among the compliances with κ(c) ≤ (1 + ε)β — β the proven
+/// lower bound on the optimum, so κ(c) ≤ (1 + ε)·κ_opt — the c nearest `previous` in log c (the
+/// previous waypoint's c along a path), or without `previous` the most central in the box (nearest
+/// √(c_min c_max) in log c). The second stage is a convex problem (κ ≤ t is an LMI in (c, s) for
+/// fixed t; module `practical`) solved by a fixed-size barrier method.
+///
+/// The result reports κ(c) (`kappa`), κ* (`kappa_star`), ε (`epsilon`) and how c was chosen
+/// (`selection`); `certified()` means the first stage is certified and κ(c) ≤ (1 + ε)β. `epsilon
+/// = 0` returns the first stage's own optimum ([`Selection::AnyOptimal`]); when the second stage
+/// cannot start (first stage not certified, or ε below its gap) the first stage's c is returned
+/// with [`Selection::FellBack`].
+///
+/// # Errors
+/// As [`shape_isotropy`]; [`ShapingError::InvalidOption`] for ε outside [0, 10] or non-finite.
+pub fn shape_isotropy_practical(
+    j: &Matrix3x4<f64>,
+    bounds: &Bounds,
+    epsilon: f64,
+    previous: Option<&Vector4<f64>>,
+) -> Result<IsotropyResult, ShapingError> {
+    if !(epsilon.is_finite() && (0.0..=MAX_EPSILON).contains(&epsilon)) {
+        return Err(ShapingError::InvalidOption {
+            name: "epsilon",
+            value: epsilon,
+            reason: "must be finite and in [0, 10]",
+        });
+    }
+    let usable = previous.filter(|p| p.iter().all(|v| v.is_finite() && *v > 0.0));
+    let first = isotropy(j, bounds, IsotropySolver::Auto, usable)?;
+    let rho = bounds.ratio();
+    if epsilon == 0.0 || rho <= 1.0 {
+        return Ok(first);
+    }
+    let mut fell_back = first;
+    fell_back.selection = Selection::FellBack;
+    fell_back.epsilon = epsilon;
+    let beta = first.certificate.bound;
+    if !(first.certificate.certified && beta > 0.0) {
+        return Ok(fell_back);
+    }
+    let a = normalised_jacobian(j)?;
+    // A hair below (1 + ε)β, so rounding in the reported κ can never cross the promise.
+    let t = (1.0 + epsilon) * beta * (1.0 - 1e-9);
+    let cmin = bounds.c_min();
+    let (target, selection) = match usable {
+        Some(p) => (
+            p.map(|v| (v / cmin).clamp(1.0, rho)),
+            Selection::NearestPrevious,
+        ),
+        None => (Vector4::repeat(rho.sqrt()), Selection::MostCentral),
+    };
+    let u_star = first.c.map(|v| (v / cmin).clamp(1.0, rho));
+    let Some(out) = solve_practical(&a, rho, t, &target, &u_star) else {
+        return Ok(fell_back);
+    };
+    let c = out.u.map(|v| (v * cmin).clamp(cmin, bounds.c_max()));
+    let eigen = EigenStructure::of(j, &c);
+    let mut kappa = eigen.aspect_ratio();
+    if !kappa.is_finite() {
+        kappa = kappa_of(&weighted_gram(&a, &c));
+    }
+    if !(kappa <= (1.0 + epsilon) * beta) {
+        // Cannot happen for a strictly feasible barrier iterate; never report a broken promise.
+        return Ok(fell_back);
+    }
+    Ok(IsotropyResult {
+        c,
+        kappa,
+        eigen,
+        certificate: first.certificate,
+        status: if out.converged {
+            first.status
+        } else {
+            Status::ReducedAccuracy
+        },
+        method: first.method,
+        iterations: first.iterations + out.iterations,
+        start: first.start,
+        kappa_star: first.kappa,
+        epsilon,
+        selection,
+    })
+}
+
+/// Practical, certified isotropy along a path of Jacobians `js`: every waypoint within (1 + ε) of
+/// its certified optimum, the compliances as smooth along the path as the ε-sets allow.
+///
+/// A greedy walk ([`shape_isotropy_practical`] from each previous c) can be forced into a jump
+/// where the optimum moves to another region of c (the paper's helix, waypoint 81: the region
+/// the walk is in stops being ε-optimal). Here two walks are made, forward from the most central c
+/// and backward from the last waypoint, and at each waypoint the c is chosen on the segment between
+/// the two (every point of it is ε-optimal: {c : κ(c) ≤ t} is convex for fixed t) by dynamic
+/// programming over 21 points per segment, minimising Σₖ ‖ln cₖ − ln cₖ₋₁‖² (a small preference for
+/// the forward walk keeps the first waypoint the most central). Each result is reported as by
+/// [`shape_isotropy_practical`], with [`Selection::Smoothest`].
+///
+/// # Errors
+/// As [`shape_isotropy_practical`] at any waypoint (its index is not reported: check the Jacobians
+/// first to know it).
+pub fn shape_isotropy_along(
+    js: &[Matrix3x4<f64>],
+    bounds: &Bounds,
+    epsilon: f64,
+) -> Result<Vec<IsotropyResult>, ShapingError> {
+    let mut fwd: Vec<IsotropyResult> = Vec::with_capacity(js.len());
+    for j in js {
+        let prev = fwd.last().map(|r| r.c);
+        fwd.push(shape_isotropy_practical(j, bounds, epsilon, prev.as_ref())?);
+    }
+    if epsilon == 0.0 || js.len() < 2 || fwd.iter().any(|r| r.selection == Selection::FellBack) {
+        return Ok(fwd);
+    }
+    let n = js.len();
+    let mut bwd: Vec<Vector4<f64>> = vec![Vector4::zeros(); n];
+    // The backward walk's first stage proves its own lower bound on the same optimum; the larger
+    // of the two is proven too, and every point of the segment is within (1 + ε) of it.
+    let mut beta: Vec<f64> = fwd.iter().map(|r| r.certificate.bound).collect();
+    let mut next = fwd[n - 1].c;
+    for k in (0..n).rev() {
+        let r = shape_isotropy_practical(&js[k], bounds, epsilon, Some(&next))?;
+        if r.selection == Selection::FellBack {
+            return Ok(fwd);
+        }
+        bwd[k] = r.c;
+        beta[k] = beta[k].max(r.certificate.bound);
+        next = r.c;
+    }
+    const STEPS: usize = 20;
+    const PREFER_FORWARD: f64 = 1e-4;
+    let fc: Vec<Vector4<f64>> = fwd.iter().map(|r| r.c).collect();
+    let cand = |k: usize, l: usize| {
+        let lam = l as f64 / STEPS as f64;
+        fc[k] * (1.0 - lam) + bwd[k] * lam
+    };
+    let dist = |a: &Vector4<f64>, b: &Vector4<f64>| {
+        (0..4).map(|i| (a[i].ln() - b[i].ln()).powi(2)).sum::<f64>()
+    };
+    let mut acc: Vec<[(f64, usize); STEPS + 1]> = Vec::with_capacity(n);
+    let mut first = [(0.0, 0); STEPS + 1];
+    for (l, slot) in first.iter_mut().enumerate() {
+        *slot = (PREFER_FORWARD * l as f64, 0);
+    }
+    acc.push(first);
+    for k in 1..n {
+        let mut row = [(f64::INFINITY, 0); STEPS + 1];
+        for (l, slot) in row.iter_mut().enumerate() {
+            let c = cand(k, l);
+            for (m, prev) in acc[k - 1].iter().enumerate() {
+                let v = prev.0 + dist(&cand(k - 1, m), &c) + PREFER_FORWARD * l as f64;
+                if v < slot.0 {
+                    *slot = (v, m);
+                }
+            }
+        }
+        acc.push(row);
+    }
+    let mut l = acc[n - 1]
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+        .map_or(0, |(i, _)| i);
+    let mut out = fwd;
+    for k in (0..n).rev() {
+        let c = cand(k, l);
+        let r = &mut out[k];
+        let eigen = EigenStructure::of(&js[k], &c);
+        let mut kappa = eigen.aspect_ratio();
+        if !kappa.is_finite() {
+            kappa = normalised_jacobian(&js[k])
+                .map_or(f64::INFINITY, |a| kappa_of(&weighted_gram(&a, &c)));
+        }
+        // Convexity keeps the segment ε-optimal; rounding could only ever touch the boundary.
+        if kappa <= (1.0 + epsilon) * beta[k] {
+            r.certificate = Certificate::from_bound(r.kappa_star, beta[k]);
+            r.c = c;
+            r.kappa = kappa;
+            r.eigen = eigen;
+            r.selection = Selection::Smoothest;
+        }
+        l = acc[k][l].1;
+    }
+    Ok(out)
 }
 
 /// Relative gap at which the fast solver stops: as soon as its closed-form certificate proves half
@@ -266,5 +461,8 @@ fn finish(
         method,
         iterations,
         start: Start::Cold,
+        kappa_star: kappa,
+        epsilon: 0.0,
+        selection: Selection::AnyOptimal,
     }
 }

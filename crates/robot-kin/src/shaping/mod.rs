@@ -12,6 +12,10 @@
 //!   with a closed-form dual certificate (≈ µs, see `benches/optimiser.rs`) or by Clarabel;
 //!   [`shape_isotropy_from`] warm-starts it from a nearby solution (the previous waypoint), with
 //!   the same certificate, falling back to a cold start when the warm one does not certify.
+//! * [`shape_isotropy_practical`] — the same certified optimum κ*, then a second stage: among c
+//!   with κ(c) ≤ (1 + ε)β (β the proven lower bound, ε = 1 % by default) the c nearest the previous
+//!   waypoint's in log c, or the most central in the box (the optimum is flat: the first stage's
+//!   c is an arbitrary, often bang-bang member of a wide near-optimal set).
 //! * [`shape_alignment`] — the paper's Fig. 14 objective (angle between the path tangent and the
 //!   nearer of the two most compliant axes), local multistart as the paper's fmincon; and the convex
 //!   problem that makes the tangent the most compliant principal axis, solved globally.
@@ -39,6 +43,7 @@ mod fast_isotropy;
 mod isotropy;
 mod local;
 mod modes;
+mod practical;
 mod principal_axis;
 mod redundancy;
 mod result;
@@ -47,11 +52,15 @@ mod sdp;
 pub use alignment::{shape_alignment, AlignmentResult, LocalAlignment, PrincipalAxisAlignment};
 pub use bounds::{Bounds, RANK_TOL};
 pub use error::ShapingError;
-pub use isotropy::{shape_isotropy, shape_isotropy_from, shape_isotropy_with, IsotropySolver};
+pub use isotropy::{
+    shape_isotropy, shape_isotropy_along, shape_isotropy_from, shape_isotropy_practical,
+    shape_isotropy_with, IsotropySolver, DEFAULT_EPSILON,
+};
 pub use modes::{shape_mode, Mode, ModeResult};
 pub use redundancy::{
-    shape_path, shape_waypoint, Elbow, Objective, PathShape, RedundancyOptions, WaypointShape,
+    shape_path, shape_path_with, shape_waypoint, Elbow, Objective, PathShape, RedundancyOptions,
+    WaypointShape, DEFAULT_CLEARANCE, DEFAULT_JOINT_RATE, DEFAULT_PSI_RATE,
 };
 pub use result::{
-    Certificate, EigenStructure, IsotropyResult, Method, Start, Status, CERTIFIED_GAP,
+    Certificate, EigenStructure, IsotropyResult, Method, Selection, Start, Status, CERTIFIED_GAP,
 };

@@ -19,14 +19,38 @@
 //!   grid, then coordinate-wise golden-section refinement accepting only improvements.
 //!
 //! The fixed-elbow solution (the paper's z = 0 elbow) is always one of the candidate states, so the
-//! result is never worse than it in the total cost (and, per waypoint, never worse in f).
+//! result is never worse than it in the total cost (and, per waypoint, never worse in f) whenever it
+//! satisfies the constraints below.
+//!
+//! **A path a robot can follow, beside a patient** ([`shape_path_with`]). Hard constraints, applied
+//! in the DP and the refinement alike:
+//! * ψ rate: |wrap(ψₖ − ψₖ₋₁)| ≤ [`RedundancyOptions::psi_rate`] per waypoint step (default
+//!   [`DEFAULT_PSI_RATE`]);
+//! * joint rate: |wrap(θᵢ,ₖ − θᵢ,ₖ₋₁)| ≤ [`RedundancyOptions::joint_rate`] per waypoint step (default
+//!   [`DEFAULT_JOINT_RATE`]);
+//! * with a [`HumanArm`], the clearance between the robot's links and the arm (beyond the contact
+//!   ball at the handle) ≥ [`RedundancyOptions::clearance`] (default [`DEFAULT_CLEARANCE`]); every
+//!   waypoint reports its clearance.
+//!
+//! When no ψ path meets them, the fixed-elbow path is returned and [`PathShape::constraints_met`]
+//! says so.
+//!
+//! **Practical compliances.** For isotropy the DP ranks ψ by the certified optimum κ*(ψ); once the
+//! path is chosen, each waypoint's c is re-chosen by [`shape_isotropy_practical`] (ε =
+//! [`RedundancyOptions::epsilon`]) nearest the previous waypoint's c, so c changes smoothly while κ
+//! stays within (1 + ε) of the optimum. The DP's smoothness term on ln c is therefore skipped for
+//! isotropy with ε > 0 (the first-stage c it would compare is an arbitrary member of a flat optimum).
 
 use super::alignment::shape_alignment;
 use super::bounds::{unit_tangent, Bounds};
 use super::error::ShapingError;
-use super::isotropy::{shape_isotropy, shape_isotropy_from};
+use super::isotropy::{
+    shape_isotropy, shape_isotropy_along, shape_isotropy_from, shape_isotropy_practical,
+    DEFAULT_EPSILON,
+};
 use super::modes::{shape_mode, Mode};
 use super::result::{EigenStructure, Status};
+use crate::human_arm::HumanArm;
 use crate::ik::IkBranch;
 use crate::jacobian::{condition_number, Space};
 use crate::robot::Robot;
@@ -105,7 +129,32 @@ pub struct RedundancyOptions {
     pub refine: bool,
     /// IK branch used on the grid.
     pub branch: IkBranch,
+    /// ε of the practical isotropy stage along the path (0: the first stage's own optimum).
+    pub epsilon: f64,
+    /// Largest elbow-angle step |Δψ| between neighbouring waypoints. Unit: \[rad per waypoint\].
+    pub psi_rate: f64,
+    /// Largest joint-angle step |Δθᵢ| between neighbouring waypoints. Unit: \[rad per waypoint\].
+    pub joint_rate: f64,
+    /// Smallest admissible clearance between the robot and the arm, when an arm is given. Unit: \[m\].
+    pub clearance: f64,
 }
+
+/// Default ψ rate: 0.25 rad (≈ 14°) per waypoint step, three cells of the default 72-point grid.
+/// The fixed-elbow paths the paper plans step by at most 0.07 rad (line, z = 0; about 0.09 m of
+/// hand travel per step) and 0.03 rad (helix, pseudoinverse); 0.25 rad leaves the search room to
+/// move the elbow while ruling out the 1.06 rad jump an unconstrained DP makes on the line with the
+/// VSM's bounds.
+pub const DEFAULT_PSI_RATE: f64 = 0.25;
+
+/// Default joint rate: 0.35 rad (≈ 20°) per waypoint step. The paper's fixed-elbow line steps its
+/// joints by at most 0.15 rad (θ4 on the z = 0 line), the helix by 0.08 rad; 0.35 rad admits any
+/// ψ step within [`DEFAULT_PSI_RATE`] on these paths while ruling out the θ1 0.37 → −0.48 flip.
+pub const DEFAULT_JOINT_RATE: f64 = 0.35;
+
+/// Default clearance margin: 0.05 in the robot's units (5 cm for a metre-long arm): about a
+/// fist's thickness of soft tissue and clothing around the limb segments, which the arm
+/// polyline (bone axes) does not model.
+pub const DEFAULT_CLEARANCE: f64 = 0.05;
 
 impl Default for RedundancyOptions {
     fn default() -> Self {
@@ -115,6 +164,10 @@ impl Default for RedundancyOptions {
             c_weight: 0.005,
             refine: true,
             branch: IkBranch::PRIMARY,
+            epsilon: DEFAULT_EPSILON,
+            psi_rate: DEFAULT_PSI_RATE,
+            joint_rate: DEFAULT_JOINT_RATE,
+            clearance: DEFAULT_CLEARANCE,
         }
     }
 }
@@ -126,6 +179,29 @@ impl RedundancyOptions {
                 name: "grid",
                 value: self.grid as f64,
                 reason: "must be in 4..=100000",
+            });
+        }
+        if !(self.epsilon.is_finite() && (0.0..=10.0).contains(&self.epsilon)) {
+            return Err(ShapingError::InvalidOption {
+                name: "epsilon",
+                value: self.epsilon,
+                reason: "must be finite and in [0, 10]",
+            });
+        }
+        for (name, v) in [("psi_rate", self.psi_rate), ("joint_rate", self.joint_rate)] {
+            if v.is_nan() || v <= 0.0 {
+                return Err(ShapingError::InvalidOption {
+                    name,
+                    value: v,
+                    reason: "must be > 0 rad per waypoint (+inf: no limit)",
+                });
+            }
+        }
+        if !(self.clearance >= 0.0 && self.clearance.is_finite()) {
+            return Err(ShapingError::InvalidOption {
+                name: "clearance",
+                value: self.clearance,
+                reason: "must be finite and ≥ 0 m",
             });
         }
         for (name, w) in [("psi_weight", self.psi_weight), ("c_weight", self.c_weight)] {
@@ -162,10 +238,16 @@ pub struct WaypointShape {
     pub cond_j: f64,
     /// The compliance ellipsoid.
     pub eigen: EigenStructure,
-    /// Whether the inner shaping is certified global.
+    /// Whether the inner shaping is certified global (isotropy with ε > 0: κ within (1 + ε) of the
+    /// certified optimum).
     pub certified: bool,
     /// Status of the inner shaping.
     pub status: Status,
+    /// The certified optimal κ* at this θ (isotropy), else NaN.
+    pub kappa_star: f64,
+    /// Clearance between the robot and the arm beyond the contact ball; NaN without an arm,
+    /// +∞ when nothing is left to compare. Unit: \[m\].
+    pub clearance: f64,
 }
 
 /// Result of [`shape_path`].
@@ -180,6 +262,53 @@ pub struct PathShape {
     pub total_cost: f64,
     /// Total cost of `reference`.
     pub reference_cost: f64,
+    /// Whether `waypoints` meets the ψ-rate, joint-rate and clearance constraints
+    /// ([`RedundancyOptions`]); `false` when no ψ path met them and the fixed-elbow path was kept,
+    /// or for a fixed-elbow path that breaks them.
+    pub constraints_met: bool,
+}
+
+impl PathShape {
+    /// Largest |wrap(ψₖ − ψₖ₋₁)| along `waypoints`. Unit: \[rad\].
+    pub fn max_psi_step(&self) -> f64 {
+        self.waypoints
+            .windows(2)
+            .map(|w| wrap(w[1].psi - w[0].psi).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Largest |wrap(θᵢ,ₖ − θᵢ,ₖ₋₁)| along `waypoints`. Unit: \[rad\].
+    pub fn max_joint_step(&self) -> f64 {
+        self.waypoints
+            .windows(2)
+            .map(|w| joint_step(&w[0].theta, &w[1].theta))
+            .fold(0.0, f64::max)
+    }
+
+    /// Smallest clearance along `waypoints` (NaN without an arm). Unit: \[m\].
+    pub fn min_clearance(&self) -> f64 {
+        self.waypoints
+            .iter()
+            .map(|w| w.clearance)
+            .fold(f64::NAN, f64::min)
+    }
+
+    /// Largest |Δ log10 cᵢ| between neighbouring waypoints.
+    pub fn max_log10_c_step(&self) -> f64 {
+        self.waypoints
+            .windows(2)
+            .map(|w| {
+                (0..4)
+                    .map(|i| (w[1].c[i].log10() - w[0].c[i].log10()).abs())
+                    .fold(0.0, f64::max)
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Largest wrapped joint step between two configurations. Unit: \[rad\].
+fn joint_step(a: &Vector4<f64>, b: &Vector4<f64>) -> f64 {
+    (0..4).map(|i| wrap(b[i] - a[i]).abs()).fold(0.0, f64::max)
 }
 
 /// Shapes one configuration θ for the objective; `warm` is the c of a nearby shaping (the previous
@@ -192,18 +321,26 @@ fn shape_at(
     objective: Objective,
     bounds: &Bounds,
     warm: Option<&Vector4<f64>>,
+    epsilon: f64,
 ) -> Result<WaypointShape, ShapingError> {
     let j: Matrix3x4<f64> = robot
         .jacobian(theta, Space::Input)
         .map_err(|source| ShapingError::Kinematics { index: 0, source })?;
     let cond_j = condition_number(&j);
+    let mut kappa_star = f64::NAN;
     let (c, cost, ratio, certified, status) = match objective {
         Objective::Isotropy => {
-            let r = match warm {
-                Some(prev) => shape_isotropy_from(&j, bounds, prev)?,
-                None => shape_isotropy(&j, bounds)?,
+            let r = if epsilon > 0.0 {
+                shape_isotropy_practical(&j, bounds, epsilon, warm)?
+            } else {
+                match warm {
+                    Some(prev) => shape_isotropy_from(&j, bounds, prev)?,
+                    None => shape_isotropy(&j, bounds)?,
+                }
             };
-            (r.c, r.kappa.ln(), f64::NAN, r.certified(), r.status)
+            kappa_star = r.kappa_star;
+            // The node cost is the certified optimum, whatever c the second stage picked.
+            (r.c, r.kappa_star.ln(), f64::NAN, r.certified(), r.status)
         }
         Objective::Alignment => {
             let r = shape_alignment(&j, tangent, bounds)?;
@@ -237,6 +374,8 @@ fn shape_at(
         eigen,
         certified,
         status,
+        kappa_star,
+        clearance: f64::NAN,
     })
 }
 
@@ -254,7 +393,7 @@ fn shape_psi(
     warm: Option<&Vector4<f64>>,
 ) -> Option<WaypointShape> {
     let theta = robot.ik(p, psi, branch).ok()?;
-    shape_at(robot, &theta, psi, tangent, objective, bounds, warm).ok()
+    shape_at(robot, &theta, psi, tangent, objective, bounds, warm, 0.0).ok()
 }
 
 /// ψ wrapped to (−π, π].
@@ -318,7 +457,7 @@ pub fn shape_waypoint(
         .map_err(|source| ShapingError::Kinematics { index: 0, source })?;
     let step = TAU / opts.grid as f64;
     let mut best: Option<WaypointShape> = match fixed {
-        Some((theta, psi)) => shape_at(robot, &theta, psi, &t, objective, bounds, None).ok(),
+        Some((theta, psi)) => shape_at(robot, &theta, psi, &t, objective, bounds, None, 0.0).ok(),
         None => None,
     };
     let mut best_grid: Option<WaypointShape> = None;
@@ -376,10 +515,24 @@ pub fn shape_waypoint(
             best = Some(bg);
         }
     }
-    best.ok_or(ShapingError::RankDeficient {
+    let best = best.ok_or(ShapingError::RankDeficient {
         sigma_min: 0.0,
         ratio: 0.0,
-    })
+    })?;
+    if objective == Objective::Isotropy && opts.epsilon > 0.0 {
+        // The practical choice at the winning ψ: the most central ε-optimal c.
+        return shape_at(
+            robot,
+            &best.theta,
+            best.psi,
+            &t,
+            objective,
+            bounds,
+            None,
+            opts.epsilon,
+        );
+    }
+    Ok(best)
 }
 
 /// The fixed-elbow configurations of a path (z = 0 or pseudoinverse), with their ψ.
@@ -412,37 +565,55 @@ fn fixed_elbow(
     }
 }
 
-/// Smoothness cost between consecutive waypoint shapings.
-fn transition(a: &WaypointShape, b: &WaypointShape, opts: &RedundancyOptions) -> f64 {
+/// What the path search holds fixed: the options, the objective and whether the ln c term counts.
+#[derive(Debug, Clone, Copy)]
+struct Rules<'a> {
+    opts: &'a RedundancyOptions,
+    /// The ln c smoothness term (skipped for isotropy with ε > 0, module docs).
+    c_term: bool,
+}
+
+/// Smoothness cost between consecutive waypoint shapings; +∞ when the step breaks the ψ or joint
+/// rate.
+fn transition(a: &WaypointShape, b: &WaypointShape, rules: &Rules<'_>) -> f64 {
+    let opts = rules.opts;
     let dpsi = wrap(b.psi - a.psi);
+    if dpsi.abs() > opts.psi_rate || joint_step(&a.theta, &b.theta) > opts.joint_rate {
+        return f64::INFINITY;
+    }
     let mut dc = 0.0;
-    for i in 0..4 {
-        let d = b.c[i].ln() - a.c[i].ln();
-        dc += d * d;
+    if rules.c_term {
+        for i in 0..4 {
+            let d = b.c[i].ln() - a.c[i].ln();
+            dc += d * d;
+        }
     }
     opts.psi_weight * dpsi * dpsi + opts.c_weight * dc
 }
 
-fn total_cost(w: &[WaypointShape], opts: &RedundancyOptions) -> f64 {
+fn total_cost(w: &[WaypointShape], rules: &Rules<'_>) -> f64 {
     let nodes: f64 = w.iter().map(|s| s.cost).sum();
     let edges: f64 = w
         .windows(2)
         .map(|p| match p {
-            [a, b] => transition(a, b, opts),
+            [a, b] => transition(a, b, rules),
             _ => 0.0,
         })
         .sum();
     nodes + edges
 }
 
+/// Whether a shaping keeps the clearance margin (always, without an arm).
+fn clear(w: &WaypointShape, opts: &RedundancyOptions) -> bool {
+    w.clearance.is_nan() || w.clearance >= opts.clearance
+}
+
 /// Shapes a whole path for `objective` with the elbow placed by `elbow`
 /// ([`Elbow::Free`]: dynamic programming over the ψ grid, then refinement; never worse in total cost
-/// than the z = 0 elbow, which is returned as `reference`).
+/// than the z = 0 elbow, which is returned as `reference`). No arm: [`shape_path_with`] with `None`.
 ///
 /// # Errors
-/// [`ShapingError::InvalidOption`] for an empty path or bad options, [`ShapingError::InvalidTangent`],
-/// [`ShapingError::Kinematics`] for a waypoint the robot cannot reach, and the shaping errors of a
-/// fixed-elbow waypoint (e.g. [`ShapingError::RankDeficient`] at a singular configuration).
+/// As [`shape_path_with`].
 pub fn shape_path(
     robot: &Robot,
     path: &Path,
@@ -450,6 +621,37 @@ pub fn shape_path(
     elbow: Elbow,
     bounds: &Bounds,
     opts: &RedundancyOptions,
+) -> Result<PathShape, ShapingError> {
+    shape_path_with(robot, path, objective, elbow, bounds, opts, None)
+}
+
+/// Clearance of the robot at `theta` from the arm polyline `line` (NaN without one).
+fn clearance_of(robot: &Robot, theta: &Vector4<f64>, line: Option<&Vec<Vector3<f64>>>) -> f64 {
+    match line {
+        None => f64::NAN,
+        // A configuration whose clearance cannot be computed (non-finite) is not admissible.
+        Some(l) => HumanArm::clearance(robot, theta, l).unwrap_or(f64::NEG_INFINITY),
+    }
+}
+
+/// [`shape_path`] beside a patient: with `arm`, elbow placements closer to the arm than
+/// [`RedundancyOptions::clearance`] are excluded from the free-ψ search and every waypoint reports
+/// its clearance; the ψ and joint rates of the options bound every step (module docs). With a fixed
+/// elbow (z = 0, pseudoinverse) nothing is excluded and the clearance is only reported.
+///
+/// # Errors
+/// [`ShapingError::InvalidOption`] for an empty path or bad options, [`ShapingError::InvalidTangent`],
+/// [`ShapingError::Kinematics`] for a waypoint the robot cannot reach or an arm that cannot reach a
+/// waypoint (or a malformed arm), and the shaping errors of a fixed-elbow waypoint (e.g.
+/// [`ShapingError::RankDeficient`] at a singular configuration).
+pub fn shape_path_with(
+    robot: &Robot,
+    path: &Path,
+    objective: Objective,
+    elbow: Elbow,
+    bounds: &Bounds,
+    opts: &RedundancyOptions,
+    arm: Option<&HumanArm>,
 ) -> Result<PathShape, ShapingError> {
     opts.check()?;
     let n = path.points.len();
@@ -468,47 +670,81 @@ pub fn shape_path(
             .elbow_circle(p)
             .map_err(|source| ShapingError::Kinematics { index, source })?;
     }
+    let lines: Option<Vec<Vec<Vector3<f64>>>> = match arm {
+        None => None,
+        Some(a) => {
+            a.check(n)
+                .map_err(|source| ShapingError::Kinematics { index: 0, source })?;
+            let mut v = Vec::with_capacity(n);
+            for (index, p) in path.points.iter().enumerate() {
+                v.push(
+                    a.polyline(index, p)
+                        .map_err(|source| ShapingError::Kinematics { index, source })?,
+                );
+            }
+            Some(v)
+        }
+    };
+    let line = |k: usize| lines.as_ref().and_then(|l| l.get(k));
+    let rules = Rules {
+        opts,
+        c_term: !(objective == Objective::Isotropy && opts.epsilon > 0.0),
+    };
     let fixed_kind = if elbow == Elbow::Pinv {
         Elbow::Pinv
     } else {
         Elbow::Z0
     };
     let fixed = fixed_elbow(robot, &path.points, fixed_kind)?;
-    let mut reference: Vec<WaypointShape> = Vec::with_capacity(n);
-    for (k, (theta, psi)) in fixed.iter().enumerate() {
-        let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
-        // Warm-started from the previous waypoint along the path.
-        let warm = reference.last().map(|w| w.c);
-        let shaped = shape_at(robot, theta, *psi, &t, objective, bounds, warm.as_ref()).map_err(
-            |e| match e {
-                ShapingError::Kinematics { source, .. } => {
-                    ShapingError::Kinematics { index: k, source }
-                }
-                other => other,
-            },
-        )?;
-        reference.push(shaped);
-    }
-    let reference_cost = total_cost(&reference, opts);
+    // The reference, sequentially: each waypoint warm-started from (and, for practical isotropy,
+    // chosen nearest) the previous waypoint's c.
+    let reference = shape_sequence(
+        robot,
+        path,
+        objective,
+        bounds,
+        &fixed,
+        lines.as_deref(),
+        opts.epsilon,
+    )?;
+    let reference_cost = total_cost(&reference, &rules);
+    let reference_ok = reference_cost.is_finite() && reference.iter().all(|w| clear(w, opts));
     if elbow != Elbow::Free {
         return Ok(PathShape {
             waypoints: reference.clone(),
             reference,
             total_cost: reference_cost,
             reference_cost,
+            constraints_met: reference_ok,
         });
     }
-    // States per waypoint: the fixed elbow, then the grid.
+    // States per waypoint: the fixed elbow (first-stage c, like the grid), then the grid.
     let step = TAU / opts.grid as f64;
     let mut states: Vec<Vec<WaypointShape>> = Vec::with_capacity(n);
     // The c last found at each grid angle, warm-starting the same angle at the next waypoint.
     let mut grid_c: Vec<Option<Vector4<f64>>> = vec![None; opts.grid];
+    let mut prev_ref: Option<Vector4<f64>> = None;
     for (k, p) in path.points.iter().enumerate() {
         let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
         let t = unit_tangent(&t)?;
         let mut s = Vec::with_capacity(opts.grid + 1);
-        if let Some(r) = reference.get(k) {
-            s.push(*r);
+        if let Some((theta, psi)) = fixed.get(k) {
+            if let Ok(mut w) = shape_at(
+                robot,
+                theta,
+                *psi,
+                &t,
+                objective,
+                bounds,
+                prev_ref.as_ref(),
+                0.0,
+            ) {
+                prev_ref = Some(w.c);
+                w.clearance = clearance_of(robot, &w.theta, line(k));
+                if w.cost.is_finite() && clear(&w, opts) {
+                    s.push(w);
+                }
+            }
         }
         for (g, slot) in grid_c.iter_mut().enumerate() {
             let shaped = shape_psi(
@@ -522,15 +758,16 @@ pub fn shape_path(
                 slot.as_ref(),
             );
             *slot = shaped.map(|w| w.c);
-            if let Some(w) = shaped {
-                if w.cost.is_finite() {
+            if let Some(mut w) = shaped {
+                w.clearance = clearance_of(robot, &w.theta, line(k));
+                if w.cost.is_finite() && clear(&w, opts) {
                     s.push(w);
                 }
             }
         }
         states.push(s);
     }
-    // Dynamic programming (Viterbi) over the states.
+    // Dynamic programming (Viterbi) over the states; infeasible steps cost +∞.
     let mut acc: Vec<Vec<(f64, usize)>> = Vec::with_capacity(n);
     for (k, sk) in states.iter().enumerate() {
         let mut row = Vec::with_capacity(sk.len());
@@ -540,7 +777,7 @@ pub fn shape_path(
                 (_, Some(prev_acc), Some(prev)) => {
                     let mut b = (f64::INFINITY, 0);
                     for (i, (pa, ps)) in prev_acc.iter().zip(prev).enumerate() {
-                        let v = pa.0 + transition(ps, s, opts) + s.cost;
+                        let v = pa.0 + transition(ps, s, &rules) + s.cost;
                         if v < b.0 {
                             b = (v, i);
                         }
@@ -551,6 +788,20 @@ pub fn shape_path(
             row.push(best);
         }
         acc.push(row);
+    }
+    let feasible = acc
+        .last()
+        .is_some_and(|last| last.iter().any(|v| v.0.is_finite()))
+        && states.iter().all(|s| !s.is_empty());
+    if !feasible {
+        // No ψ path meets the constraints: keep the fixed elbow and say so.
+        return Ok(PathShape {
+            waypoints: reference.clone(),
+            reference,
+            total_cost: reference_cost,
+            reference_cost,
+            constraints_met: false,
+        });
     }
     let mut chosen = vec![0usize; n];
     if let Some(last) = acc.last() {
@@ -582,7 +833,8 @@ pub fn shape_path(
             }
         }
     }
-    // Local refinement: golden section on each ψₖ with its neighbours fixed, improvements only.
+    // Local refinement: golden section on each ψₖ with its neighbours fixed, improvements only,
+    // within the constraints.
     if opts.refine {
         for _sweep in 0..2 {
             for k in 0..n {
@@ -596,15 +848,18 @@ pub fn shape_path(
                 let prev = k.checked_sub(1).and_then(|i| waypoints.get(i)).copied();
                 let next = waypoints.get(k + 1).copied();
                 let local = |w: &WaypointShape| {
+                    if !clear(w, opts) {
+                        return f64::INFINITY;
+                    }
                     w.cost
-                        + prev.map_or(0.0, |a| transition(&a, w, opts))
-                        + next.map_or(0.0, |b| transition(w, &b, opts))
+                        + prev.map_or(0.0, |a| transition(&a, w, &rules))
+                        + next.map_or(0.0, |b| transition(w, &b, &rules))
                 };
                 let base = local(&cur);
                 // Keep the best shape the search evaluates, so the winner is not solved twice.
                 let mut found: Option<(f64, WaypointShape)> = None;
                 let mut f = |psi: f64| {
-                    let Some(w) = shape_psi(
+                    let Some(mut w) = shape_psi(
                         robot,
                         p,
                         wrap(psi),
@@ -616,6 +871,7 @@ pub fn shape_path(
                     ) else {
                         return f64::INFINITY;
                     };
+                    w.clearance = clearance_of(robot, &w.theta, line(k));
                     let v = local(&w);
                     if found.is_none_or(|(best, _)| v < best) {
                         found = Some((v, w));
@@ -633,18 +889,110 @@ pub fn shape_path(
             }
         }
     }
-    let mut total = total_cost(&waypoints, opts);
-    if total > reference_cost {
+    // The chosen elbow path, re-shaped in order: practical isotropy picks each c nearest the
+    // previous waypoint's (the DP above ranked ψ by the certified optimum κ*).
+    if objective == Objective::Isotropy && opts.epsilon > 0.0 {
+        let chosen: Vec<(Vector4<f64>, f64)> = waypoints.iter().map(|w| (w.theta, w.psi)).collect();
+        waypoints = shape_sequence(
+            robot,
+            path,
+            objective,
+            bounds,
+            &chosen,
+            lines.as_deref(),
+            opts.epsilon,
+        )?;
+    }
+    let mut total = total_cost(&waypoints, &rules);
+    let mut constraints_met = total.is_finite() && waypoints.iter().all(|w| clear(w, opts));
+    if reference_ok && total > reference_cost {
         // Cannot happen with the reference among the states, but rounding never makes it worse.
         waypoints.clone_from(&reference);
         total = reference_cost;
+        constraints_met = true;
     }
     Ok(PathShape {
         waypoints,
         reference,
         total_cost: total,
         reference_cost,
+        constraints_met,
     })
+}
+
+/// Shapes the configurations `elbows` (θ, ψ) of a path in order, each warm-started from (and for
+/// practical isotropy chosen nearest) the previous waypoint's c; fills in the clearance.
+#[allow(clippy::too_many_arguments)] // private: the path problem and how to walk it
+fn shape_sequence(
+    robot: &Robot,
+    path: &Path,
+    objective: Objective,
+    bounds: &Bounds,
+    elbows: &[(Vector4<f64>, f64)],
+    lines: Option<&[Vec<Vector3<f64>>]>,
+    epsilon: f64,
+) -> Result<Vec<WaypointShape>, ShapingError> {
+    if objective == Objective::Isotropy && epsilon > 0.0 {
+        // The whole path at once: the smoothest ε-optimal compliances (shape_isotropy_along).
+        let mut js = Vec::with_capacity(elbows.len());
+        for (k, (theta, _)) in elbows.iter().enumerate() {
+            js.push(
+                robot
+                    .jacobian(theta, Space::Input)
+                    .map_err(|source| ShapingError::Kinematics { index: k, source })?,
+            );
+        }
+        let rs = shape_isotropy_along(&js, bounds, epsilon)?;
+        let mut out = Vec::with_capacity(elbows.len());
+        for (k, ((theta, psi), r)) in elbows.iter().zip(&rs).enumerate() {
+            let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
+            let t = unit_tangent(&t)?;
+            out.push(WaypointShape {
+                theta: *theta,
+                psi: *psi,
+                c: r.c,
+                cost: if r.kappa_star.is_finite() {
+                    r.kappa_star.ln()
+                } else {
+                    f64::INFINITY
+                },
+                kappa: r.kappa,
+                misalignment: r.eigen.misalignment(&t),
+                ratio: f64::NAN,
+                cond_j: condition_number(&js[k]),
+                eigen: r.eigen,
+                certified: r.certified(),
+                status: r.status,
+                kappa_star: r.kappa_star,
+                clearance: clearance_of(robot, theta, lines.and_then(|l| l.get(k))),
+            });
+        }
+        return Ok(out);
+    }
+    let mut out: Vec<WaypointShape> = Vec::with_capacity(elbows.len());
+    for (k, (theta, psi)) in elbows.iter().enumerate() {
+        let t = path.tangents.get(k).copied().unwrap_or_else(Vector3::x);
+        let warm = out.last().map(|w| w.c);
+        let mut shaped = shape_at(
+            robot,
+            theta,
+            *psi,
+            &t,
+            objective,
+            bounds,
+            warm.as_ref(),
+            epsilon,
+        )
+        .map_err(|e| match e {
+            ShapingError::Kinematics { source, .. } => {
+                ShapingError::Kinematics { index: k, source }
+            }
+            other => other,
+        })?;
+        shaped.clearance = clearance_of(robot, theta, lines.and_then(|l| l.get(k)));
+        out.push(shaped);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]

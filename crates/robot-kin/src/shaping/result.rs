@@ -166,12 +166,52 @@ pub struct IsotropyResult {
     pub iterations: u32,
     /// Cold, warm, or a warm start that fell back to a cold one.
     pub start: Start,
+    /// κ* of the first stage: the certified optimum (within the relative gap of `certificate`).
+    pub kappa_star: f64,
+    /// The tolerance ε of the second stage: `c` satisfies κ(c) ≤ (1 + ε)·β with β the proven lower
+    /// bound (`certificate.bound` ≤ κ_opt). 0 when `c` is the first stage's own optimum.
+    pub epsilon: f64,
+    /// How `c` was chosen among the (near-)optimal compliances.
+    pub selection: Selection,
+}
+
+/// How an isotropy result's `c` was chosen ([`shape_isotropy_practical`](super::shape_isotropy_practical)).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Selection {
+    /// Whatever optimal c the first-stage solver ended on, log-centred in the box (ε = 0).
+    #[default]
+    AnyOptimal,
+    /// Among c with κ(c) ≤ (1 + ε)β, the nearest the previous waypoint's c in log c.
+    NearestPrevious,
+    /// Among c with κ(c) ≤ (1 + ε)β, the nearest the box's log-centre √(c_min c_max).
+    MostCentral,
+    /// Along a path: among c with κ(c) ≤ (1 + ε)β at every waypoint, the smoothest sequence found
+    /// ([`shape_isotropy_along`](super::shape_isotropy_along)).
+    Smoothest,
+    /// The second stage was asked for but could not start (first stage not certified, or ε below
+    /// its gap): `c` is the first stage's.
+    FellBack,
+}
+
+impl std::fmt::Display for Selection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Selection::AnyOptimal => "any-optimal",
+            Selection::NearestPrevious => "nearest-previous",
+            Selection::MostCentral => "most-central",
+            Selection::Smoothest => "smoothest",
+            Selection::FellBack => "fell-back",
+        })
+    }
 }
 
 impl IsotropyResult {
-    /// True when certified global (convex solve, gap ≤ 1e-7).
+    /// True when certified: the first stage is a convex solve with relative gap ≤ 1e-7, and, after
+    /// the second stage, κ(c) ≤ (1 + ε)·β with β the proven lower bound on the optimum.
     pub fn certified(&self) -> bool {
         self.certificate.certified
+            && (self.epsilon == 0.0 || self.kappa <= (1.0 + self.epsilon) * self.certificate.bound)
     }
 
     /// The relative duality gap.
