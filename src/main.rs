@@ -42,6 +42,12 @@ enum Command {
         /// VSM preset on every actuator input: fig8 or fig9.
         #[arg(long, default_value = "fig9")]
         preset: String,
+        /// Joint spring: antagonistic (two mechanisms in opposition) or one-sided (one idler span).
+        #[arg(long, default_value = "antagonistic")]
+        joint: String,
+        /// The patient's arm kept clear of the robot: synthetic (the Fig. 16 stand-in) or none.
+        #[arg(long, default_value = "synthetic")]
+        arm: String,
         /// Also write the table as CSV to this file.
         #[arg(long)]
         csv: Option<std::path::PathBuf>,
@@ -58,8 +64,18 @@ fn main() -> ExitCode {
             objective,
             elbow,
             preset,
+            joint,
+            arm,
             csv,
-        } => cli::plan::run(&path, &objective, &elbow, &preset, csv.as_deref()),
+        } => cli::plan::run(
+            &path,
+            &objective,
+            &elbow,
+            &preset,
+            &joint,
+            &arm,
+            csv.as_deref(),
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

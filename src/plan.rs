@@ -7,19 +7,51 @@
 //! 3. **Shaping**: actuator compliances cᵢ for the objective, with the bounds
 //!    [1/k_max, 1/k_min] taken from the joint stiffness the VSM can actually reach.
 //! 4. **VSM**: each joint stiffness kᵢ = 1/cᵢ mapped to the lead-screw carriage position dlᵢ by
-//!    the inverse of the belt–idler–beam joint stiffness map (`BeltIdlerVsm::dl_for_joint_stiffness`,
-//!    Nelson §6).
+//!    the inverse of the joint stiffness map (`vsm_core::StiffnessMap`, built once per plan, Nelson
+//!    §6). By default each joint is the agonist/antagonist pair (`vsm_core::AntagonisticVsm`): the
+//!    compliance C_g = J diag(c) Jᵀ (eq. 23) assumes a linear, symmetric joint spring, which one
+//!    preloaded idler span is not (τ(0) = T₀r ≠ 0); the pair's torque is odd, and a requested
+//!    stiffness k sets **both** carriages to the dl with 2k₁(dl) = k. [`Joint::OneSided`] keeps the
+//!    single mechanism (one-sided: valid only as a linearisation about its preload).
+//!
+//! The paper gives no pulley radius; the presets use r = 1, and every plan prints it.
 //!
 //! Units follow the paper's unitless examples (L1 = L2 = 1; the fig8/fig9 VSM presets).
 
 use robot_kin::nalgebra::{Vector3, Vector4};
 use robot_kin::shaping::{
-    shape_path, Bounds, Elbow, Objective, PathShape, RedundancyOptions, ShapingError, Status,
+    shape_path_with, Bounds, Elbow, Objective, PathShape, RedundancyOptions, ShapingError, Status,
 };
-use robot_kin::{KinError, Path, Robot};
+use robot_kin::{HumanArm, KinError, Path, Robot};
 use std::fmt::Write as _;
 use thiserror::Error;
-use vsm_core::{SolveStatus, VsmError, VsmPreset};
+use vsm_core::{AntagonisticVsm, SolveStatus, StiffnessMap, VsmError, VsmPreset};
+
+/// How each actuator's joint spring is built from the preset's mechanism.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Joint {
+    /// Two mechanisms in opposition on the two belt spans (the default): odd torque, τ(0) = 0,
+    /// stiffness 2k₁(dl) with both carriages at dl.
+    #[default]
+    Antagonistic,
+    /// One mechanism on one belt span: one-sided and preloaded (τ(0) = T₀r), its dτ/dΔ used as
+    /// a symmetric stiffness only as a linearisation about the preload.
+    OneSided,
+}
+
+impl std::str::FromStr for Joint {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "antagonistic" => Ok(Joint::Antagonistic),
+            "one-sided" => Ok(Joint::OneSided),
+            other => Err(format!(
+                "unknown joint '{other}' (expected antagonistic or one-sided)"
+            )),
+        }
+    }
+}
 
 /// Why a plan could not be made.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -69,8 +101,25 @@ impl VsmRange {
     }
 }
 
-/// Samples used to find the reachable range.
+/// Samples used to find the reachable range (and to build the inverse map).
 const RANGE_SAMPLES: u32 = 81;
+
+/// The inverse joint-stiffness map of `preset` for the joint kind, over the preset's carriage range.
+///
+/// # Errors
+/// [`PlanError::Vsm`] as [`vsm_core::BeltIdlerVsm::stiffness_map`].
+pub fn stiffness_map(preset: &VsmPreset, joint: Joint) -> Result<StiffnessMap, PlanError> {
+    Ok(match joint {
+        Joint::Antagonistic => AntagonisticVsm::from_span(preset.vsm).stiffness_map(
+            preset.dl_min,
+            preset.dl_max,
+            RANGE_SAMPLES,
+        )?,
+        Joint::OneSided => preset
+            .vsm
+            .stiffness_map(preset.dl_min, preset.dl_max, RANGE_SAMPLES)?,
+    })
+}
 
 /// The reachable joint stiffness dτ/dΔ of `preset` over its carriage range, and the carriage
 /// interval between the stiffest and the softest setting, on which the plan inverts the map.
@@ -85,21 +134,24 @@ const RANGE_SAMPLES: u32 = 81;
 /// [`PlanError::Vsm`] for a carriage position without equilibrium, [`PlanError::NoStiffnessRange`]
 /// when the stiffness is not positive or does not vary.
 pub fn vsm_range(preset: &VsmPreset) -> Result<VsmRange, PlanError> {
-    let r = preset
-        .vsm
-        .joint_stiffness_range(preset.dl_min, preset.dl_max, RANGE_SAMPLES)?;
-    if !(r.k_min > 0.0 && r.k_max > r.k_min && r.k_max.is_finite()) {
+    range_of(preset, &stiffness_map(preset, Joint::OneSided)?)
+}
+
+fn range_of(preset: &VsmPreset, m: &StiffnessMap) -> Result<VsmRange, PlanError> {
+    let (k_min, k_max) = (m.k_min(), m.k_max());
+    if !(k_min > 0.0 && k_max > k_min && k_max.is_finite()) {
         return Err(PlanError::NoStiffnessRange {
             preset: preset.name,
-            k_min: r.k_min,
-            k_max: r.k_max,
+            k_min,
+            k_max,
         });
     }
+    let (dl_min, dl_max) = m.dl_range();
     Ok(VsmRange {
-        k_min: r.k_min,
-        k_max: r.k_max,
-        dl_min: r.dl_at_min.min(r.dl_at_max),
-        dl_max: r.dl_at_min.max(r.dl_at_max),
+        k_min,
+        k_max,
+        dl_min,
+        dl_max,
     })
 }
 
@@ -116,8 +168,15 @@ pub struct PlanRow {
     pub c: Vector4<f64>,
     /// Joint stiffnesses kᵢ = 1/cᵢ. Unit: \[N·m/rad\].
     pub k: Vector4<f64>,
-    /// VSM carriage positions (NaN where the root search failed). Unit: \[m\].
+    /// VSM carriage positions (NaN where the root search failed); for the antagonistic joint both
+    /// carriages of joint i sit at dlᵢ. Unit: \[m\].
     pub dl: Vector4<f64>,
+    /// Carriage travel from the previous waypoint, maxᵢ |dlᵢ,ₖ − dlᵢ,ₖ₋₁| (0 at the first). Unit: \[m\].
+    pub carriage_travel: f64,
+    /// The certified optimal κ* (isotropy; NaN otherwise): `kappa` is within (1 + ε) of it.
+    pub kappa_star: f64,
+    /// Clearance to the arm (NaN without an arm). Unit: \[m\].
+    pub clearance: f64,
     /// κ = λmax/λmin of C_g.
     pub kappa: f64,
     /// The paper's misalignment (Fig. 14). Unit: \[rad\].
@@ -141,8 +200,14 @@ pub struct Plan {
     pub objective: Objective,
     /// How the elbow was placed.
     pub elbow: Elbow,
-    /// The VSM's reachable joint stiffness.
+    /// The VSM's reachable joint stiffness (for `joint`).
     pub range: VsmRange,
+    /// How each joint spring is built.
+    pub joint: Joint,
+    /// The pulley radius r of the preset (the paper gives none: r = 1 in the presets). Unit: \[m\].
+    pub pulley_radius: f64,
+    /// ε of the practical isotropy stage.
+    pub epsilon: f64,
     /// The compliance bounds used.
     pub bounds: Bounds,
     /// One row per waypoint.
@@ -165,10 +230,40 @@ pub fn plan(
     preset: &VsmPreset,
     opts: &RedundancyOptions,
 ) -> Result<Plan, PlanError> {
-    let range = vsm_range(preset)?;
+    plan_with(
+        robot,
+        path,
+        objective,
+        elbow,
+        preset,
+        Joint::default(),
+        opts,
+        None,
+    )
+}
+
+/// [`plan`] with the joint kind chosen and, optionally, the patient's arm kept at the clearance
+/// margin of `opts` (free ψ only; otherwise reported).
+///
+/// # Errors
+/// As [`plan`].
+#[allow(clippy::too_many_arguments)] // the plan's whole problem statement
+pub fn plan_with(
+    robot: &Robot,
+    path: &Path,
+    objective: Objective,
+    elbow: Elbow,
+    preset: &VsmPreset,
+    joint: Joint,
+    opts: &RedundancyOptions,
+    arm: Option<&HumanArm>,
+) -> Result<Plan, PlanError> {
+    // The inverse map is built once per plan, not re-sampled per joint and waypoint.
+    let map = stiffness_map(preset, joint)?;
+    let range = range_of(preset, &map)?;
     let bounds = range.bounds()?;
-    let shape = shape_path(robot, path, objective, elbow, &bounds, opts)?;
-    let mut rows = Vec::with_capacity(shape.waypoints.len());
+    let shape = shape_path_with(robot, path, objective, elbow, &bounds, opts, arm)?;
+    let mut rows: Vec<PlanRow> = Vec::with_capacity(shape.waypoints.len());
     for (w, point) in shape.waypoints.iter().zip(&path.points) {
         let k = w.c.map(|c| 1.0 / c);
         let mut dl = Vector4::repeat(f64::NAN);
@@ -176,10 +271,7 @@ pub fn plan(
         for i in 0..4 {
             // Clamp against rounding at the ends of the range.
             let ki = k[i].clamp(range.k_min, range.k_max);
-            match preset
-                .vsm
-                .dl_for_joint_stiffness(ki, range.dl_min, range.dl_max)
-            {
+            match map.dl_for(ki) {
                 Ok(s) if s.status == SolveStatus::Converged => dl[i] = s.dl,
                 Ok(s) => {
                     dl[i] = s.dl;
@@ -188,6 +280,9 @@ pub fn plan(
                 Err(_) => dl_converged = false,
             }
         }
+        let carriage_travel = rows.last().map_or(0.0, |p| {
+            (0..4).map(|i| (dl[i] - p.dl[i]).abs()).fold(0.0, f64::max)
+        });
         rows.push(PlanRow {
             point: *point,
             theta: w.theta,
@@ -195,6 +290,9 @@ pub fn plan(
             c: w.c,
             k,
             dl,
+            carriage_travel,
+            kappa_star: w.kappa_star,
+            clearance: w.clearance,
             kappa: w.kappa,
             misalignment: w.misalignment,
             ratio: w.ratio,
@@ -208,6 +306,9 @@ pub fn plan(
         objective,
         elbow,
         range,
+        joint,
+        pulley_radius: preset.pulley_radius(),
+        epsilon: opts.epsilon,
         bounds,
         rows,
         shape,
@@ -215,10 +316,18 @@ pub fn plan(
 }
 
 impl Plan {
+    /// The largest carriage travel between neighbouring waypoints. Unit: \[m\].
+    pub fn max_carriage_travel(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| r.carriage_travel)
+            .fold(0.0, f64::max)
+    }
+
     /// The plan as CSV: one header line, one line per waypoint.
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "i,x,y,z,theta1,theta2,theta3,theta4,psi,c1,c2,c3,c4,k1,k2,k3,k4,dl1,dl2,dl3,dl4,kappa,misalignment_rad,ratio,cond_j,certified,status\n",
+            "i,x,y,z,theta1,theta2,theta3,theta4,psi,c1,c2,c3,c4,k1,k2,k3,k4,dl1,dl2,dl3,dl4,kappa,misalignment_rad,ratio,cond_j,certified,status,kappa_star,carriage_travel,clearance\n",
         );
         for (i, r) in self.rows.iter().enumerate() {
             let _ = write!(s, "{i},{},{},{}", r.point.x, r.point.y, r.point.z);
@@ -234,8 +343,16 @@ impl Plan {
             }
             let _ = writeln!(
                 s,
-                ",{},{},{},{},{},{}",
-                r.kappa, r.misalignment, r.ratio, r.cond_j, r.certified, r.status
+                ",{},{},{},{},{},{},{},{},{}",
+                r.kappa,
+                r.misalignment,
+                r.ratio,
+                r.cond_j,
+                r.certified,
+                r.status,
+                r.kappa_star,
+                r.carriage_travel,
+                r.clearance
             );
         }
         s
@@ -246,20 +363,23 @@ impl Plan {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:>3} {:>28} {:>6} {:>27} {:>7} {:>7} {:>27} {:>5}",
+            "{:>3} {:>28} {:>6} {:>27} {:>7} {:>7} {:>7} {:>27} {:>6} {:>6} {:>9}",
             "i",
             "theta [rad]",
             "psi",
             "c (compliance)",
+            "kappa*",
             "kappa",
             "mis[deg]",
             "dl (carriage)",
+            "travel",
+            "clear",
             "cert"
         );
         for (i, r) in self.rows.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "{i:>3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.3} {:>8.2} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>5}",
+                "{i:>3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>7.3} {:>7.3} {:>8.2} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>6.3} {:>9}",
                 r.theta[0],
                 r.theta[1],
                 r.theta[2],
@@ -269,13 +389,16 @@ impl Plan {
                 r.c[1],
                 r.c[2],
                 r.c[3],
+                r.kappa_star,
                 r.kappa,
                 r.misalignment.to_degrees(),
                 r.dl[0],
                 r.dl[1],
                 r.dl[2],
                 r.dl[3],
-                if r.certified { "yes" } else { "local" }
+                r.carriage_travel,
+                r.clearance,
+                if r.certified { "certified" } else { "local" }
             );
         }
         s
