@@ -189,7 +189,10 @@ mod tests {
                 for d in [1e-4, 1e-2, 0.05, 0.15] {
                     let tp = p.joint_torque(dl, d).unwrap();
                     let tm = p.joint_torque(dl, -d).unwrap();
-                    assert!((tp + tm).abs() <= 1e-9 * (1.0 + tp.abs()), "dl {dl} Δ {d}: {tp} {tm}");
+                    assert!(
+                        (tp + tm).abs() <= 1e-9 * (1.0 + tp.abs()),
+                        "dl {dl} Δ {d}: {tp} {tm}"
+                    );
                     assert!(tp > 0.0, "restoring torque at dl {dl} Δ {d}: {tp}");
                 }
             }
@@ -210,8 +213,13 @@ mod tests {
                 // Central difference of τ: both spans stay taut for small Δ away from neutral; at the
                 // neutral position each span is one-sided but the pair's slope is the sum.
                 let h = 1e-6;
-                let fd = (p.joint_torque(dl, h).unwrap() - p.joint_torque(dl, -h).unwrap()) / (2.0 * h);
-                assert!((fd - j.stiffness).abs() <= 1e-4 * (1.0 + j.stiffness), "dl {dl}: {fd} vs {}", j.stiffness);
+                let fd =
+                    (p.joint_torque(dl, h).unwrap() - p.joint_torque(dl, -h).unwrap()) / (2.0 * h);
+                assert!(
+                    (fd - j.stiffness).abs() <= 1e-4 * (1.0 + j.stiffness),
+                    "dl {dl}: {fd} vs {}",
+                    j.stiffness
+                );
             }
         }
     }
@@ -235,7 +243,10 @@ mod tests {
         assert!(AntagonisticVsm::new(10.0, 2.0, 0.5, 3.0, 0.0).is_err());
         let p = AntagonisticVsm::new(10.0, 2.0, 0.5, 3.0, 0.05).unwrap();
         assert_eq!(p.pulley_radius(), 0.05);
-        assert!(matches!(p.joint_torque(f64::NAN, 0.0), Err(VsmError::NonFinite { .. })));
+        assert!(matches!(
+            p.joint_torque(f64::NAN, 0.0),
+            Err(VsmError::NonFinite { .. })
+        ));
         assert!(p.joint_torque(0.0, 1e6).is_err());
     }
 

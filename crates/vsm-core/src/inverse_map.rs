@@ -25,7 +25,6 @@ pub struct DlSolution {
     pub status: SolveStatus,
 }
 
-
 /// The sampled monotone branch of dτ/dΔ(dl) of one mechanism and its inverse
 /// ([`BeltIdlerVsm::stiffness_map`], [`crate::AntagonisticVsm::stiffness_map`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -324,7 +323,6 @@ impl BeltIdlerVsm {
             }),
         }
     }
-
 }
 
 #[cfg(test)]
@@ -369,13 +367,21 @@ mod tests {
                 assert!(s.status.is_converged());
                 assert!((d0..=d1).contains(&s.dl));
                 let back = p.vsm.joint_stiffness(s.dl).unwrap().stiffness;
-                assert!((back - k).abs() <= 1e-9 * k, "{}: {k} -> {} -> {back}", p.name, s.dl);
+                assert!(
+                    (back - k).abs() <= 1e-9 * k,
+                    "{}: {k} -> {} -> {back}",
+                    p.name,
+                    s.dl
+                );
             }
             assert!(matches!(
                 m.dl_for(hi * 1.01),
                 Err(VsmError::JointStiffnessOutOfRange { .. })
             ));
-            assert!(matches!(m.dl_for(f64::NAN), Err(VsmError::NonFinite { .. })));
+            assert!(matches!(
+                m.dl_for(f64::NAN),
+                Err(VsmError::NonFinite { .. })
+            ));
         }
         let v = fig8();
         assert!(v.stiffness_map(1.0, 1.0, 10).is_err());

@@ -71,6 +71,7 @@ mod calibration;
 mod design;
 mod elastica;
 mod error;
+mod estimate_cell;
 mod inverse_map;
 mod prbm;
 mod presets;
@@ -82,13 +83,13 @@ pub use antagonistic::AntagonisticVsm;
 pub use belt_idler::{
     BeltIdlerVsm, Equilibrium, ExactState, JointStiffness, JointStiffnessRange, PrbmError, VsmState,
 };
-pub use inverse_map::{DlSolution, StiffnessMap};
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
 pub use design::{DesignPoint, DesignSweep};
 pub use elastica::{
     elastica_shooting, elastica_tip_for_angle, elastica_tip_for_load, ElasticaSolution, ElasticaTip,
 };
 pub use error::{SolveStatus, VsmError};
+pub use inverse_map::{DlSolution, StiffnessMap};
 pub use prbm::{
     gamma, gamma_slope, howell_load_ratio, k_theta, k_theta_slope, n_in_fit_range, theta_max,
 };

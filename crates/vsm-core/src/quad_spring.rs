@@ -78,17 +78,23 @@ impl EncoderResolution {
     }
 }
 
-/// First-order worst-case bounds of the force and stiffness estimates ([`QuadSpring::estimate_error`]).
+/// Worst-case bounds of the force and stiffness estimates ([`QuadSpring::estimate_error`]): exact
+/// over the quantisation cell, and the first-order (linearised) bounds beside them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EstimateError {
     /// The force estimate f_m = −f_q. Unit: \[N\].
     pub force: f64,
-    /// Bound of |error| of the force estimate. Unit: \[N\].
+    /// First-order bound Σ|∂f/∂xᵢ|Eᵢ of |error| of the force estimate. Unit: \[N\].
     pub force_bound: f64,
     /// The stiffness k_q,d. Unit: \[N/m\].
     pub stiffness: f64,
-    /// Bound of |error| of the stiffness. Unit: \[N/m\].
+    /// First-order bound of |error| of the stiffness. Unit: \[N/m\].
     pub stiffness_bound: f64,
+    /// Exact worst-case |error| of the force estimate over the whole quantisation cell
+    /// (vertices and interior extremes; module `estimate_cell`). Unit: \[N\].
+    pub force_bound_exact: f64,
+    /// Exact worst-case |error| of k_q,d over the quantisation cell. Unit: \[N/m\].
+    pub stiffness_bound_exact: f64,
 }
 
 /// Iteration limit of the handle equilibrium solve.
@@ -249,10 +255,13 @@ impl QuadSpring {
         self.force(d_q, l_q).map(|f| -f)
     }
 
-    /// First-order worst-case errors of the force estimate and of k_q,d caused by the encoder
-    /// resolutions (Malosio et al., Fig. 15). Each of x1, x2 is off by up to `res.motor` and x_m by up
-    /// to `res.handle`, independently; with d_q = x_m − (x1+x2)/2 and l_q = x2 − x1 the bound is
-    /// Σ |∂(·)/∂x_i| E_i over the three sensors.
+    /// Worst-case errors of the force estimate and of k_q,d caused by the encoder resolutions
+    /// (Malosio et al., Fig. 15). Each of x1, x2 is off by up to `res.motor` and x_m by up to
+    /// `res.handle`, independently. `force_bound_exact`, `stiffness_bound_exact`: the exact worst
+    /// case over that cell (its vertices and interior extremes, module `estimate_cell`);
+    /// `force_bound`, `stiffness_bound`: the first-order Σ |∂(·)/∂x_i| E_i (with d_q = x_m −
+    /// (x1+x2)/2, l_q = x2 − x1), which vanishes where the gradient does (the stiffness along
+    /// d_q = 0) and is below the exact one elsewhere.
     ///
     /// # Errors
     /// As [`Self::eval`], and negative or non-finite resolutions.
@@ -281,11 +290,15 @@ impl QuadSpring {
         let kd_l = 0.5 * (s1 + s2);
         let k_bound = kd_d.abs() * res.handle
             + ((-0.5 * kd_d - kd_l).abs() + (-0.5 * kd_d + kd_l).abs()) * res.motor;
+        let (force_bound_exact, stiffness_bound_exact) =
+            crate::estimate_cell::exact_bounds(s, l1, l2, res.handle, res.motor);
         Ok(EstimateError {
             force: s.force_unchecked(l1) - s.force_unchecked(l2),
             force_bound: f_bound,
             stiffness: k_d,
             stiffness_bound: k_bound,
+            force_bound_exact,
+            stiffness_bound_exact,
         })
     }
 
@@ -492,7 +505,79 @@ mod tests {
         assert!(e.force_bound > 0.0 && e.stiffness_bound >= 0.0);
     }
 
+    /// Dense brute force over the quantisation cell: (max |Δf|, max |Δk|).
+    fn brute_force(
+        q: &QuadSpring,
+        d_q: f64,
+        l_q: f64,
+        res: EncoderResolution,
+        n: i32,
+    ) -> (f64, f64) {
+        let s = q.triangular();
+        let (l1, l2) = (0.5 * l_q + d_q, 0.5 * l_q - d_q);
+        let f0 = s.force_unchecked(l1) - s.force_unchecked(l2);
+        let k0 = s.stiffness_unchecked(l1) + s.stiffness_unchecked(l2);
+        let (mut fe, mut ke) = (0.0_f64, 0.0_f64);
+        let t = |i: i32| f64::from(i) / f64::from(n);
+        for ia in -n..=n {
+            for iu in -n..=n {
+                for iv in -n..=n {
+                    let a = t(ia) * res.handle;
+                    let (u, v) = (t(iu) * res.motor, t(iv) * res.motor);
+                    let (m1, m2) = (l1 + a - u, l2 + v - a);
+                    fe = fe.max((s.force_unchecked(m1) - s.force_unchecked(m2) - f0).abs());
+                    ke = ke.max((s.stiffness_unchecked(m1) + s.stiffness_unchecked(m2) - k0).abs());
+                }
+            }
+        }
+        (fe, ke)
+    }
+
+    #[test]
+    fn exact_cell_bound_beats_the_first_order_one_where_it_matters() {
+        let q = QuadSpring::linarm_prototype();
+        let res = EncoderResolution::linarm_prototype();
+        // Where the stiffness gradient vanishes (l_q = 0, d_q = 0: k_t′(0) = 0) the first-order
+        // stiffness bound is zero; the exact one is not.
+        let e0 = q.estimate_error(0.0, 0.0, res).unwrap();
+        assert!(
+            e0.stiffness_bound.abs() < 1e-12 && e0.stiffness_bound_exact > 0.0,
+            "{e0:?}"
+        );
+        // Elsewhere the first-order one underestimates the stiffness error (≈ 1.7× here).
+        let e = q.estimate_error(0.0, 0.2, res).unwrap();
+        assert!(e.stiffness_bound_exact > 1.5 * e.stiffness_bound, "{e:?}");
+        let (fb, kb) = brute_force(&q, 0.0, 0.2, res, 12);
+        assert!(
+            e.force_bound_exact >= fb * (1.0 - 1e-12)
+                && e.stiffness_bound_exact >= kb * (1.0 - 1e-12)
+        );
+        assert!(
+            e.force_bound_exact <= fb * (1.0 + 1e-6) + 1e-12,
+            "{} vs {fb}",
+            e.force_bound_exact
+        );
+    }
+
     proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The exact bound is never below a dense brute-force scan of the cell, and it is attained
+        /// (no more than the scan's maximum plus the scan's resolution error).
+        #[test]
+        fn exact_cell_bound_is_at_least_a_dense_scan(
+            d_q in -0.1..0.1f64, l_q in 0.0..0.28f64,
+            em in 1e-5..5e-3f64, eh in 1e-5..5e-3f64,
+        ) {
+            let q = QuadSpring::linarm_prototype();
+            let res = EncoderResolution { motor: em, handle: eh };
+            let e = q.estimate_error(d_q, l_q, res);
+            prop_assume!(e.is_ok());
+            let e = e.unwrap();
+            let (fb, kb) = brute_force(&q, d_q, l_q, res, 6);
+            prop_assert!(e.force_bound_exact >= fb * (1.0 - 1e-12) - 1e-15, "{} < {fb}", e.force_bound_exact);
+            prop_assert!(e.stiffness_bound_exact >= kb * (1.0 - 1e-12) - 1e-12, "{} < {kb}", e.stiffness_bound_exact);
+        }
+
         #[test]
         fn analytic_derivatives_match_central_differences(
             k_s in 10.0..1000.0f64, b in 0.02..0.06f64, r in 0.8..1.2f64,

@@ -200,7 +200,13 @@ impl BeltIdlerVsm {
         ))
     }
 
-    pub(super) fn state_from(&self, s: &Setup, p: &Point, iterations: u32, status: SolveStatus) -> VsmState {
+    pub(super) fn state_from(
+        &self,
+        s: &Setup,
+        p: &Point,
+        iterations: u32,
+        status: SolveStatus,
+    ) -> VsmState {
         let kt = k_theta(p.n);
         let k = p.gamma * kt * self.ei / self.l_b; // eq. (36)
         let moment = k * p.theta; // eq. (37)
