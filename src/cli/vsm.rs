@@ -91,19 +91,27 @@ fn summary(p: &VsmPreset, s: &PresetSummary) {
     let joint_ratio = s.joint_k_max / s.joint_k_min;
     println!("Summary beside the paper's claims:");
     println!(
-        "  apparent stiffness change   paper {:<10} model K_app {:.4} -> {:.4} over the grid, {:.0}x between the ends of dl  {}",
+        "  stiffness change (verdict)  paper {:<10} model dtau/dDelta {:.4} .. {:.4} N.m/rad = {:.1}x over dl in [{}, {}]  {}",
         c.stiffness_change_text,
-        s.k_app_min,
-        s.k_app_max,
-        s.k_app_end_ratio,
-        verdict(c.stiffness_change_agrees(s.k_app_end_ratio))
-    );
-    println!(
-        "  true joint stiffness        (not in the paper) dtau/dDelta {:.4} .. {:.4} N.m/rad = {:.1}x            {}",
         s.joint_k_min,
         s.joint_k_max,
         joint_ratio,
-        if joint_ratio >= c.stiffness_change { "agrees" } else { "below the claimed change" }
+        p.dl_min,
+        p.dl_max,
+        verdict(s.verdict_agrees)
+    );
+    println!(
+        "  the paper's proxy K_app     K_app {:.4} -> {:.4} N.m over the grid, {:.0}x between the ends of dl (would {}; depends on the ends chosen)",
+        s.k_app_min,
+        s.k_app_max,
+        s.k_app_end_ratio,
+        if s.k_app_agrees { "agree" } else { "disagree" }
+    );
+    println!(
+        "  antagonistic pair           dtau/dDelta {:.4} .. {:.4} N.m/rad (twice one span's, tau(0) = 0, r = {} assumed)",
+        2.0 * s.joint_k_min,
+        2.0 * s.joint_k_max,
+        p.pulley_radius()
     );
     println!(
         "  beam angle ratio            paper < {:<8} model max {:.3}                                              {}",

@@ -35,6 +35,7 @@ fn _pyvsrehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shaping::shape_mode, m)?)?;
     m.add_function(wrap_pyfunction!(shaping::shape_path, m)?)?;
     m.add_class::<vsm::PyBeltIdlerVsm>()?;
+    m.add_class::<vsm::PyAntagonisticVsm>()?;
     m.add_class::<vsm::PyVsmState>()?;
     m.add_class::<vsm::PyExactState>()?;
     m.add_class::<vsm::PyQuadSpring>()?;

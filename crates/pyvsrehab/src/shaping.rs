@@ -23,7 +23,10 @@ record_class!(
         iterations,
         eigenvalues,
         axes,
-        c_g
+        c_g,
+        kappa_star,
+        epsilon,
+        selection
     ]
 );
 record_class!(
@@ -71,7 +74,15 @@ record_class!(
         reference_kappa,
         reference_misalignment,
         reference_cond_j,
-        reference_cost
+        reference_cost,
+        kappa_star,
+        clearance,
+        reference_kappa_star,
+        reference_clearance,
+        constraints_met,
+        max_psi_step,
+        dl,
+        carriage_travel
     ]
 );
 
@@ -89,29 +100,42 @@ fn c4(c: &nalgebra::Vector4<f64>) -> Val {
 }
 
 /// Compliances c ∈ [c_min, c_max]⁴ that make C_g = J diag(c) Jᵀ as isotropic as possible
-/// (maximise λmin/λmax; a convex SDP solved with a duality-gap certificate; GIL released).
+/// (maximise λmin/λmax; a convex SDP solved with a duality-gap certificate), then the practical
+/// choice: among c with κ(c) ≤ (1 + ε)·β (β the proven lower bound on the optimum) the c nearest
+/// `previous` in log c, or without `previous` the most central in the box (GIL released).
 ///
 /// Args:
 ///     jacobian: J, shape (3, 4) (the input-space Jacobian of eq 19 by default) [m/rad].
 ///     c_min: lower compliance bound [rad/(N·m)], > 0.
 ///     c_max: upper compliance bound [rad/(N·m)], ≥ c_min.
+///     epsilon: ε ∈ [0, 10]; 0 returns the optimiser's own (arbitrary) optimal c.
+///     previous: the previous waypoint's c, shape (4,), or None.
 ///
 /// Returns:
-///     IsotropyResult: `.c` (4,), `.kappa` = λmax/λmin, `.certified`, `.gap`, `.status`, ….
+///     IsotropyResult: `.c` (4,), `.kappa` = κ(c), `.kappa_star` (certified optimum), `.epsilon`,
+///     `.selection`, `.certified`, `.gap`, `.status`, ….
 ///
 /// Raises:
 ///     InputError: wrong shape or type.
-///     ShapingError: non-finite or rank-deficient J, bad bounds.
+///     ShapingError: non-finite or rank-deficient J, bad bounds, ε out of range.
 #[pyfunction]
-#[pyo3(signature = (jacobian, c_min = Real(0.01), c_max = Real(10.0)), text_signature = "(jacobian, c_min=0.01, c_max=10.0)")]
+#[pyo3(signature = (jacobian, c_min = Real(0.01), c_max = Real(10.0), epsilon = Real(0.01), previous = None), text_signature = "(jacobian, c_min=0.01, c_max=10.0, epsilon=0.01, previous=None)")]
 pub fn shape_isotropy(
     py: Python<'_>,
     jacobian: M34,
     c_min: Real,
     c_max: Real,
+    epsilon: Real,
+    previous: Option<crate::conv::V4>,
 ) -> PyResult<PyIsotropyResult> {
+    let prev = previous.map(|p| p.0);
     let r = detached(py, move || {
-        sh::shape_isotropy(&jacobian.0, &bounds(c_min, c_max)?)
+        sh::shape_isotropy_practical(
+            &jacobian.0,
+            &bounds(c_min, c_max)?,
+            epsilon.0,
+            prev.as_ref(),
+        )
     })?;
     let rec = Record::default()
         .with("c", c4(&r.c))
@@ -122,7 +146,10 @@ pub fn shape_isotropy(
         .with("bound", Val::F(r.certificate.bound))
         .with("method", Val::S(format!("{:?}", r.method)))
         .with("iterations", Val::I(i64::from(r.iterations)))
-        .with("c_g", Val::mat(&r.eigen.c_g));
+        .with("c_g", Val::mat(&r.eigen.c_g))
+        .with("kappa_star", Val::F(r.kappa_star))
+        .with("epsilon", Val::F(r.epsilon))
+        .with("selection", Val::S(r.selection.to_string()));
     Ok(PyIsotropyResult {
         rec: eigen(rec, &r.eigen),
     })
@@ -235,7 +262,9 @@ fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
             name("misalignment", "reference_misalignment"),
             col(|s| s.misalignment),
         )
-        .with(name("cond_j", "reference_cond_j"), col(|s| s.cond_j));
+        .with(name("cond_j", "reference_cond_j"), col(|s| s.cond_j))
+        .with(name("kappa_star", "reference_kappa_star"), col(|s| s.kappa_star))
+        .with(name("clearance", "reference_clearance"), col(|s| s.clearance));
     if !prefix {
         rec = rec
             .with("ratio", col(|s| s.ratio))
@@ -268,19 +297,32 @@ fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
 ///     c_min: lower compliance bound [rad/(N·m)].
 ///     c_max: upper compliance bound [rad/(N·m)].
 ///     tangent: path tangents, shape (N, 3) or (3,); default: central differences of `points`.
+///     epsilon: ε of the practical isotropy stage (κ within (1 + ε) of the certified optimum,
+///         the smoothest c along the path); 0 for the optimiser's own optimal c.
+///     arm: the patient's arm: None, "synthetic" (the Fig 16 stand-in: shoulder (0.1, 0.8, 0.9),
+///         segments 0.55/0.5, elbow lowest) or one polyline per waypoint, shape (N, M, 3) [m].
+///     clearance: smallest admissible robot–arm clearance [m] (free ψ excludes closer elbows).
+///     psi_rate: largest ψ step between neighbouring waypoints [rad].
+///     joint_rate: largest joint-angle step between neighbouring waypoints [rad].
+///     vsm: None, or a preset name ("fig8", "fig9"): the antagonistic VSM joint on every actuator;
+///         the compliance bounds become the pair's reachable range (c_min, c_max are ignored) and
+///         `.dl`, `.carriage_travel` are filled.
 ///
 /// Returns:
-///     PathShape: `.theta` (N, 4), `.psi` (N,), `.c` (N, 4), `.kappa`, `.misalignment`, `.cond_j`
-///     (N,), and the same with a `reference_` prefix for the fixed z = 0 elbow.
+///     PathShape: `.theta` (N, 4), `.psi` (N,), `.c` (N, 4), `.kappa`, `.kappa_star`,
+///     `.misalignment`, `.cond_j`, `.clearance` (N,; NaN without an arm), `.constraints_met`,
+///     `.max_psi_step`, `.dl` (N, 4) and `.carriage_travel` (N,) with a VSM (NaN without one), and the
+///     same with a `reference_` prefix for the fixed z = 0 elbow.
 ///
 /// Raises:
 ///     InputError: wrong shape or type.
-///     ShapingError: unknown objective/elbow, bad bounds, a waypoint the robot cannot reach.
+///     ShapingError: unknown objective/elbow, bad bounds or options, a waypoint the robot cannot reach.
 ///     KinematicsError: fewer than 2 points without `tangent`.
+///     VsmError: a VSM preset without a usable stiffness range.
 #[pyfunction]
 #[pyo3(
-    signature = (robot, points, objective = Name("isotropy".into()), elbow = Name("z0".into()), c_min = Real(0.01), c_max = Real(10.0), tangent = None),
-    text_signature = "(robot, points, objective='isotropy', elbow='z0', c_min=0.01, c_max=10.0, tangent=None)"
+    signature = (robot, points, objective = Name("isotropy".into()), elbow = Name("z0".into()), c_min = Real(0.01), c_max = Real(10.0), tangent = None, epsilon = Real(sh::DEFAULT_EPSILON), arm = None, clearance = Real(sh::DEFAULT_CLEARANCE), psi_rate = Real(sh::DEFAULT_PSI_RATE), joint_rate = Real(sh::DEFAULT_JOINT_RATE), vsm = None),
+    text_signature = "(robot, points, objective='isotropy', elbow='z0', c_min=0.01, c_max=10.0, tangent=None, epsilon=0.01, arm=None, clearance=0.05, psi_rate=0.25, joint_rate=0.35, vsm=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn shape_path(
@@ -292,6 +334,12 @@ pub fn shape_path(
     c_min: Real,
     c_max: Real,
     tangent: Option<&Bound<'_, PyAny>>,
+    epsilon: Real,
+    arm: Option<&Bound<'_, PyAny>>,
+    clearance: Real,
+    psi_rate: Real,
+    joint_rate: Real,
+    vsm: Option<Name>,
 ) -> PyResult<PyPathShape> {
     let robot = robot
         .cast::<PyRobot>()
@@ -325,22 +373,93 @@ pub fn shape_path(
             Err(_) => vec![t.extract::<V3>()?.0; pts.len()],
         },
     };
+    let human = match arm {
+        None => None,
+        Some(a) if a.is_none() => None,
+        Some(a) => match a.extract::<String>() {
+            Ok(name) if name == "synthetic" => Some(robot_kin::HumanArm::synthetic()),
+            Ok(name) => return Err(crate::errors::input(format!(
+                "arm: expected None, \"synthetic\" or polylines of shape (N, M, 3), got {name:?}"
+            ))),
+            Err(_) => {
+                let lines: Vec<N3> = a.extract().map_err(|_| {
+                    crate::errors::input(
+                        "arm: expected None, \"synthetic\" or polylines of shape (N, M, 3)"
+                            .to_owned(),
+                    )
+                })?;
+                Some(robot_kin::HumanArm::Measured(
+                    lines.into_iter().map(|l| l.0).collect(),
+                ))
+            }
+        },
+    };
+    let map = match &vsm {
+        None => None,
+        Some(name) => {
+            let p = vsm_core::VsmPreset::by_name(&name.0).ok_or_else(|| {
+                crate::errors::input(format!(
+                    "vsm: expected None, \"fig8\" or \"fig9\", got {:?}",
+                    name.0
+                ))
+            })?;
+            let pair = vsm_core::AntagonisticVsm::from_span(p.vsm);
+            Some(
+                pair.stiffness_map(p.dl_min, p.dl_max, 81)
+                    .map_err(|e| e.to_py())?,
+            )
+        }
+    };
+    let b = match &map {
+        Some(m) => Bounds::new(1.0 / m.k_max(), 1.0 / m.k_min()).map_err(|e| e.to_py())?,
+        None => bounds(c_min, c_max).map_err(|e| e.to_py())?,
+    };
+    let opts = sh::RedundancyOptions {
+        epsilon: epsilon.0,
+        clearance: clearance.0,
+        psi_rate: psi_rate.0,
+        joint_rate: joint_rate.0,
+        ..sh::RedundancyOptions::default()
+    };
     let path = robot_kin::Path {
         points: pts,
         tangents: tans,
     };
     let r = detached(py, move || {
-        sh::shape_path(
-            &robot,
-            &path,
-            obj,
-            elb,
-            &bounds(c_min, c_max)?,
-            &sh::RedundancyOptions::default(),
-        )
+        sh::shape_path_with(&robot, &path, obj, elb, &b, &opts, human.as_ref())
     })?;
     let rec =
         path_rec(Record::default(), false, &r.waypoints).with("total_cost", Val::F(r.total_cost));
-    let rec = path_rec(rec, true, &r.reference).with("reference_cost", Val::F(r.reference_cost));
+    let mut rec = path_rec(rec, true, &r.reference)
+        .with("reference_cost", Val::F(r.reference_cost))
+        .with("constraints_met", Val::B(r.constraints_met))
+        .with("max_psi_step", Val::F(r.max_psi_step()));
+    match &map {
+        Some(m) => {
+            // The carriage positions of the pair (both carriages of joint i at dl_i), from the map.
+            let mut dl: Vec<nalgebra::Vector4<f64>> = Vec::with_capacity(r.waypoints.len());
+            let mut travel = Vec::with_capacity(r.waypoints.len());
+            for w in &r.waypoints {
+                let mut d = nalgebra::Vector4::repeat(f64::NAN);
+                for i in 0..4 {
+                    let k = (1.0 / w.c[i]).clamp(m.k_min(), m.k_max());
+                    d[i] = m.dl_for(k).map_or(f64::NAN, |s| s.dl);
+                }
+                travel.push(dl.last().map_or(0.0, |p: &nalgebra::Vector4<f64>| {
+                    (0..4).map(|i| (d[i] - p[i]).abs()).fold(0.0, f64::max)
+                }));
+                dl.push(d);
+            }
+            rec = rec
+                .with("dl", Val::a2(&dl))
+                .with("carriage_travel", Val::a1(travel));
+        }
+        None => {
+            let n = r.waypoints.len();
+            rec = rec
+                .with("dl", Val::a2(&vec![nalgebra::Vector4::repeat(f64::NAN); n]))
+                .with("carriage_travel", Val::a1(vec![f64::NAN; n]));
+        }
+    }
     Ok(PyPathShape { rec })
 }

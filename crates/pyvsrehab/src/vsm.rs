@@ -6,7 +6,7 @@ use crate::record::{Record, Val};
 use crate::record_class;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use vsm_core::{BeltIdlerVsm, EncoderResolution, QuadSpring, VsmError, VsmPreset};
+use vsm_core::{AntagonisticVsm, BeltIdlerVsm, EncoderResolution, QuadSpring, VsmError, VsmPreset};
 
 record_class!(
     PyVsmState,
@@ -405,6 +405,170 @@ impl PyBeltIdlerVsm {
     }
 }
 
+/// The agonist/antagonist VSM joint: two belt–idler–beam mechanisms (the parameters of
+/// `BeltIdlerVsm`), one on each belt span between the pulleys, in opposition (Nelson et al. 2020,
+/// §5: "two agonist/antagonist actuators"). τ(Δ) = r·(T(dl_a, Δ) − T(dl_b, −Δ)): odd in Δ with
+/// τ(0) = 0 at symmetric settings, dτ/dΔ the sum of the two spans'. One `BeltIdlerVsm` is
+/// one-sided and preloaded (τ(0) = T₀r ≠ 0).
+///
+/// Args:
+///     c: half spacing of the pulley centres.
+///     l_b: beam length L_b.
+///     phi: undeflected beam angle φ [rad], in (0, π).
+///     ei: flexural rigidity EI.
+///     pulley_radius: pulley radius r (the paper gives none; its examples are taken with r = 1).
+///
+/// Raises:
+///     VsmError: non-finite or non-positive parameters, φ outside (0, π).
+#[pyclass(name = "AntagonisticVsm", module = "pyvsrehab", frozen)]
+#[derive(Debug, Clone, Copy)]
+pub struct PyAntagonisticVsm {
+    /// The core model.
+    pub inner: AntagonisticVsm,
+}
+
+#[pymethods]
+impl PyAntagonisticVsm {
+    #[new]
+    #[pyo3(
+        signature = (c = Real(10.0), l_b = Real(4.0), phi = Real(std::f64::consts::FRAC_PI_6), ei = Real(3.0), pulley_radius = Real(1.0)),
+        text_signature = "(c=10.0, l_b=4.0, phi=0.5235987755982988, ei=3.0, pulley_radius=1.0)"
+    )]
+    fn new(c: Real, l_b: Real, phi: Real, ei: Real, pulley_radius: Real) -> PyResult<Self> {
+        guarded(|| AntagonisticVsm::new(c.0, l_b.0, phi.0, ei.0, pulley_radius.0))
+            .map(|inner| Self { inner })
+    }
+
+    fn __repr__(&self) -> String {
+        let v = self.inner.span();
+        format!(
+            "AntagonisticVsm(c={:?}, l_b={:?}, phi={:?}, ei={:?}, pulley_radius={:?})",
+            v.c(),
+            v.l_b(),
+            v.phi(),
+            v.ei(),
+            v.pulley_radius()
+        )
+    }
+
+    fn __getnewargs__(&self) -> (f64, f64, f64, f64, f64) {
+        let v = self.inner.span();
+        (v.c(), v.l_b(), v.phi(), v.ei(), v.pulley_radius())
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<PyAntagonisticVsm>()
+            .map(|o| o.get().inner == self.inner)
+            .unwrap_or(false)
+    }
+
+    /// One span's mechanism (the antagonist is its mirror image).
+    #[getter]
+    fn span(&self) -> PyBeltIdlerVsm {
+        PyBeltIdlerVsm {
+            inner: *self.inner.span(),
+        }
+    }
+
+    /// Pulley radius r.
+    #[getter]
+    fn pulley_radius(&self) -> f64 {
+        self.inner.pulley_radius()
+    }
+
+    /// Joint torque τ(Δ) with both carriages at dl: odd in Δ, τ(0) = 0.
+    ///
+    /// Args:
+    ///     dl: carriage position of both mechanisms.
+    ///     delta: relative rotation Δ [rad].
+    ///
+    /// Returns:
+    ///     float: τ [N·m] (restoring: positive for Δ > 0).
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input, Δ too large, no equilibrium.
+    fn joint_torque(&self, dl: Real, delta: Real) -> PyResult<f64> {
+        guarded(|| self.inner.joint_torque(dl.0, delta.0))
+    }
+
+    /// Joint stiffness dτ/dΔ at Δ = 0 with both carriages at dl (twice one span's).
+    ///
+    /// Args:
+    ///     dl: carriage position of both mechanisms.
+    ///
+    /// Returns:
+    ///     float: dτ/dΔ [N·m/rad].
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite dl, or no equilibrium.
+    fn joint_stiffness(&self, dl: Real) -> PyResult<f64> {
+        guarded(|| self.inner.joint_stiffness(dl.0)).map(|j| j.stiffness)
+    }
+
+    /// Joint torque with the agonist at dl_a and the antagonist at dl_b.
+    ///
+    /// Args:
+    ///     dl_a: agonist carriage position.
+    ///     dl_b: antagonist carriage position.
+    ///     delta: relative rotation Δ [rad].
+    ///
+    /// Returns:
+    ///     float: τ [N·m].
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input, Δ too large, no equilibrium.
+    fn joint_torque_pair(&self, dl_a: Real, dl_b: Real, delta: Real) -> PyResult<f64> {
+        guarded(|| self.inner.joint_torque_pair(dl_a.0, dl_b.0, delta.0))
+    }
+
+    /// Belt pretension of each span at the symmetric setting dl.
+    ///
+    /// Args:
+    ///     dl: carriage position of both mechanisms.
+    ///
+    /// Returns:
+    ///     float: T₀ [N].
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite dl, or no equilibrium.
+    fn pretension(&self, dl: Real) -> PyResult<f64> {
+        guarded(|| self.inner.pretension(dl.0))
+    }
+
+    /// The carriage position (of both mechanisms) on the monotone branch of [dl_min, dl_max] whose
+    /// joint stiffness is k (GIL released).
+    ///
+    /// Args:
+    ///     k: joint stiffness dτ/dΔ [N·m/rad].
+    ///     dl_min: lower end of the carriage range.
+    ///     dl_max: upper end of the carriage range.
+    ///
+    /// Returns:
+    ///     float: dl.
+    ///
+    /// Raises:
+    ///     InputError: wrong type.
+    ///     VsmError: non-finite input, empty interval, k out of reach.
+    fn dl_for_joint_stiffness(
+        &self,
+        py: Python<'_>,
+        k: Real,
+        dl_min: Real,
+        dl_max: Real,
+    ) -> PyResult<f64> {
+        let v = self.inner;
+        detached(py, move || {
+            v.stiffness_map(dl_min.0, dl_max.0, 81)?.dl_for(k.0)
+        })
+        .map(|s| s.dl)
+    }
+}
+
 /// LINarm's quadrangular spring: two triangular springs of coil springs in opposition (Malosio
 /// et al., §II-B, eqs 5–6). SI units.
 ///
@@ -607,8 +771,8 @@ impl PyQuadSpring {
         self.map2(py, d_q, l_q, |s, d, l| s.estimate_force(d, l))
     }
 
-    /// Worst-case first-order errors of the force estimate and of k_q,d from the encoder
-    /// resolutions (Malosio Fig 15); broadcasts.
+    /// Worst-case errors of the force estimate and of k_q,d from the encoder resolutions (Malosio
+    /// Fig 15): exact over the quantisation cell, and first order; broadcasts.
     ///
     /// Args:
     ///     d_q: handle displacement [m].
@@ -617,7 +781,8 @@ impl PyQuadSpring {
     ///     handle_resolution: handle encoder resolution [m] (default: the prototype's 0.95 mm).
     ///
     /// Returns:
-    ///     dict: "force", "force_bound" [N], "stiffness", "stiffness_bound" [N/m].
+    ///     dict: "force", "force_bound" (first order), "force_bound_exact" [N], "stiffness",
+    ///     "stiffness_bound" (first order), "stiffness_bound_exact" [N/m].
     ///
     /// Raises:
     ///     InputError: wrong type, shapes that do not broadcast.
@@ -663,6 +828,18 @@ impl PyQuadSpring {
         out.set_item(
             "stiffness_bound",
             conv::shaped(py, &shape, e.iter().map(|x| x.stiffness_bound).collect())?,
+        )?;
+        out.set_item(
+            "force_bound_exact",
+            conv::shaped(py, &shape, e.iter().map(|x| x.force_bound_exact).collect())?,
+        )?;
+        out.set_item(
+            "stiffness_bound_exact",
+            conv::shaped(
+                py,
+                &shape,
+                e.iter().map(|x| x.stiffness_bound_exact).collect(),
+            )?,
         )?;
         Ok(out)
     }

@@ -12,7 +12,7 @@ from conftest import fd_jacobian, fk_eq2
 API_NAMES = [
     "Robot", "joints_to_inputs", "inputs_to_joints", "line", "helix",
     "shape_isotropy", "shape_alignment", "shape_mode", "shape_path",
-    "BeltIdlerVsm", "QuadSpring", "Simulator", "Linarm", "run_exercise", "VsRehabError",
+    "BeltIdlerVsm", "AntagonisticVsm", "QuadSpring", "Simulator", "Linarm", "run_exercise", "VsRehabError",
 ]
 ROBOT_METHODS = ["fk", "fk_batch", "transform", "elbow", "jacobian", "jacobian_batch", "elbow_circle",
                  "ik", "ik_elbow", "ik_pinv", "compliance"]

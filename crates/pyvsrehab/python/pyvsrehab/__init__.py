@@ -18,6 +18,7 @@ the papers' figures.
 
 from ._pyvsrehab import (
     AlignmentResult,
+    AntagonisticVsm,
     BeltIdlerVsm,
     ExactState,
     InputError,
@@ -51,6 +52,7 @@ from ._pyvsrehab import (
 
 __all__ = [
     "AlignmentResult",
+    "AntagonisticVsm",
     "BeltIdlerVsm",
     "ExactState",
     "InputError",

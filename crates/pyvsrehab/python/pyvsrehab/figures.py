@@ -27,6 +27,7 @@ HELIX_RADIUS, HELIX_PITCH, HELIX_TURNS = 0.2, 0.3, 1.0
 SHOULDER = (0.1, 0.8, 0.9)
 UPPER_ARM, FOREARM = 0.55, 0.5
 CONTACT_RADIUS = 0.1
+MARGIN = 0.05  # the documented default clearance margin of shape_path
 
 
 def _plt():  # type: ignore[no-untyped-def]
@@ -72,36 +73,59 @@ def _draw_robot(ax, robot: "vs.Robot", thetas: np.ndarray, color: str, label: st
 # ---------------------------------------------------------------- Nelson: the VSM (Figs 8, 9)
 
 
+# The paper's stiffness-change claims (Nelson et al. 2020, §7), judged here by dτ/dΔ.
+_CLAIMS = {"fig8": ">10x", "fig9": "about 20x"}
+
+
 def _vsm_fig(name: str, fig_no: int, path: str) -> str:
     plt = _plt()
     vsm, lo, hi = vs.BeltIdlerVsm.preset(name)
+    pair = vs.AntagonisticVsm(vsm.c, vsm.l_b, vsm.phi, vsm.ei, vsm.pulley_radius)
     dl = np.linspace(lo, hi, 121)
     sw = vsm.sweep(dl)
     ok = sw["ok"]
     kj = np.array([vsm.joint_stiffness(d) if good else np.nan for d, good in zip(dl, ok)])
-    fig, axs = plt.subplots(1, 3, figsize=(13, 4))
-    axs[0].plot(dl, sw["k_app"], label="K_app = M/α (eq 39)")
-    axs[0].plot(dl, kj, "--", label="dτ/dΔ (implicit derivative)")
-    axs[0].set_yscale("log")
-    axs[0].set_xlabel("carriage position dl")
-    axs[0].set_ylabel("stiffness")
-    axs[0].legend()
-    axs[0].set_title("apparent and joint stiffness")
-    axs[1].plot(dl, sw["beam_angle_ratio"])
-    axs[1].axhline(1.0, color="r", ls=":", label="PRBM validity limit")
-    axs[1].set_xlabel("dl")
-    axs[1].set_ylabel("|Θ| / Θmax")
-    axs[1].legend()
-    axs[1].set_title("beam angle ratio")
-    axs[2].plot(dl, sw["screw_load_ratio"])
-    axs[2].set_xlabel("dl")
-    axs[2].set_ylabel("|F_x| / |F|")
-    axs[2].set_title("lead-screw load ratio")
+    kp = np.array([pair.joint_stiffness(d) if good else np.nan for d, good in zip(dl, ok)])
+    neutral = vsm.neutral_dl
+    fig, axs = plt.subplots(2, 2, figsize=(12, 8))
+    ax = axs[0, 0]
+    ax.plot(dl, sw["k_app"], color="tab:blue", label="K_app = M/α (eq 39)")
+    ax.axvline(neutral, color="k", ls=":", label=f"neutral dl = −L_b cos φ = {neutral:.4f} (K_app = 0)")
+    ax.set_xlabel("carriage position dl")
+    ax.set_ylabel("K_app [N·m]  (the paper's proxy: a moment, not a stiffness)")
+    ax.legend(fontsize=8)
+    ax.set_title("apparent stiffness K_app (zero at the neutral dl)")
+    ax = axs[0, 1]
+    ax.plot(dl, kj, color="tab:orange", label="one idler span (one-sided, preloaded)")
+    ax.plot(dl, kp, color="tab:green", ls="--", label="antagonistic pair, both carriages at dl")
+    ax.axvline(neutral, color="k", ls=":", label="neutral dl")
+    ax.set_xlabel("carriage position dl")
+    ax.set_ylabel(f"joint stiffness dτ/dΔ [N·m/rad]  (pulley radius r = {vsm.pulley_radius:g}, assumed)")
+    ax.legend(fontsize=8)
+    ax.set_title("true joint stiffness dτ/dΔ at Δ = 0")
+    ax = axs[1, 0]
+    ax.plot(dl, sw["beam_angle_ratio"])
+    ax.axhline(1.0, color="r", ls=":", label="PRBM validity limit")
+    ax.axvline(neutral, color="k", ls=":")
+    ax.set_xlabel("carriage position dl")
+    ax.set_ylabel("|Θ| / Θmax [-]")
+    ax.legend(fontsize=8)
+    ax.set_title("beam angle ratio")
+    ax = axs[1, 1]
+    ax.plot(dl, sw["screw_load_ratio"])
+    ax.axvline(neutral, color="k", ls=":")
+    ax.set_xlabel("carriage position dl")
+    ax.set_ylabel("|F_x| / |F| [-]")
+    ax.set_title("lead-screw load ratio")
     good = np.flatnonzero(ok)
     end_ratio = sw["k_app"][good[-1]] / sw["k_app"][good[0]] if good.size else np.nan
+    ratio = np.nanmax(kj) / np.nanmin(kj)
     fig.suptitle(
         f"Nelson et al. 2020 Fig. {fig_no}: belt-idler-beam VSM over dl "
-        f"(c={vsm.c:g}, L_b={vsm.l_b:g}, φ={vsm.phi:.3f}, EI={vsm.ei:g}); K_app(dl_max)/K_app(dl_min) = {end_ratio:.1f}"
+        f"(c={vsm.c:g}, L_b={vsm.l_b:g}, φ={vsm.phi:.3f}, EI={vsm.ei:g}, r={vsm.pulley_radius:g} assumed)\n"
+        f"paper: stiffness change \"{_CLAIMS[name]}\" — dτ/dΔ changes {ratio:.1f}× over dl ∈ [{lo:g}, {hi:g}]; "
+        f"K_app's end ratio {end_ratio:.1f} depends only on the ends chosen (K_app = 0 at the neutral dl inside the range)",
+        fontsize=9,
     )
     return _save(fig, path)
 
@@ -186,12 +210,12 @@ def nelson_fig14(path: str) -> str:
     axs[0].set_xlabel("waypoint")
     axs[0].set_ylabel("actuator compliance c [rad/(N·m)]")
     axs[0].legend()
-    axs[0].set_title("optimal compliances (bounds [0.01, 10])")
+    axs[0].set_title("locally optimal compliances (bounds [0.01, 10])")
     axs[1].plot(k, np.degrees(r.misalignment), "-o", ms=3)
     axs[1].set_xlabel("waypoint")
     axs[1].set_ylabel("misalignment [deg]")
     axs[1].set_title("angle between tangent and the nearer compliant axis")
-    fig.suptitle("Nelson et al. 2020 Fig. 14: compliances aligning C_g with the line (elbow z = 0)")
+    fig.suptitle("Nelson et al. 2020 Fig. 14: compliances aligning C_g with the line (elbow z = 0) — LOCAL multistart, like fmincon; not certified")
     return _save(fig, path)
 
 
@@ -200,25 +224,29 @@ def _isotropy_fig(fig_no: int, helix: bool, path: str) -> str:
     robot = vs.Robot()
     pts = _helix() if helix else _line()
     tan = _helix_tangents() if helix else None
-    r = vs.shape_path(robot, pts, "isotropy", "pinv" if helix else "z0", tangent=tan)
+    eps = 0.01
+    r = vs.shape_path(robot, pts, "isotropy", "pinv" if helix else "z0", tangent=tan, epsilon=eps)
     unit = np.array([np.linalg.eigvalsh(robot.compliance(th, np.ones(4))) for th in r.theta])
     k = np.arange(len(pts))
-    fig, axs = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.5))
     for i in range(4):
         axs[0].semilogy(k, r.c[:, i], "-o", ms=3, label=f"c{i + 1}")
     axs[0].set_xlabel("waypoint")
     axs[0].set_ylabel("actuator compliance c [rad/(N·m)]")
+    axs[0].set_ylim(0.01, 10.0)
     axs[0].legend()
-    axs[0].set_title("isotropy-optimal compliances (certified SDP)")
-    axs[1].plot(k, r.kappa, "-o", ms=3, label="optimised c")
+    jump = float(np.max(np.abs(np.diff(np.log10(r.c), axis=0))))
+    axs[0].set_title(f"practical c: κ ≤ (1+ε)κ*, ε = {eps:g}, smoothest along the path (max |Δlog10 c| = {jump:.2f})", fontsize=9)
+    axs[1].plot(k, r.kappa_star, "-", lw=3, alpha=0.5, label="κ*: certified optimum (SDP + dual bound)")
+    axs[1].plot(k, r.kappa, "o", ms=3, label="κ(c) of the practical c")
     axs[1].plot(k, unit[:, -1] / unit[:, 0], "--", label="all c = 1")
     axs[1].set_yscale("log")
     axs[1].set_xlabel("waypoint")
     axs[1].set_ylabel("aspect ratio λmax/λmin of C_g")
     axs[1].legend()
     axs[1].set_title("compliance ellipsoid aspect ratio")
-    what = "helix (pseudoinverse elbow)" if helix else "line (elbow z = 0)"
-    fig.suptitle(f"Nelson et al. 2020 Fig. {fig_no}: compliances maximising isotropy along the {what}")
+    what = "helix — this project's (the paper gives no parameters), pseudoinverse elbow" if helix else "paper's line (elbow z = 0)"
+    fig.suptitle(f"Nelson et al. 2020 Fig. {fig_no}: compliances maximising isotropy along the {what}", fontsize=10)
     return _save(fig, path)
 
 
@@ -243,12 +271,15 @@ def nelson_fig16(path: str) -> str:
     out = {}
     for elbow in ("z0", "pinv"):
         out[elbow] = vs.shape_path(robot, pts, "isotropy", elbow).theta
+    free = vs.shape_path(robot, pts, "isotropy", "free", arm="synthetic", clearance=MARGIN)
+    out["free"] = free.theta
     arms = np.array([vs.arm_with_lowest_elbow(SHOULDER, UPPER_ARM, FOREARM, p) for p in pts])
     fig = plt.figure(figsize=(12, 5))
     ax = fig.add_subplot(1, 2, 1, projection="3d")
     ax.plot(pts[:, 0], pts[:, 1], pts[:, 2], "k-", lw=2, label="hand path")
     _draw_robot(ax, robot, out["z0"][::2], "tab:blue", "robot, elbow z = 0")
     _draw_robot(ax, robot, out["pinv"][::2], "tab:orange", "robot, pseudoinverse")
+    _draw_robot(ax, robot, out["free"][::2], "tab:green", f"robot, free ψ kept ≥ {MARGIN} from the arm")
     for j, a in enumerate(arms[::2]):
         ax.plot(a[:, 0], a[:, 1], a[:, 2], "-s", color="tab:red", ms=3, lw=2, label="synthetic arm" if j == 0 else None)
     ax.set_xlabel("x")
@@ -256,16 +287,19 @@ def nelson_fig16(path: str) -> str:
     ax.set_zlabel("z")
     ax.legend(fontsize=7)
     ax2 = fig.add_subplot(1, 2, 2)
-    for elbow, color in (("z0", "tab:blue"), ("pinv", "tab:orange")):
+    for elbow, color in (("z0", "tab:blue"), ("pinv", "tab:orange"), ("free", "tab:green")):
         d = [robot.clearance_beyond_contact(th, arm, CONTACT_RADIUS) for th, arm in zip(out[elbow], arms)]
-        ax2.plot(np.arange(len(pts)), [np.nan if x is None else x for x in d], "-o", ms=3, color=color, label=elbow)
+        label = f"free ψ (margin {MARGIN})" if elbow == "free" else elbow
+        ax2.plot(np.arange(len(pts)), [np.nan if x is None else x for x in d], "-o", ms=3, color=color, label=label)
+    ax2.axhline(MARGIN, color="r", ls=":", label=f"clearance margin {MARGIN}")
     ax2.set_xlabel("waypoint")
     ax2.set_ylabel(f"clearance robot ↔ arm [robot units] (beyond {CONTACT_RADIUS} of the handle)")
     ax2.legend()
     ax2.set_title("interference check")
     fig.suptitle(
         "Nelson et al. 2020 Fig. 16: robot vs a human arm along the line — SYNTHETIC arm\n"
-        f"(shoulder {SHOULDER}, segments {UPPER_ARM}/{FOREARM}, elbow hanging lowest; the paper's Vicon data is unpublished)",
+        f"(shoulder {SHOULDER}, segments {UPPER_ARM}/{FOREARM}, elbow hanging lowest; the paper's Vicon data is unpublished); "
+        f"a {CONTACT_RADIUS} ball about the handle is ignored; fixed elbows come as close as the curves show",
         fontsize=9,
     )
     return _save(fig, path)
@@ -349,23 +383,44 @@ def malosio_fig08(path: str) -> str:
 
 
 def malosio_fig15(path: str) -> str:
-    """Malosio Fig 15: force and stiffness estimation error from encoder resolution."""
+    """Malosio Fig 15: force and stiffness estimation error from encoder resolution, absolute and relative."""
     plt = _plt()
     s, D, L, valid = _spring_grid()
     e = s.estimate_error(D[valid], L[valid])
-    FB = np.full(D.shape, np.nan)
-    KB = np.full(D.shape, np.nan)
-    FB[valid] = e["force_bound"]
-    KB[valid] = e["stiffness_bound"]
-    fig, axs = plt.subplots(1, 2, figsize=(12, 5))
-    cs = axs[0].contourf(D * 1e3, L * 1e3, FB, 30, cmap="magma")
-    fig.colorbar(cs, ax=axs[0], label="force error bound [N]")
-    cs2 = axs[1].contourf(D * 1e3, L * 1e3, KB, 30, cmap="magma")
-    fig.colorbar(cs2, ax=axs[1], label="stiffness error bound [N/m]")
-    for a in axs:
-        a.set_xlabel("d_q [mm]")
-        a.set_ylabel("l_q [mm]")
-    fig.suptitle("Malosio et al. Fig. 15: worst-case estimation error (encoders 0.02 mm motor, 0.95 mm handle)")
+
+    def grid(v: np.ndarray) -> np.ndarray:
+        out = np.full(D.shape, np.nan)
+        out[valid] = v
+        return out
+
+    FB, KB = grid(e["force_bound_exact"]), grid(e["stiffness_bound_exact"])
+    F, K = grid(np.abs(e["force"])), grid(np.abs(e["stiffness"]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        FR, KR = FB / F, KB / K
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f1, k1 = grid(e["force_bound"]), grid(e["stiffness_bound"])
+        ratio_f = np.nanmax(np.where(f1 > 0, FB / f1, np.nan))
+        ratio_k = np.nanmax(np.where(k1 > 0, KB / k1, np.nan))
+    fig, axs = plt.subplots(2, 2, figsize=(12, 9))
+    panels = [
+        (axs[0, 0], FB, "absolute force error E_f,a [N]", None),
+        (axs[0, 1], np.log10(FR), "relative force error log10(E_f,a / |f_m|)", None),
+        (axs[1, 0], KB, "absolute stiffness error E_k,a [N/m]", None),
+        (axs[1, 1], np.log10(KR), "relative stiffness error log10(E_k,a / k_q,d)", None),
+    ]
+    for ax, Z, label, _ in panels:
+        finite = np.where(np.isfinite(Z), Z, np.nan)
+        cs = ax.contourf(D * 1e3, L * 1e3, finite, 30, cmap="magma")
+        fig.colorbar(cs, ax=ax, label=label)
+        ax.set_xlabel("d_q [mm]")
+        ax.set_ylabel("l_q [mm]")
+    fig.suptitle(
+        "Malosio et al. Fig. 15: worst-case estimation error, EXACT over the quantisation cell "
+        "(encoders 0.02 mm motor, 0.95 mm handle)\n"
+        f"first-order bound underestimates by up to {ratio_f:.2f}× (force), {ratio_k:.2f}× (stiffness); "
+        "relative force error unbounded at d_q = 0 (f_m = 0)",
+        fontsize=9,
+    )
     return _save(fig, path)
 
 
@@ -405,11 +460,11 @@ def _redundancy_fig(helix: bool, path: str) -> str:
     robot = vs.Robot()
     pts = _helix() if helix else _line(21)
     tan = _helix_tangents() if helix else None
-    r = vs.shape_path(robot, pts, "isotropy", "free", tangent=tan)
+    r = vs.shape_path(robot, pts, "isotropy", "free", tangent=tan, arm="synthetic", clearance=MARGIN)
     k = np.arange(len(pts))
     fig, axs = plt.subplots(1, 3, figsize=(14, 4))
-    axs[0].plot(k, r.reference_kappa, "-o", ms=3, label="fixed elbow (z = 0)")
-    axs[0].plot(k, r.kappa, "-o", ms=3, label="free ψ (optimised)")
+    axs[0].plot(k, r.reference_kappa_star, "-o", ms=3, label="fixed elbow (z = 0)")
+    axs[0].plot(k, r.kappa_star, "-o", ms=3, label="free ψ (optimised), certified κ*")
     axs[0].set_yscale("log")
     axs[0].set_xlabel("waypoint")
     axs[0].set_ylabel("aspect ratio λmax/λmin")
@@ -424,11 +479,13 @@ def _redundancy_fig(helix: bool, path: str) -> str:
     axs[2].set_xlabel("waypoint")
     axs[2].set_ylabel("cond(J)")
     axs[2].legend()
-    what = "helix" if helix else "line"
+    what = "this project's helix" if helix else "paper's line"
     fig.suptitle(
         f"New: redundancy exploited (free elbow ψ + compliances) vs fixed elbow, isotropy along the {what}; "
-        f"total cost {r.total_cost:.3g} vs {r.reference_cost:.3g}",
-        fontsize=10,
+        f"total cost {r.total_cost:.3g} vs {r.reference_cost:.3g}\n"
+        f"ψ step ≤ 0.25 rad and joint step ≤ 0.35 rad per waypoint (max ψ step {r.max_psi_step:.3f}); "
+        f"SYNTHETIC arm kept ≥ {MARGIN} away (min clearance {np.nanmin(r.clearance):.3f}); constraints met: {r.constraints_met}",
+        fontsize=9,
     )
     return _save(fig, path)
 
