@@ -145,7 +145,7 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
     let _ = writeln!(o, "Stiffness shaping (Nelson et al. 2020, §8): actuator compliances c in [{}, {}], L1 = L2 = 1, C_g = J diag(c) J^T in actuator space (eq. 19, 23)", b.c_min(), b.c_max());
     // Fig. 14: alignment, elbow in z = 0.
     let al = shape_path(&robot, &line, Objective::Alignment, Elbow::Z0, &b, &opts)?;
-    let _ = writeln!(o, "\nFig. 14 — line, elbow in z = 0, alignment (the paper's objective, local multistart like fmincon):");
+    let _ = writeln!(o, "\nFig. 14 — line, elbow in z = 0, alignment (the paper's objective; LOCAL: Nelder–Mead multistart like fmincon, started also from the best points of a 4×7³ log grid; not certified):");
     let _ = writeln!(
         o,
         "{:>3} {:>36} {:>9} {:>22}",

@@ -263,8 +263,14 @@ fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
             col(|s| s.misalignment),
         )
         .with(name("cond_j", "reference_cond_j"), col(|s| s.cond_j))
-        .with(name("kappa_star", "reference_kappa_star"), col(|s| s.kappa_star))
-        .with(name("clearance", "reference_clearance"), col(|s| s.clearance));
+        .with(
+            name("kappa_star", "reference_kappa_star"),
+            col(|s| s.kappa_star),
+        )
+        .with(
+            name("clearance", "reference_clearance"),
+            col(|s| s.clearance),
+        );
     if !prefix {
         rec = rec
             .with("ratio", col(|s| s.ratio))
@@ -378,9 +384,11 @@ pub fn shape_path(
         Some(a) if a.is_none() => None,
         Some(a) => match a.extract::<String>() {
             Ok(name) if name == "synthetic" => Some(robot_kin::HumanArm::synthetic()),
-            Ok(name) => return Err(crate::errors::input(format!(
+            Ok(name) => {
+                return Err(crate::errors::input(format!(
                 "arm: expected None, \"synthetic\" or polylines of shape (N, M, 3), got {name:?}"
-            ))),
+            )))
+            }
             Err(_) => {
                 let lines: Vec<N3> = a.extract().map_err(|_| {
                     crate::errors::input(

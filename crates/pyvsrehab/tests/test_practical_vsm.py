@@ -115,7 +115,7 @@ def test_antagonistic_torque_is_odd_and_its_stiffness_the_sum():
 def test_exact_estimation_error_bound_covers_a_dense_scan_of_the_cell():
     s = vs.QuadSpring.linarm_prototype()
     em, eh = 0.02e-3, 0.95e-3
-    for d_q, l_q in [(0.0, 0.01), (0.0, 0.2), (0.03, 0.15), (-0.06, 0.25)]:
+    for d_q, l_q in [(0.0, 0.01), (0.0, 0.2), (0.03, 0.15), (-0.03, 0.2)]:
         e = s.estimate_error(d_q, l_q)
         f0 = float(e["force"])
         k0 = float(e["stiffness"])

@@ -154,3 +154,51 @@ fn bad_tangent_is_a_typed_error() {
         Err(ShapingError::UnknownName { .. })
     ));
 }
+
+#[test]
+fn grid_starts_find_the_global_basin_at_the_first_line_waypoint() {
+    // Fig. 14, waypoint 0: corner starts alone stopped at 6.53°; a dense scan of the box (and a
+    // global search) finds ≈ 4.19°.
+    let robot = robot_kin::Robot::paper();
+    let line = robot_kin::paper_line();
+    let z0 = robot.ik_z0_path(&line.points[..1]).unwrap();
+    let j = robot
+        .jacobian(&z0[0].theta, robot_kin::Space::Input)
+        .unwrap();
+    let b = Bounds::paper();
+    let r = shape_alignment(&j, &line.tangents[0], &b).unwrap();
+    assert!(
+        r.misalignment.to_degrees() < 4.2,
+        "{}",
+        r.misalignment.to_degrees()
+    );
+    // No point of an independent, finer log scan (one compliance at c_max) does better.
+    let (l0, l1) = (b.c_min().ln(), b.c_max().ln());
+    let n = 13;
+    let lv = |k: usize| (l0 + (l1 - l0) * k as f64 / (n - 1) as f64).exp();
+    let mut best = f64::INFINITY;
+    for face in 0..4 {
+        for a in 0..n {
+            for bb in 0..n {
+                for d in 0..n {
+                    let mut it = [a, bb, d].into_iter();
+                    let c = Vector4::from_fn(|i, _| {
+                        if i == face {
+                            b.c_max()
+                        } else {
+                            lv(it.next().unwrap())
+                        }
+                    });
+                    let e = robot_kin::shaping::EigenStructure::of(&j, &c);
+                    best = best.min(e.misalignment(&line.tangents[0]));
+                }
+            }
+        }
+    }
+    assert!(
+        r.misalignment <= best + 1e-9,
+        "{} vs scan {}",
+        r.misalignment,
+        best
+    );
+}

@@ -23,7 +23,7 @@ use crate::triangular::TriangularSpring;
 /// Sign-change roots of `f` on [lo, hi] (sampling at `n` points, then Brent).
 fn roots(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, n: u32) -> Vec<f64> {
     let mut out = Vec::new();
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(core::cmp::Ordering::Greater) {
         return out;
     }
     let mut x0 = lo;

@@ -92,17 +92,17 @@ def _vsm_fig(name: str, fig_no: int, path: str) -> str:
     ax.plot(dl, sw["k_app"], color="tab:blue", label="K_app = M/α (eq 39)")
     ax.axvline(neutral, color="k", ls=":", label=f"neutral dl = −L_b cos φ = {neutral:.4f} (K_app = 0)")
     ax.set_xlabel("carriage position dl")
-    ax.set_ylabel("K_app [N·m]  (the paper's proxy: a moment, not a stiffness)")
+    ax.set_ylabel("K_app [N·m]")
     ax.legend(fontsize=8)
-    ax.set_title("apparent stiffness K_app (zero at the neutral dl)")
+    ax.set_title("the paper's proxy K_app = M/α (a moment; 0 at the neutral dl)", fontsize=10)
     ax = axs[0, 1]
     ax.plot(dl, kj, color="tab:orange", label="one idler span (one-sided, preloaded)")
     ax.plot(dl, kp, color="tab:green", ls="--", label="antagonistic pair, both carriages at dl")
     ax.axvline(neutral, color="k", ls=":", label="neutral dl")
     ax.set_xlabel("carriage position dl")
-    ax.set_ylabel(f"joint stiffness dτ/dΔ [N·m/rad]  (pulley radius r = {vsm.pulley_radius:g}, assumed)")
+    ax.set_ylabel("dτ/dΔ [N·m/rad]")
     ax.legend(fontsize=8)
-    ax.set_title("true joint stiffness dτ/dΔ at Δ = 0")
+    ax.set_title(f"true joint stiffness dτ/dΔ at Δ = 0 (pulley radius r = {vsm.pulley_radius:g}, assumed)", fontsize=10)
     ax = axs[1, 0]
     ax.plot(dl, sw["beam_angle_ratio"])
     ax.axhline(1.0, color="r", ls=":", label="PRBM validity limit")
@@ -241,6 +241,8 @@ def _isotropy_fig(fig_no: int, helix: bool, path: str) -> str:
     axs[1].plot(k, r.kappa, "o", ms=3, label="κ(c) of the practical c")
     axs[1].plot(k, unit[:, -1] / unit[:, 0], "--", label="all c = 1")
     axs[1].set_yscale("log")
+    top = float(np.nanmax(unit[:, -1] / unit[:, 0]))
+    axs[1].set_ylim(top=top * 1.6)  # room for the legend above the curves
     axs[1].set_xlabel("waypoint")
     axs[1].set_ylabel("aspect ratio λmax/λmin of C_g")
     axs[1].legend()
@@ -298,7 +300,7 @@ def nelson_fig16(path: str) -> str:
     ax2.set_title("interference check")
     fig.suptitle(
         "Nelson et al. 2020 Fig. 16: robot vs a human arm along the line — SYNTHETIC arm\n"
-        f"(shoulder {SHOULDER}, segments {UPPER_ARM}/{FOREARM}, elbow hanging lowest; the paper's Vicon data is unpublished); "
+        f"(shoulder {SHOULDER}, segments {UPPER_ARM}/{FOREARM}, elbow hanging lowest; the paper's Vicon data is unpublished)\n"
         f"a {CONTACT_RADIUS} ball about the handle is ignored; fixed elbows come as close as the curves show",
         fontsize=9,
     )

@@ -4,7 +4,9 @@
 //! the two most compliant principal axes of C_g(c) (the two largest eigenvalues), c ∈ [c_min, c_max].
 //! It is nonconvex and nonsmooth (eigenvectors swap); the paper minimised it with fmincon. We minimise
 //! it locally with Nelder–Mead (argmin) from several starts in the log-box parametrisation
-//! cᵢ = exp(ln c_min + (ln c_max − ln c_min)(1 + sin uᵢ)/2). **Never certified.**
+//! cᵢ = exp(ln c_min + (ln c_max − ln c_min)(1 + sin uᵢ)/2), among them the best points of a log
+//! grid over the box (scale invariance puts one compliance at c_max: 4 faces × 7³). **Never
+//! certified**: global only at the grid's resolution.
 //!
 //! **Convex formulation** ([`super::principal_axis`]): make τ an eigenvector *and* the most compliant
 //! axis, maximising the ratio r = λ_τ/λmax(N) of tangent to normal compliance (an SDP). If r* ≥ 1 the
@@ -101,6 +103,41 @@ fn from_box(c: &Vector4<f64>, bounds: &Bounds) -> [f64; 4] {
     u
 }
 
+/// Grid points per axis of [`grid_starts`].
+const GRID: usize = 7;
+/// Best grid points kept as local starts.
+const GRID_STARTS: usize = 3;
+
+/// The best [`GRID_STARTS`] points of a log grid (GRID³ per face, one compliance at c_max) as starts.
+fn grid_starts(j: &Matrix3x4<f64>, t: &Vector3<f64>, bounds: &Bounds) -> Vec<[f64; 4]> {
+    let (l0, l1) = (bounds.c_min().ln(), bounds.c_max().ln());
+    let level = |k: usize| (l0 + (l1 - l0) * k as f64 / (GRID - 1) as f64).exp();
+    let mut scored: Vec<(f64, Vector4<f64>)> = Vec::with_capacity(4 * GRID * GRID * GRID);
+    for face in 0..4 {
+        for a in 0..GRID {
+            for b in 0..GRID {
+                for d in 0..GRID {
+                    let mut it = [a, b, d].into_iter();
+                    let c = Vector4::from_fn(|i, _| {
+                        if i == face {
+                            bounds.c_max()
+                        } else {
+                            it.next().map_or(bounds.c_max(), level)
+                        }
+                    });
+                    scored.push((objective(j, &c, t), c));
+                }
+            }
+        }
+    }
+    scored.sort_by(|x, y| x.0.total_cmp(&y.0));
+    scored
+        .iter()
+        .take(GRID_STARTS)
+        .map(|(_, c)| from_box(c, bounds))
+        .collect()
+}
+
 /// The paper's alignment objective for compliances `c` (Fig. 14).
 fn objective(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> f64 {
     EigenStructure::of(j, c).misalignment(t)
@@ -143,6 +180,10 @@ pub fn shape_alignment(
         let s = |bit: u32| if k & bit == 0 { -1.2 } else { 1.2 };
         starts.push([s(1), s(2), s(4), if k % 3 == 0 { 1.2 } else { -1.2 }]);
     }
+    // Grid starts: the objective is scale-invariant in c, so one compliance can sit at c_max; a
+    // log grid of the other three on each of the four faces finds the basins a handful of starts
+    // misses (Fig. 14, waypoint 0: 4.19° where the corner starts stop at 6.53°).
+    starts.extend(grid_starts(j, &t, bounds));
     let f = |u: &[f64; 4]| objective(j, &to_box(u, bounds), &t);
     let mut best: Option<(f64, [f64; 4], bool)> = None;
     for s in &starts {

@@ -152,7 +152,7 @@ pub fn shape_isotropy_practical(
     if !kappa.is_finite() {
         kappa = kappa_of(&weighted_gram(&a, &c));
     }
-    if !(kappa <= (1.0 + epsilon) * beta) {
+    if kappa.is_nan() || kappa > (1.0 + epsilon) * beta {
         // Cannot happen for a strictly feasible barrier iterate; never report a broken promise.
         return Ok(fell_back);
     }

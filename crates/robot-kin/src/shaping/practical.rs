@@ -64,7 +64,7 @@ fn slacks(
     y: &Vector5<f64>,
 ) -> Option<(Matrix3<f64>, Matrix3<f64>)> {
     let u = Vector4::new(y[0], y[1], y[2], y[3]);
-    if u.iter().any(|v| !(*v > 1.0 && *v < rho)) || !(y[4] > 0.0) {
+    if u.iter().any(|v| !(*v > 1.0 && *v < rho)) || y[4].is_nan() || y[4] <= 0.0 {
         return None;
     }
     let c = weighted_gram(a, &u);
@@ -83,7 +83,7 @@ fn merit(
     y: &Vector5<f64>,
 ) -> Option<f64> {
     let u = Vector4::new(y[0], y[1], y[2], y[3]);
-    if u.iter().any(|v| !(*v > 1.0 && *v < rho)) || !(y[4] > 0.0) {
+    if u.iter().any(|v| !(*v > 1.0 && *v < rho)) || y[4].is_nan() || y[4] <= 0.0 {
         return None;
     }
     let c = weighted_gram(a, &u);

@@ -311,6 +311,7 @@ fn joint_step(a: &Vector4<f64>, b: &Vector4<f64>) -> f64 {
     (0..4).map(|i| wrap(b[i] - a[i]).abs()).fold(0.0, f64::max)
 }
 
+#[allow(clippy::too_many_arguments)] // private: the waypoint problem, the warm start and ε
 /// Shapes one configuration θ for the objective; `warm` is the c of a nearby shaping (the previous
 /// waypoint or ψ), from which the isotropy solver is warm-started (same certificate, cold fallback).
 fn shape_at(
