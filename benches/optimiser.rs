@@ -7,8 +7,25 @@
 //!   solve certified (gap ≤ 1e-7), none fell back. Target ≤ 20 µs per waypoint.
 //! * `isotropy/line11_fast`, `isotropy/helix100_fast` — the same, every waypoint cold.
 //! * `isotropy/line11_clarabel` — Clarabel (PSD cones) on the same SDPs, for comparison.
+//! * `isotropy/line11_practical`, `isotropy/helix100_practical` — the practical second stage
+//!   (`shape_isotropy_practical`, ε = 1 %): certified κ* (warm-started), then the ε-optimal c nearest
+//!   the previous waypoint's (barrier method). `isotropy/helix100_along` — `shape_isotropy_along`:
+//!   forward and backward walks and the DP between them (what `shape_path` reports). No target of
+//!   their own; the certified first stage keeps its ≤ 20 µs.
 //! * `free_psi/helix100_grid72` — the free-ψ path plan: 72-angle ψ grid × 100 waypoints, DP with
-//!   smoothness, golden-section refinement. Target ≤ 0.5 s.
+//!   smoothness and the ψ/joint rate limits, golden-section refinement, then the practical c along
+//!   the chosen path. `free_psi/helix100_grid72_arm` — the same beside the synthetic arm (clearance
+//!   ≥ 0.05 excluded from the DP). Target ≤ 0.5 s.
+//!
+//! Issue 11 (practical compliances, rate limits, arm), 2026-12-16 06:12 UTC, load ≈ 4.3 (another
+//! engineer's build running; figures inflated), `OPENBLAS_NUM_THREADS=1 cargo bench --bench
+//! optimiser -- --warm-up-time 1 --measurement-time 3`, criterion medians:
+//! line11_warm 104 µs = **9.5 µs/waypoint**, helix100_warm 723 µs = **7.2 µs/waypoint** (target
+//! ≤ 20 µs: met; the first stage is unchanged), line11_fast 125 µs, helix100_fast 1.11 ms,
+//! line11_clarabel 2.45 ms; line11_practical 1.14 ms = 104 µs/waypoint, helix100_practical
+//! 7.85 ms = 78 µs/waypoint, helix100_along 20.7 ms = 207 µs/waypoint (two walks + DP);
+//! free_psi/helix100_grid72 212 ms, helix100_grid72_arm 184 ms (≤ 0.5 s: met). (Before the
+//! second stage's tolerance change, τ × 8 to 1e-8·f: 133 µs/waypoint practical, along 29.5 ms.)
 //!
 //! Run briefly on the shared 2-core machine:
 //! `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser -- --warm-up-time 1 --measurement-time 3`
@@ -60,10 +77,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use robot_kin::nalgebra::Matrix3x4;
 use robot_kin::shaping::{
-    shape_isotropy_from, shape_isotropy_with, shape_path, Bounds, Elbow, IsotropySolver, Objective,
-    RedundancyOptions, Start,
+    shape_isotropy_along, shape_isotropy_from, shape_isotropy_practical, shape_isotropy_with,
+    shape_path, shape_path_with, Bounds, Elbow, IsotropySolver, Objective, RedundancyOptions,
+    Start, DEFAULT_EPSILON,
 };
-use robot_kin::{paper_helix, paper_line, PinvOptions, Robot, Space};
+use robot_kin::{paper_helix, paper_line, HumanArm, PinvOptions, Robot, Space};
 use std::hint::black_box;
 
 fn jacobians_line(robot: &Robot) -> Vec<Matrix3x4<f64>> {
@@ -142,6 +160,29 @@ fn isotropy(c: &mut Criterion) {
     g.bench_function("line11_clarabel", |bch| {
         bch.iter(|| run(&line, IsotropySolver::Clarabel))
     });
+    // The practical second stage: greedy (each waypoint nearest the previous) and along the path
+    // (forward + backward walks + DP on the segments between them).
+    let run_practical = |js: &[Matrix3x4<f64>]| {
+        let mut certified = 0;
+        let mut prev = None;
+        for j in js {
+            if let Ok(r) =
+                shape_isotropy_practical(black_box(j), &b, DEFAULT_EPSILON, prev.as_ref())
+            {
+                certified += usize::from(r.certified());
+                prev = Some(r.c);
+            }
+        }
+        certified
+    };
+    assert_eq!(run_practical(&line), 11, "every practical solve certified");
+    g.bench_function("line11_practical", |bch| bch.iter(|| run_practical(&line)));
+    g.bench_function("helix100_practical", |bch| {
+        bch.iter(|| run_practical(&helix))
+    });
+    g.bench_function("helix100_along", |bch| {
+        bch.iter(|| shape_isotropy_along(black_box(&helix), &b, DEFAULT_EPSILON).map(|r| r.len()))
+    });
     g.finish();
 }
 
@@ -161,6 +202,21 @@ fn free_psi(c: &mut Criterion) {
                 Elbow::Free,
                 &b,
                 &opts,
+            )
+            .map(|r| r.total_cost)
+        })
+    });
+    let arm = HumanArm::synthetic();
+    g.bench_function("helix100_grid72_arm", |bch| {
+        bch.iter(|| {
+            shape_path_with(
+                &robot,
+                black_box(&helix),
+                Objective::Isotropy,
+                Elbow::Free,
+                &b,
+                &opts,
+                Some(&arm),
             )
             .map(|r| r.total_cost)
         })

@@ -225,9 +225,11 @@ pub fn shape_isotropy_along(
         let lam = l as f64 / STEPS as f64;
         fc[k] * (1.0 - lam) + bwd[k] * lam
     };
-    let dist = |a: &Vector4<f64>, b: &Vector4<f64>| {
-        (0..4).map(|i| (a[i].ln() - b[i].ln()).powi(2)).sum::<f64>()
-    };
+    // ln of every candidate, once.
+    let logs: Vec<[Vector4<f64>; STEPS + 1]> = (0..n)
+        .map(|k| std::array::from_fn(|l| cand(k, l).map(f64::ln)))
+        .collect();
+    let dist = |k: usize, m: usize, l: usize| (logs[k - 1][m] - logs[k][l]).norm_squared();
     let mut acc: Vec<[(f64, usize); STEPS + 1]> = Vec::with_capacity(n);
     let mut first = [(0.0, 0); STEPS + 1];
     for (l, slot) in first.iter_mut().enumerate() {
@@ -237,9 +239,8 @@ pub fn shape_isotropy_along(
     for k in 1..n {
         let mut row = [(f64::INFINITY, 0); STEPS + 1];
         for (l, slot) in row.iter_mut().enumerate() {
-            let c = cand(k, l);
             for (m, prev) in acc[k - 1].iter().enumerate() {
-                let v = prev.0 + dist(&cand(k - 1, m), &c) + PREFER_FORWARD * l as f64;
+                let v = prev.0 + dist(k, m, l) + PREFER_FORWARD * l as f64;
                 if v < slot.0 {
                     *slot = (v, m);
                 }

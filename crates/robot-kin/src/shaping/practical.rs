@@ -21,7 +21,7 @@
 //! certificate of the first stage covers the second.
 //!
 //! **Solver.** A primal barrier method on fixed-size types: Newton on τf + φ with φ the log-det and
-//! log barriers (ν = 14), τ × 8 per outer step until ν/τ ≤ 1e-8·f, a backtracking line search
+//! log barriers (ν = 14), τ × 20 per outer step until ν/τ ≤ 1e-6·f, a backtracking line search
 //! that keeps every iterate strictly feasible (its Cholesky factors are the check). Started from the
 //! first stage's c blended towards the box centre until κ < t, with s = √(λmin λmax / t) (strictly
 //! inside both LMIs exactly when κ < t).
@@ -32,9 +32,11 @@ use nalgebra::{Cholesky, Matrix3, Matrix3x4, Matrix5, Vector4, Vector5};
 /// Barrier parameter: two 3×3 LMIs and eight linear inequalities.
 const NU: f64 = 14.0;
 /// Growth of τ per outer step.
-const TAU_GROWTH: f64 = 8.0;
-/// Relative accuracy ν/τ ≤ `REL_TOL`·f of the second-stage objective.
-const REL_TOL: f64 = 1e-8;
+const TAU_GROWTH: f64 = 20.0;
+/// Relative accuracy ν/τ ≤ `REL_TOL`·f of the second-stage objective: 1e-6 of f ≥ 8 puts c within
+/// ≈ 1e-3 in ln c of the nearest ε-optimal point, far below any meaning of "nearest" here (the
+/// ε-promise itself holds at every iterate).
+const REL_TOL: f64 = 1e-6;
 /// Newton steps per outer step at most.
 const MAX_NEWTON: u32 = 40;
 /// Newton steps in all at most.
