@@ -104,11 +104,23 @@ impl VsmRange {
 /// Samples used to find the reachable range (and to build the inverse map).
 const RANGE_SAMPLES: u32 = 81;
 
-/// The inverse joint-stiffness map of `preset` for the joint kind, over the preset's carriage range.
+/// The plan's inverse map leaves out the flat ends of k(dl), where the local slope is below this
+/// fraction of its mean over the branch (`StiffnessMap::without_flat_ends`): at the stiffness peak
+/// dk/ddl = 0, and the exact inverse there moved a carriage by 2.2 of its 7.5 travel for a 1 %
+/// change of k (the paper's line, fig9). The cost is a few per cent of the stiffest setting.
+const MIN_SLOPE_FRACTION: f64 = 0.25;
+
+/// The inverse joint-stiffness map of `preset` for the joint kind, over the preset's carriage range,
+/// without the flat ends of k(dl) ([`MIN_SLOPE_FRACTION`]).
 ///
 /// # Errors
 /// [`PlanError::Vsm`] as [`vsm_core::BeltIdlerVsm::stiffness_map`].
 pub fn stiffness_map(preset: &VsmPreset, joint: Joint) -> Result<StiffnessMap, PlanError> {
+    Ok(full_map(preset, joint)?.without_flat_ends(MIN_SLOPE_FRACTION)?)
+}
+
+/// The inverse map over the whole monotone branch (flat ends included).
+fn full_map(preset: &VsmPreset, joint: Joint) -> Result<StiffnessMap, PlanError> {
     Ok(match joint {
         Joint::Antagonistic => AntagonisticVsm::from_span(preset.vsm).stiffness_map(
             preset.dl_min,
@@ -134,7 +146,7 @@ pub fn stiffness_map(preset: &VsmPreset, joint: Joint) -> Result<StiffnessMap, P
 /// [`PlanError::Vsm`] for a carriage position without equilibrium, [`PlanError::NoStiffnessRange`]
 /// when the stiffness is not positive or does not vary.
 pub fn vsm_range(preset: &VsmPreset) -> Result<VsmRange, PlanError> {
-    range_of(preset, &stiffness_map(preset, Joint::OneSided)?)
+    range_of(preset, &full_map(preset, Joint::OneSided)?)
 }
 
 fn range_of(preset: &VsmPreset, m: &StiffnessMap) -> Result<VsmRange, PlanError> {

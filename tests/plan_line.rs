@@ -14,7 +14,8 @@ fn line_isotropy_plan_reaches_the_vsm_settings() {
     // The default joint is the antagonistic pair: twice one span's stiffness on the same branch.
     let pair = AntagonisticVsm::from_span(preset.vsm);
     let map = stiffness_map(&preset, Joint::Antagonistic).unwrap();
-    assert!((map.k_max() - 2.0 * one.k_max).abs() < 1e-9 * one.k_max);
+    // (without the flat top of k(dl): a few per cent below the pair's peak)
+    assert!(map.k_max() <= 2.0 * one.k_max && map.k_max() > 1.8 * one.k_max);
     let (dl_min, dl_max) = map.dl_range();
     let pl = plan(
         &Robot::paper(),

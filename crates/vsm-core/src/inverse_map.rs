@@ -136,6 +136,46 @@ impl StiffnessMap {
         Ok(Self { mechanism, dl, k })
     }
 
+    /// The map with the flat ends of the branch cut off: samples are dropped from either end while
+    /// the local slope |Δk/Δdl| between neighbours is below `fraction` times the branch's mean
+    /// slope. Near the stiffest setting dτ/dΔ peaks (dk/ddl = 0), so there a 1 % change of the
+    /// requested stiffness can move the carriage across half its travel; without those ends every
+    /// change of k moves the carriage by at most |Δk| / (fraction · mean slope).
+    ///
+    /// # Errors
+    /// [`VsmError::OutOfRange`] for `fraction` outside [0, 1); [`VsmError::NonMonotoneBranch`] when
+    /// fewer than two samples would remain.
+    pub fn without_flat_ends(mut self, fraction: f64) -> Result<Self, VsmError> {
+        if !(0.0..1.0).contains(&fraction) {
+            return Err(VsmError::OutOfRange {
+                name: "fraction",
+                value: fraction,
+                min: 0.0,
+                max: 1.0,
+            });
+        }
+        let n = self.dl.len();
+        let mean = (self.k[n - 1] - self.k[0]).abs() / (self.dl[n - 1] - self.dl[0]);
+        let slope = |i: usize| (self.k[i + 1] - self.k[i]).abs() / (self.dl[i + 1] - self.dl[i]);
+        let (mut a, mut b) = (0, n - 1);
+        while a + 1 < b && slope(a) < fraction * mean {
+            a += 1;
+        }
+        while b > a + 1 && slope(b - 1) < fraction * mean {
+            b -= 1;
+        }
+        if b <= a {
+            return Err(VsmError::NonMonotoneBranch {
+                dl_min: self.dl[0],
+                dl_max: self.dl[n - 1],
+                dl_turn: self.dl[a],
+            });
+        }
+        self.dl = self.dl[a..=b].to_vec();
+        self.k = self.k[a..=b].to_vec();
+        Ok(self)
+    }
+
     /// Smallest joint stiffness on the branch. Unit: \[N·m/rad\].
     #[must_use]
     pub fn k_min(&self) -> f64 {
@@ -383,6 +423,14 @@ mod tests {
                 Err(VsmError::NonFinite { .. })
             ));
         }
+        let p = VsmPreset::fig9();
+        let m = p.vsm.stiffness_map(p.dl_min, p.dl_max, 81).unwrap();
+        let t = m.clone().without_flat_ends(0.25).unwrap();
+        let (dl, k) = t.samples();
+        let mean = (k[k.len() - 1] - k[0]).abs() / (dl[dl.len() - 1] - dl[0]);
+        assert!(t.k_max() < m.k_max() && t.k_max() > 0.9 * m.k_max());
+        assert!((k[1] - k[0]).abs() / (dl[1] - dl[0]) >= 0.25 * mean * 0.5);
+        assert!(m.clone().without_flat_ends(1.5).is_err());
         let v = fig8();
         assert!(v.stiffness_map(1.0, 1.0, 10).is_err());
         assert!(v.stiffness_map(-2.0, 7.0, 2).is_err());
