@@ -115,7 +115,11 @@ pub fn interference_table() -> Result<String, robot_kin::KinError> {
     let _ = writeln!(
         out,
         "Minimum clearance: z = 0 elbow {min_z0:.3}, pseudoinverse {min_pinv:.3} (paper: \"in both cases collisions ... are avoided\"): {}",
-        if min_z0 > 0.0 && min_pinv > 0.0 { "no collision with this arm" } else { "COLLISION" }
+        if min_z0 > 0.0 && min_pinv > 0.0 {
+            "no collision with this SYNTHETIC arm, but that rests on the contact ball being ignored and leaves less than the 0.05 margin the free-psi plan keeps"
+        } else {
+            "COLLISION"
+        }
     );
     let _ = writeln!(out, "The smallest clearances are where the two forearms converge on the handle, just outside the contact ball.");
     Ok(out)

@@ -198,7 +198,7 @@ def _ellipse_aspect(c_g_eigs: np.ndarray) -> float:
 
 
 def nelson_fig14(path: str) -> str:
-    """Nelson Fig 14: compliances minimising the misalignment along the line."""
+    """Nelson Fig 14: compliances minimising the misalignment along the line (local multistart with grid starts, not certified)."""
     plt = _plt()
     robot = vs.Robot()
     pts = _line()
@@ -531,22 +531,22 @@ def linarm_exercise(path: str) -> str:
 
 #: name → (function, one line on what it shows). `figures/index.md` lists the same.
 FIGURES: Dict[str, Tuple[Callable[[str], str], str]] = {
-    "nelson_fig08": (nelson_fig08, "Nelson Fig 8: the fig8 VSM over dl — apparent and joint stiffness, beam angle ratio, screw load"),
-    "nelson_fig09": (nelson_fig09, "Nelson Fig 9: the fig9 VSM over dl — the same quantities"),
+    "nelson_fig08": (nelson_fig08, "Nelson Fig 8: the fig8 VSM over dl — K_app [N·m] and dτ/dΔ [N·m/rad] on separate axes (one span and the antagonistic pair, r = 1 assumed), the neutral dl, beam angle ratio, screw load; the verdict on dτ/dΔ"),
+    "nelson_fig09": (nelson_fig09, "Nelson Fig 9: the fig9 VSM over dl — the same quantities and verdict"),
     "nelson_fig12": (nelson_fig12, "Nelson Fig 12: line tracking with the elbow in z = 0 — poses, joint angles, cond(J)"),
     "nelson_fig13": (nelson_fig13, "Nelson Fig 13: line tracking by the pseudoinverse — poses, joint angles, cond(J)"),
-    "nelson_fig14": (nelson_fig14, "Nelson Fig 14: compliances minimising the misalignment along the line"),
-    "nelson_fig15": (nelson_fig15, "Nelson Fig 15: isotropy-optimal compliances and aspect ratio along the line"),
-    "nelson_fig16": (nelson_fig16, "Nelson Fig 16: robot vs a synthetic human arm along the line, clearance"),
+    "nelson_fig14": (nelson_fig14, "Nelson Fig 14: compliances minimising the misalignment along the line (local multistart with grid starts, not certified)"),
+    "nelson_fig15": (nelson_fig15, "Nelson Fig 15: practical compliances (κ within 1 % of the certified κ*, smoothest along the path) and aspect ratio along the paper's line"),
+    "nelson_fig16": (nelson_fig16, "Nelson Fig 16: robot vs a SYNTHETIC human arm along the line, clearance of z0, pinv and free ψ (kept ≥ 0.05)"),
     "nelson_fig17": (nelson_fig17, "Nelson Fig 17: helix tracking — poses, joint angles, cond(J)"),
-    "nelson_fig18": (nelson_fig18, "Nelson Fig 18: isotropy-optimal compliances and aspect ratio along the helix"),
+    "nelson_fig18": (nelson_fig18, "Nelson Fig 18: practical compliances and aspect ratio along this project's helix (the paper gives no parameters)"),
     "malosio_fig05": (malosio_fig05, "Malosio Fig 5: normalised triangular spring force f_t* and stiffness k_t* vs l_t*"),
     "malosio_fig07": (malosio_fig07, "Malosio Fig 7: spring force map over (d_q, l_q)"),
     "malosio_fig08": (malosio_fig08, "Malosio Fig 8: stiffness maps k_q,d and k_q,l over (d_q, l_q)"),
-    "malosio_fig15": (malosio_fig15, "Malosio Fig 15: worst-case force/stiffness estimation error from encoder resolution"),
+    "malosio_fig15": (malosio_fig15, "Malosio Fig 15: worst-case force/stiffness estimation error from encoder resolution, exact over the quantisation cell, absolute and relative"),
     "prbm_vs_exact": (prbm_vs_exact, "New: PRBM vs exact elastica beam (tip force and errors), fig9 VSM"),
-    "redundancy_line": (redundancy_line, "New: free elbow ψ vs fixed elbow, isotropy along the line"),
-    "redundancy_helix": (redundancy_helix, "New: free elbow ψ vs fixed elbow, isotropy along the helix"),
+    "redundancy_line": (redundancy_line, "New: free elbow ψ (rate-limited, clear of the synthetic arm) vs fixed elbow, isotropy along the line"),
+    "redundancy_helix": (redundancy_helix, "New: free elbow ψ (rate-limited, clear of the synthetic arm) vs fixed elbow, isotropy along this project's helix"),
     "linarm_exercise": (linarm_exercise, "New: simulated LINarm exercise — position, force estimate, stiffness over time"),
 }
 
