@@ -465,7 +465,7 @@ def _redundancy_fig(helix: bool, path: str) -> str:
     r = vs.shape_path(robot, pts, "isotropy", "free", tangent=tan, arm="synthetic", clearance=MARGIN)
     k = np.arange(len(pts))
     fig, axs = plt.subplots(1, 3, figsize=(14, 4))
-    axs[0].plot(k, r.reference_kappa_star, "-o", ms=3, label="fixed elbow (z = 0)")
+    axs[0].plot(k, r.reference_kappa_star, "-o", ms=3, label="fixed elbow (z = 0), certified κ*")
     axs[0].plot(k, r.kappa_star, "-o", ms=3, label="free ψ (optimised), certified κ*")
     axs[0].set_yscale("log")
     axs[0].set_xlabel("waypoint")
