@@ -147,7 +147,7 @@ pub struct RedundancyOptions {
 pub const DEFAULT_PSI_RATE: f64 = 0.25;
 
 /// Default joint rate: 0.35 rad (≈ 20°) per waypoint step. The paper's fixed-elbow line steps its
-/// joints by at most 0.15 rad (θ4 on the z = 0 line), the helix by 0.08 rad; 0.35 rad admits any
+/// joints by at most 0.12 rad (z = 0 elbow), this project's 100-point helix by 0.02 rad (pseudoinverse); 0.35 rad admits any
 /// ψ step within [`DEFAULT_PSI_RATE`] on these paths while ruling out the θ1 0.37 → −0.48 flip.
 pub const DEFAULT_JOINT_RATE: f64 = 0.35;
 
