@@ -69,6 +69,15 @@ def _interrupt_after(seconds):
     return t
 
 
+@pytest.fixture(autouse=True)
+def _sigint_raises():
+    # A shell that starts a job in the background (CI runners, `cmd &`) gives it SIGINT ignored, and
+    # Python then installs no handler: restore the interactive default for these tests.
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
 def test_ctrl_c_stops_run_exercise_safely_and_raises_keyboard_interrupt(tmp_path):
     log = tmp_path / "interrupted.csv"
     with vs.Simulator(realtime=False) as sim:
