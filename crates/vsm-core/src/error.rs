@@ -197,3 +197,17 @@ pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64, VsmErr
         Err(VsmError::Negative { name, value })
     }
 }
+
+/// A finite, non-empty carriage interval \[`dl_min`, `dl_max`\] (`dl_min` < `dl_max`).
+pub(crate) fn dl_interval(dl_min: f64, dl_max: f64) -> Result<(), VsmError> {
+    finite("dl_min", dl_min)?;
+    finite("dl_max", dl_max)?;
+    if dl_min >= dl_max {
+        return Err(VsmError::EmptyInterval {
+            name: "dl",
+            min: dl_min,
+            max: dl_max,
+        });
+    }
+    Ok(())
+}

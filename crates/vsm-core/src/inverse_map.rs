@@ -9,7 +9,7 @@
 
 use crate::antagonistic::AntagonisticVsm;
 use crate::belt_idler::BeltIdlerVsm;
-use crate::error::{finite, SolveStatus, VsmError};
+use crate::error::{dl_interval, finite, SolveStatus, VsmError};
 use crate::roots::brent;
 
 /// The carriage position that gives a target joint stiffness ([`StiffnessMap::dl_for`], [`BeltIdlerVsm::dl_for_joint_stiffness`]).
@@ -71,15 +71,7 @@ impl StiffnessMap {
         dl_max: f64,
         samples: u32,
     ) -> Result<Self, VsmError> {
-        finite("dl_min", dl_min)?;
-        finite("dl_max", dl_max)?;
-        if dl_min >= dl_max {
-            return Err(VsmError::EmptyInterval {
-                name: "dl",
-                min: dl_min,
-                max: dl_max,
-            });
-        }
+        dl_interval(dl_min, dl_max)?;
         if !(3..=100_000).contains(&samples) {
             return Err(VsmError::OutOfRange {
                 name: "samples",
@@ -296,15 +288,7 @@ impl BeltIdlerVsm {
         dl_max: f64,
     ) -> Result<DlSolution, VsmError> {
         finite("k", k)?;
-        finite("dl_min", dl_min)?;
-        finite("dl_max", dl_max)?;
-        if dl_min >= dl_max {
-            return Err(VsmError::EmptyInterval {
-                name: "dl",
-                min: dl_min,
-                max: dl_max,
-            });
-        }
+        dl_interval(dl_min, dl_max)?;
         const SAMPLES: u32 = 33;
         let mut peak = (dl_min, f64::NEG_INFINITY);
         let (mut k_lo_end, mut k_hi_end) = (f64::NAN, f64::NAN);

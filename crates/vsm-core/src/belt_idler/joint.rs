@@ -6,7 +6,7 @@
 //! agonist/antagonist pair of [`crate::AntagonisticVsm`] (Nelson §5, under eq. 22).
 
 use super::{BeltIdlerVsm, ExactState, Point, Setup, VsmState};
-use crate::error::{finite, SolveStatus, VsmError};
+use crate::error::{dl_interval, SolveStatus, VsmError};
 use crate::prbm::{gamma_slope, k_theta, k_theta_slope};
 
 /// Joint torque and its derivative ([`BeltIdlerVsm::joint_stiffness`]).
@@ -167,15 +167,7 @@ impl BeltIdlerVsm {
         dl_max: f64,
         samples: u32,
     ) -> Result<JointStiffnessRange, VsmError> {
-        finite("dl_min", dl_min)?;
-        finite("dl_max", dl_max)?;
-        if dl_min >= dl_max {
-            return Err(VsmError::EmptyInterval {
-                name: "dl",
-                min: dl_min,
-                max: dl_max,
-            });
-        }
+        dl_interval(dl_min, dl_max)?;
         if samples < 2 {
             return Err(VsmError::OutOfRange {
                 name: "samples",
