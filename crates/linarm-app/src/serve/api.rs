@@ -216,6 +216,7 @@ pub fn status_json(sh: &Shared) -> Value {
             "rep": r.rep,
             "t": r.t,
             "phase": if r.started { "exercise" } else { "homing" },
+            "spec": r.spec,
         })),
     })
 }
@@ -337,6 +338,7 @@ pub async fn start_session(
                 t: 0.0,
                 rep: 0,
                 started: false,
+                spec: spec_json(&spec),
             });
             true
         }

@@ -51,6 +51,8 @@ pub struct Running {
     pub rep: u32,
     /// The exercise has begun (homing done).
     pub started: bool,
+    /// The exercise (the API's programme object).
+    pub spec: serde_json::Value,
 }
 
 /// Shared state.
