@@ -28,3 +28,7 @@ echo "demo: outputs"
 echo "  tables:      $out/demo.txt"
 echo "  figures:     $out/figures/ (index: figures/index.md)"
 echo "  LINarm log:  $out/linarm-session.csv"
+echo
+echo "demo: the LINarm therapy app in the browser (embedded simulator; Ctrl-C stops it):"
+echo "  ./target/release/linarm serve --data $out/linarm-data"
+echo "  then open http://127.0.0.1:8080/therapist (therapist) and http://127.0.0.1:8080/ (patient's game)"

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Every test: set up (system packages), the whole Rust workspace's tests (unit, integration, property,
-# doc tests; the default members, which never need Python), then the Python wheel's tests and stub
-# check (building the wheel into .venv first if needed).
+# Every test: set up (system packages; headless Chromium and chromedriver for the browser test of
+# `linarm serve`), the whole Rust workspace's tests (unit, integration, property, doc tests, the
+# browser test; the default members, which never need Python), then the Python wheel's tests and
+# stub check (building the wheel into .venv first if needed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cargo test
+bash scripts/browser-setup.sh
+# The browser test must run here (a missing chromedriver fails it instead of skipping it).
+LINARM_BROWSER_TEST=1 cargo test
 bash scripts/py-test.sh

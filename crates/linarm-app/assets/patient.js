@@ -98,7 +98,10 @@ function draw(now) {
 
   // The spring: from the anchor (where the device pulls) to the handle; its look is the stiffness.
   if (st.x !== null && st.xe !== null && st.k > 1) {
-    const a = X(st.xe), b = X(st.x);
+    // The spring's stretch is drawn 4× (the real one is millimetres), at least a short spring.
+    const b = X(st.x);
+    let a = b + 4 * (X(st.xe) - b);
+    if (Math.abs(a - b) < 6 * u) a = b + (a >= b ? 6 * u : -6 * u);
     const thick = 0.5 * u + Math.min(1, st.k / 600) * 2.5 * u;
     const col = st.mode === "resistive" ? "#ff9f40" : "#ffc83d";
     drawSpring(g, a, b, y - 16 * u, thick, col, u);

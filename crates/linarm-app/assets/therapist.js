@@ -137,7 +137,7 @@ async function plotPast(id) {
     (d.faults.length ? " · " + d.faults.map((f) => f.name).join(", ") : "");
   const t0 = d.t.length ? d.t[0] : 0, t1 = d.t.length ? d.t[d.t.length - 1] : 1;
   drawStrips($("past"), t0, t1, [
-    { label: "x (m)", series: [{ t: d.t, v: d.x_ref, color: "#ff9f40", dash: [6, 4] }, { t: d.t, v: d.x, color: "#3fa9ff" }] },
+    { label: "x (m)", series: [{ t: d.t, v: d.x, color: "#3fa9ff", width: 3 }, { t: d.t, v: d.x_ref, color: "#ff9f40", dash: [8, 6] }] },
     { label: "F (N)", series: [{ t: d.t, v: d.force, color: "#35d07f" }] },
   ]);
 }
@@ -200,7 +200,7 @@ function frame() {
     dirty = false;
     const t1 = live.t.length ? live.t[live.t.length - 1] : WINDOW_S, t0 = t1 - WINDOW_S;
     drawStrips($("trace"), t0, t1, [
-      { label: "x (m)", series: [{ t: live.t, v: live.xr, color: "#ff9f40", dash: [6, 4] }, { t: live.t, v: live.x, color: "#3fa9ff", width: 2.5 }], range: [0.3, 0.5] },
+      { label: "x (m)", series: [{ t: live.t, v: live.x, color: "#3fa9ff", width: 3 }, { t: live.t, v: live.xr, color: "#ff9f40", dash: [8, 6], width: 2 }], range: [0.3, 0.5] },
       { label: "F (N)", series: [{ t: live.t, v: live.f, color: "#35d07f" }], range: [-1, 1] },
       { label: "k (N/m)", series: [{ t: live.t, v: live.k, color: "#ffc83d" }], range: [0, 10] },
     ]);

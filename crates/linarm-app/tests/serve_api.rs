@@ -41,7 +41,14 @@ impl Server {
     }
     fn start_in(data: PathBuf, extra: &[&str]) -> Server {
         let mut child = Command::new(env!("CARGO_BIN_EXE_linarm"))
-            .args(["serve", "--bind", "127.0.0.1:0", "--lockstep", "--speed", "5"])
+            .args([
+                "serve",
+                "--bind",
+                "127.0.0.1:0",
+                "--lockstep",
+                "--speed",
+                "5",
+            ])
             .arg("--data")
             .arg(&data)
             .args(extra)
@@ -152,13 +159,19 @@ fn request(url: &str, method: &str, body: Option<&str>, headers: &[(&str, &str)]
     .unwrap();
     let status = resp.status().as_u16();
     let text = resp.body_mut().read_to_string().unwrap_or_default();
-    (status, serde_json::from_str(&text).unwrap_or(Value::String(text)))
+    (
+        status,
+        serde_json::from_str(&text).unwrap_or(Value::String(text)),
+    )
 }
 
 fn finish(mut resp: ureq::http::Response<ureq::Body>) -> (u16, Value) {
     let status = resp.status().as_u16();
     let text = resp.body_mut().read_to_string().unwrap_or_default();
-    (status, serde_json::from_str(&text).unwrap_or(Value::String(text)))
+    (
+        status,
+        serde_json::from_str(&text).unwrap_or(Value::String(text)),
+    )
 }
 
 type Ws = tungstenite::WebSocket<TcpStream>;
@@ -173,8 +186,7 @@ fn ws_connect(
         .into_client_request()
         .unwrap();
     if !origin.is_empty() {
-        req.headers_mut()
-            .insert("Origin", origin.parse().unwrap());
+        req.headers_mut().insert("Origin", origin.parse().unwrap());
     }
     if let Some(c) = cookie {
         req.headers_mut().insert("Cookie", c.parse().unwrap());
@@ -187,9 +199,7 @@ fn ws_connect(
         .map(|(ws, _)| ws)
         .map_err(|e| match e {
             tungstenite::HandshakeError::Failure(e) => e,
-            tungstenite::HandshakeError::Interrupted(_) => {
-                tungstenite::Error::ConnectionClosed
-            }
+            tungstenite::HandshakeError::Interrupted(_) => tungstenite::Error::ConnectionClosed,
         })
 }
 
@@ -231,7 +241,10 @@ fn start(server: &Server, body: Value) -> i64 {
 fn a_session_starts_streams_telemetry_and_stops() {
     let s = Server::start("stop", &[]);
     let mut ws = s.ws();
-    let id = start(&s, json!({"patient": "P001", "reps": 50, "mode": "assistive"}));
+    let id = start(
+        &s,
+        json!({"patient": "P001", "reps": 50, "mode": "assistive"}),
+    );
     let mut frames: Vec<Value> = Vec::new();
     let t0 = Instant::now();
     let mut first_wall = None;
@@ -282,7 +295,9 @@ fn e_stop_latches_and_only_the_explicit_clear_clears_it() {
     let s = Server::start("estop", &[]);
     let mut ws = s.ws();
     let id = start(&s, json!({"patient": "P002", "reps": 50}));
-    read_until(&mut ws, 60, |v| v["type"] == "telemetry" && v["session"] == id);
+    read_until(&mut ws, 60, |v| {
+        v["type"] == "telemetry" && v["session"] == id
+    });
     let (code, v) = s.post("/api/estop", "{}");
     assert_eq!(code, 200, "{v}");
     let row = s.wait_end(id, 20);
@@ -310,7 +325,10 @@ fn e_stop_latches_and_only_the_explicit_clear_clears_it() {
     assert_eq!(code, 200, "{v}");
     let st = s.get("/api/status").1;
     assert_eq!(st["device"]["estop"], false, "{st}");
-    assert_eq!(st["device"]["enabled"], false, "the clear never enables: {st}");
+    assert_eq!(
+        st["device"]["enabled"], false,
+        "the clear never enables: {st}"
+    );
     // And a new session runs (a fresh enable).
     let id2 = start(&s, json!({"patient": "P002", "reps": 1, "lead_in": 0.2}));
     let row = s.wait_end(id2, 60);
@@ -322,28 +340,82 @@ fn e_stop_latches_and_only_the_explicit_clear_clears_it() {
 fn invalid_requests_get_4xx_with_a_message_and_change_nothing() {
     let s = Server::start("invalid", &[]);
     let cases: Vec<(String, u16, &[&str])> = vec![
-        (json!({"patient": "P", "k_d": 1e9}).to_string(), 422, &["k_d", "1000"]),
-        (json!({"patient": "P", "reps": -1}).to_string(), 422, &["reps", "[1, 1000]"]),
-        (json!({"patient": "P", "reps": 0}).to_string(), 422, &["reps"]),
-        (json!({"patient": "P", "goal": 0.9}).to_string(), 422, &["goal", "[0.15, 0.65]"]),
-        (json!({"patient": "P", "t_move": 0.01}).to_string(), 422, &["t_move"]),
-        (json!({"patient": "P", "rest": -3}).to_string(), 422, &["rest"]),
+        (
+            json!({"patient": "P", "k_d": 1e9}).to_string(),
+            422,
+            &["k_d", "1000"],
+        ),
+        (
+            json!({"patient": "P", "reps": -1}).to_string(),
+            422,
+            &["reps", "[1, 1000]"],
+        ),
+        (
+            json!({"patient": "P", "reps": 0}).to_string(),
+            422,
+            &["reps"],
+        ),
+        (
+            json!({"patient": "P", "goal": 0.9}).to_string(),
+            422,
+            &["goal", "[0.15, 0.65]"],
+        ),
+        (
+            json!({"patient": "P", "t_move": 0.01}).to_string(),
+            422,
+            &["t_move"],
+        ),
+        (
+            json!({"patient": "P", "rest": -3}).to_string(),
+            422,
+            &["rest"],
+        ),
         (r#"{"patient": "P", "k_d": NaN}"#.to_owned(), 400, &["JSON"]),
-        (r#"{"patient": "P", "k_d": "nan"}"#.to_owned(), 400, &["JSON"]),
-        (r#"{"patient": "P", "reps": 1.5}"#.to_owned(), 400, &["JSON"]),
-        (json!({"patient": "P", "kind": "bilateral_mirror"}).to_string(), 400, &["kind", "reaching"]),
-        (json!({"patient": "P", "mode": "turbo"}).to_string(), 400, &["mode"]),
-        (json!({"patient": "P", "stiffness": 3}).to_string(), 400, &["stiffness"]),
-        (json!({"patient": "Jane Doe"}).to_string(), 422, &["patient"]),
+        (
+            r#"{"patient": "P", "k_d": "nan"}"#.to_owned(),
+            400,
+            &["JSON"],
+        ),
+        (
+            r#"{"patient": "P", "reps": 1.5}"#.to_owned(),
+            400,
+            &["JSON"],
+        ),
+        (
+            json!({"patient": "P", "kind": "bilateral_mirror"}).to_string(),
+            400,
+            &["kind", "reaching"],
+        ),
+        (
+            json!({"patient": "P", "mode": "turbo"}).to_string(),
+            400,
+            &["mode"],
+        ),
+        (
+            json!({"patient": "P", "stiffness": 3}).to_string(),
+            400,
+            &["stiffness"],
+        ),
+        (
+            json!({"patient": "Jane Doe"}).to_string(),
+            422,
+            &["patient"],
+        ),
         (json!({"reps": 2}).to_string(), 400, &["patient"]),
         ("[1, 2".to_owned(), 400, &["JSON"]),
-        (format!(r#"{{"patient": "P", "pad": "{}"}}"#, "x".repeat(100_000)), 413, &["larger"]),
+        (
+            format!(r#"{{"patient": "P", "pad": "{}"}}"#, "x".repeat(100_000)),
+            413,
+            &["larger"],
+        ),
     ];
     for (body, want, words) in &cases {
         let (code, v) = s.post("/api/sessions", body);
         let short: String = body.chars().take(60).collect();
         assert_eq!(code, *want, "{short}: {v}");
-        let msg = v["error"].as_str().unwrap_or_else(|| panic!("{short}: {v}"));
+        let msg = v["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{short}: {v}"));
         for w in *words {
             assert!(msg.contains(w), "{short}: {msg:?} lacks {w:?}");
         }
@@ -368,7 +440,10 @@ fn invalid_requests_get_4xx_with_a_message_and_change_nothing() {
         &s.url("/api/sessions"),
         "POST",
         Some(&json!({"patient": "P"}).to_string()),
-        &[("Content-Type", "application/json"), ("Origin", "http://evil.example")],
+        &[
+            ("Content-Type", "application/json"),
+            ("Origin", "http://evil.example"),
+        ],
     );
     assert_eq!(code, 403, "{v}");
     // Nothing changed: no session recorded, none running, no e-stop.
@@ -408,17 +483,33 @@ fn with_a_token_every_request_and_the_websocket_need_it() {
     let token = "0123456789abcdef0123456789abcdef";
     std::fs::write(&tf, format!("{token}\n")).unwrap();
     let s = Server::start_in(data.join("d"), &["--token-file", tf.to_str().unwrap()]);
-    for path in ["/api/status", "/api/sessions", "/therapist", "/", "/assets/common.js"] {
+    for path in [
+        "/api/status",
+        "/api/sessions",
+        "/therapist",
+        "/",
+        "/assets/common.js",
+    ] {
         let (code, v) = s.get(path);
         assert_eq!(code, 401, "{path}: {v}");
     }
     let (code, _) = s.post("/api/estop", "{}");
     assert_eq!(code, 401);
     assert!(!s.get("/api/status").1["device"]["estop"].is_boolean());
-    let bad = request(&s.url("/api/status"), "GET", None, &[("Authorization", "Bearer wrong")]);
+    let bad = request(
+        &s.url("/api/status"),
+        "GET",
+        None,
+        &[("Authorization", "Bearer wrong")],
+    );
     assert_eq!(bad.0, 401);
     let auth = format!("Bearer {token}");
-    let ok = request(&s.url("/api/status"), "GET", None, &[("Authorization", &auth)]);
+    let ok = request(
+        &s.url("/api/status"),
+        "GET",
+        None,
+        &[("Authorization", &auth)],
+    );
     assert_eq!(ok.0, 200, "{}", ok.1);
     // The page's URL carries it once; the cookie carries it afterwards.
     let (code, _) = s.get(&format!("/therapist?token={token}"));
@@ -459,7 +550,9 @@ fn losing_the_page_that_started_a_session_stops_it_after_the_grace_period() {
         v["type"] == "hello"
     });
     let id = start(&s, json!({"patient": "P003", "reps": 50, "client": client}));
-    read_until(&mut ws, 60, |v| v["type"] == "telemetry" && v["session"] == id);
+    read_until(&mut ws, 60, |v| {
+        v["type"] == "telemetry" && v["session"] == id
+    });
     // Another page (the patient's) watching does not keep it alive.
     let mut other = s.ws();
     read_until(&mut other, 10, |v| v["type"] == "hello");
@@ -474,7 +567,9 @@ fn a_server_killed_mid_session_shows_the_session_interrupted_after_restart() {
     let mut s = Server::start_in(data.clone(), &[]);
     let mut ws = s.ws();
     let id = start(&s, json!({"patient": "P004", "reps": 50}));
-    read_until(&mut ws, 60, |v| v["type"] == "telemetry" && v["session"] == id && v["t"].as_f64().unwrap_or(0.0) > 2.0);
+    read_until(&mut ws, 60, |v| {
+        v["type"] == "telemetry" && v["session"] == id && v["t"].as_f64().unwrap_or(0.0) > 2.0
+    });
     let log = PathBuf::from(s.session(id)["log_path"].as_str().unwrap());
     // kill -9: no chance to close anything.
     s.child.kill().unwrap();
@@ -486,7 +581,10 @@ fn a_server_killed_mid_session_shows_the_session_interrupted_after_restart() {
     let s = Server::start_in(data, &[]);
     let row = s.session(id);
     assert_eq!(row["status"], "interrupted", "{row}");
-    assert!(row["fault"].as_str().unwrap().contains("last flush"), "{row}");
+    assert!(
+        row["fault"].as_str().unwrap().contains("last flush"),
+        "{row}"
+    );
     assert!(row["duration_s"].as_f64().unwrap() > 1.0, "{row}");
     assert!(row["rom_m"].as_f64().is_some(), "{row}");
     // The log is served as it was, up to its last flush.
@@ -513,9 +611,11 @@ fn programmes_run_and_their_history_has_plots_csv_and_progress() {
     let (code, p2) = request(
         &s.url(&format!("/api/programmes/{pid}")),
         "PUT",
-        Some(&json!({"patient": "P005", "name": "week 1 (easier)", "exercise": {
+        Some(
+            &json!({"patient": "P005", "name": "week 1 (easier)", "exercise": {
             "mode": "assistive", "k_d": 120, "reps": 1, "t_move": 1.0, "lead_in": 0.2}})
-        .to_string()),
+            .to_string(),
+        ),
         &[("Content-Type", "application/json")],
     );
     assert_eq!(code, 200, "{p2}");

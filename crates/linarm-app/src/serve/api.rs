@@ -323,45 +323,33 @@ pub async fn start_session(
              (POST /api/estop/clear) before a new session",
         ));
     }
-    // One session at a time: claim the slot, then record and start.
+    // One session at a time: claim the slot and record the session under one lock (the control
+    // thread only ever try-locks it).
     let stop = Arc::new(AtomicBool::new(false));
+    let sj = spec_json(&spec);
     let claimed = sh.with_running(|r| {
         if r.is_some() {
-            false
-        } else {
-            *r = Some(Running {
-                id: -1,
-                patient: patient.clone(),
-                reps: spec.reps,
-                stop: stop.clone(),
-                client: req.client.clone(),
-                t: 0.0,
-                rep: 0,
-                started: false,
-                spec: spec_json(&spec),
-            });
-            true
+            return Err(ApiError::conflict(
+                "a session is running: stop it first (one device, one session at a time)",
+            ));
         }
+        let (id, log) = sh
+            .with_db(|c| db::insert_session(c, &patient, programme, &sj, &sh.log_dir))
+            .map_err(ApiError::internal)?;
+        *r = Some(Running {
+            id,
+            patient: patient.clone(),
+            reps: spec.reps,
+            stop: stop.clone(),
+            client: req.client.clone(),
+            t: 0.0,
+            rep: 0,
+            started: false,
+            spec: sj.clone(),
+        });
+        Ok((id, log))
     });
-    if !claimed {
-        return Err(ApiError::conflict(
-            "a session is running: stop it first (one device, one session at a time)",
-        ));
-    }
-    let sj = spec_json(&spec);
-    let inserted = sh.with_db(|c| db::insert_session(c, &patient, programme, &sj, &sh.log_dir));
-    let (id, log) = match inserted {
-        Ok(x) => x,
-        Err(e) => {
-            sh.with_running(|r| *r = None);
-            return Err(ApiError::internal(e));
-        }
-    };
-    sh.with_running(|r| {
-        if let Some(r) = r.as_mut() {
-            r.id = id;
-        }
-    });
+    let (id, log) = claimed?;
     let job = Job {
         id,
         spec,

@@ -473,6 +473,9 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
             // Non-blocking: a reader that lags loses frames, the loop never waits.
             let _ = sh.events.send(Arc::from(telemetry_json(id, r)));
             sh.note_progress(id, r.t, r.progress.rep);
+            if let (Some(m), Ok(mut v)) = (r.measured, sh.view.try_lock()) {
+                view_from(&m, &mut v);
+            }
         }
     };
     // The operator's e-stop requested before the session begins still counts.
@@ -585,10 +588,7 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
         .with_db(|c| db::finish_session(c, id, &res, Some(db::unix_now())))
         .err();
     shared.end_session(id);
-    let fault = res
-        .fault
-        .as_deref()
-        .map_or("null".to_owned(), |f| json_str(f));
+    let fault = res.fault.as_deref().map_or("null".to_owned(), json_str);
     shared.event(&format!(
         "{{\"type\":\"session_ended\",\"session\":{id},\"status\":\"{}\",\"reps\":{},\"fault\":{fault}{}}}",
         res.status,
