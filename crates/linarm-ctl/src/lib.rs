@@ -3,8 +3,8 @@
 //!
 //! What a controller integrator uses (the crate root):
 //! * [`run_exercise`] — the one session runner: an [`ExerciseSpec`] and [`RunOptions`] in
-//!   (validated against the device's limits), a [`RunOutcome`] out. The `linarm` CLI and the
-//!   Python binding only parse arguments and call it.
+//!   (validated against the device's limits), a [`RunOutcome`] out. The `linarm` CLI, the
+//!   `linarm serve` app (crate `linarm-app`) and the Python binding only parse requests and call it.
 //! * [`Session`] — the loop itself (read → check every answer → update → safety → write), for
 //!   custom exercises ([`Exercise`]); [`Session::begin`] returns an [`ActiveRun`] guard whose
 //!   `Drop` runs the safe stop if a run is left by `?` or a panic.
@@ -74,7 +74,8 @@
 //! * **Simulated device, lockstep** (simulated clock, no wall-clock assertion):
 //!   `sim_*.rs`, `e2e_pty.rs`, `session_*.rs`.
 //! * **Pseudo-terminal**: real serial I/O through `serialport` over a pty — `link_*.rs`,
-//!   `fault_link.rs`, the fault campaign `campaign_faults.rs`, the CLI `e2e_cli.rs`. All of the
+//!   `fault_link.rs`, the fault campaign `campaign_faults.rs` (the `linarm` CLI's own tests live
+//!   with it in `crates/linarm-app`). All of the
 //!   above: `cargo test -p linarm-ctl` (any Linux machine; no privileges).
 //! * **Real device**, behind the `hardware-tests` feature, port from the environment (no motion:
 //!   handshake and state stream only):
