@@ -98,15 +98,18 @@ function draw(now) {
 
   // The spring: from the anchor (where the device pulls) to the handle; its look is the stiffness.
   if (st.x !== null && st.xe !== null && st.k > 1) {
-    // The spring's stretch is drawn 4× (the real one is millimetres), at least a short spring.
+    // The spring's stretch is drawn 6× (the real one is millimetres), and never shorter than a
+    // readable spring; it hangs above the rail from the anchor (where the device pulls) to the handle.
     const b = X(st.x);
-    let a = b + 4 * (X(st.xe) - b);
-    if (Math.abs(a - b) < 6 * u) a = b + (a >= b ? 6 * u : -6 * u);
-    const thick = 0.5 * u + Math.min(1, st.k / 600) * 2.5 * u;
+    let a = b + 6 * (X(st.xe) - b);
+    const minLen = 22 * u;
+    if (Math.abs(a - b) < minLen) a = b + (a >= b ? minLen : -minLen);
+    const thick = 0.5 * u + Math.min(1, st.k / 600) * 1.0 * u;
     const col = st.mode === "resistive" ? "#ff9f40" : "#ffc83d";
-    drawSpring(g, a, b, y - 16 * u, thick, col, u);
-    g.fillStyle = col; g.beginPath(); g.arc(a, y - 16 * u, 2.8 * u, 0, 2 * Math.PI); g.fill();
-    g.strokeStyle = col; g.lineWidth = thick; g.beginPath(); g.moveTo(b, y - 16 * u); g.lineTo(b, y - 7 * u); g.stroke();
+    const sy = y - 17 * u;
+    drawSpring(g, a, b, sy, thick, col, u);
+    g.fillStyle = col; g.beginPath(); g.arc(a, sy, 2.6 * u, 0, 2 * Math.PI); g.fill();
+    g.strokeStyle = col; g.lineWidth = thick * 1.5; g.beginPath(); g.moveTo(b, sy); g.lineTo(b, y - 7 * u); g.stroke();
   }
 
   // The handle.
@@ -140,7 +143,8 @@ function roundRect(g, x, y, w, h, r) {
 }
 
 function drawSpring(g, a, b, y, thick, col, u) {
-  const coils = 9, amp = 3 * u;
+  const len = Math.abs(b - a);
+  const coils = Math.max(4, Math.min(12, Math.round(len / (3 * u)))), amp = 2.6 * u;
   g.strokeStyle = col; g.lineWidth = thick; g.lineJoin = "round";
   g.beginPath(); g.moveTo(a, y);
   const lead = (b - a) * 0.1;

@@ -339,7 +339,7 @@ pub fn run(mut dev: Dev, shared: Arc<Shared>, rx: mpsc::Receiver<DevCmd>) {
         match rx.recv_timeout(Duration::from_millis(20)) {
             Ok(DevCmd::Start(job)) => run_job(&mut dev, &shared, *job),
             Ok(DevCmd::ClearEstop(reply)) => {
-                let r = idle_device(&mut dev, &shared).and_then(|d| {
+                let r = idle_device(&mut dev).and_then(|d| {
                     d.clear_estop()
                         .map(|_| ())
                         .map_err(|e| format!("the device refused the clear: {e}"))
@@ -350,7 +350,7 @@ pub fn run(mut dev: Dev, shared: Arc<Shared>, rx: mpsc::Receiver<DevCmd>) {
             Err(mpsc::RecvTimeoutError::Timeout) => {}
         }
         if shared.estop_req.swap(false, Ordering::SeqCst) {
-            if let Ok(d) = idle_device(&mut dev, &shared) {
+            if let Ok(d) = idle_device(&mut dev) {
                 let _ = d.estop();
             }
             shared.estop_sent.fetch_add(1, Ordering::SeqCst);
@@ -360,7 +360,7 @@ pub fn run(mut dev: Dev, shared: Arc<Shared>, rx: mpsc::Receiver<DevCmd>) {
             clock.advance(20_000_000);
         }
         let now_wall = wall.now_ns();
-        let poll = idle_device(&mut dev, &shared).map(|d| {
+        let poll = idle_device(&mut dev).map(|d| {
             let now = match d.1 {
                 Some(t) => t,
                 None => Duration::from_nanos(now_wall),
@@ -418,7 +418,7 @@ impl Idle<'_> {
     }
 }
 
-fn idle_device<'a>(dev: &'a mut Dev, _shared: &Shared) -> Result<Idle<'a>, String> {
+fn idle_device(dev: &mut Dev) -> Result<Idle<'_>, String> {
     match dev {
         Dev::Realtime { rt, link, baud } => {
             if link.is_none() {
@@ -551,7 +551,6 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
             r
         }
     };
-    let stopped = job.stop.load(Ordering::SeqCst);
     let mut res = db::SessionResult::default();
     match result {
         Ok(out) => {
@@ -583,7 +582,6 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
         res.mean_force_n = Some(stats.sum_abs_force / stats.n as f64);
         res.rom_m = Some(stats.x_max - stats.x_min);
     }
-    let _ = stopped;
     let db_err = shared
         .with_db(|c| db::finish_session(c, id, &res, Some(db::unix_now())))
         .err();
