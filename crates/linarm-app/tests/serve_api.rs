@@ -622,6 +622,11 @@ fn programmes_run_and_their_history_has_plots_csv_and_progress() {
     assert_eq!(p2["name"], "week 1 (easier)");
     let list = s.get("/api/programmes?patient=P005").1;
     assert_eq!(list.as_array().unwrap().len(), 1);
+    let (code, v) = s.post(
+        "/api/sessions",
+        &json!({"programme": pid, "reps": 5}).to_string(),
+    );
+    assert_eq!(code, 400, "{v}");
     let id = start(&s, json!({"programme": pid}));
     let row = s.wait_end(id, 60);
     assert_eq!(row["status"], "completed", "{row}");

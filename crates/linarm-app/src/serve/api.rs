@@ -283,6 +283,21 @@ pub async fn start_session(
     let req: StartIn = parse(body)?;
     let (patient, programme, spec) = match req.programme {
         Some(pid) => {
+            let e = req.exercise();
+            let has_fields = [e.kind.is_some(), e.mode.is_some(), e.reps.is_some()]
+                .into_iter()
+                .chain(
+                    [
+                        e.k_d, e.start, e.goal, e.t_move, e.rest, e.corridor, e.lead_in,
+                    ]
+                    .map(|v| v.is_some()),
+                )
+                .any(|b| b);
+            if has_fields || req.patient.is_some() {
+                return Err(ApiError::bad(
+                    "give either a programme or a patient and the exercise's fields, not both",
+                ));
+            }
             let p = sh
                 .with_db(|c| db::programme(c, pid))
                 .map_err(ApiError::internal)?
