@@ -72,7 +72,8 @@ function fitCanvas(c) {
 }
 
 // Strip charts: `rows` of series sharing a time axis [t0, t1].
-function drawStrips(canvas, t0, t1, rows) {
+function drawStrips(canvas, t0, t1, rows, xunit) {
+  const unit = xunit === undefined ? " s" : xunit;
   const { g, w, h } = fitCanvas(canvas);
   g.clearRect(0, 0, w, h);
   const left = 58, right = 10, gap = 10;
@@ -102,10 +103,19 @@ function drawStrips(canvas, t0, t1, rows) {
         if (pen) g.lineTo(x, y); else { g.moveTo(x, y); pen = true; }
       }
       g.stroke(); g.setLineDash([]);
+      if (s.dots) {
+        g.fillStyle = s.color;
+        for (let k = 0; k < s.t.length; k++) {
+          const v = s.v[k];
+          if (v === null || !isFinite(v)) continue;
+          g.beginPath(); g.arc(X(s.t[k]), Y(v), 4, 0, 2 * Math.PI); g.fill();
+        }
+      }
     }
   });
   g.fillStyle = "#aab3d6";
-  g.fillText(fmt(t0) + " s", left, h - 1); const e = fmt(t1) + " s"; g.fillText(e, w - right - g.measureText(e).width, h - 1);
+  if (unit === null) return;
+  g.fillText(fmt(t0) + unit, left, h - 1); const e = fmt(t1) + unit; g.fillText(e, w - right - g.measureText(e).width, h - 1);
 }
 
 function fmt(v) {

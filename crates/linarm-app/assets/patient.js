@@ -32,7 +32,7 @@ function onMessage(m) {
   } else if (m.type === "handle") {
     if (!st.running) st.x = m.x;
   } else if (m.type === "session_ended") {
-    st.running = false; st.xe = null; st.k = 0;
+    st.running = false; st.xe = null; st.k = 0; st.session = null;
   } else if (m.type === "estop") st.estop = true;
 }
 

@@ -147,10 +147,15 @@ function drawProgress(rows) {
   const n = Math.max(1, done.length);
   const idx = done.map((_, i) => i + 1);
   drawStrips($("progress"), 0.5, n + 0.5, [
-    { label: "ROM mm", series: [{ t: idx, v: done.map((s) => s.rom_m === null ? null : s.rom_m * 1000), color: "#3fa9ff", width: 3 }], range: [0, 10] },
-    { label: "|F| N", series: [{ t: idx, v: done.map((s) => s.mean_force_n), color: "#35d07f", width: 3 }], range: [0, 1] },
-    { label: "reps", series: [{ t: idx, v: done.map((s) => s.reps), color: "#ffc83d", width: 3 }], range: [0, 1] },
-  ]);
+    { label: "ROM mm", series: [{ t: idx, v: done.map((s) => s.rom_m === null ? null : s.rom_m * 1000), color: "#3fa9ff", width: 3, dots: true }], range: [0, 10] },
+    { label: "|F| N", series: [{ t: idx, v: done.map((s) => s.mean_force_n), color: "#35d07f", width: 3, dots: true }], range: [0, 1] },
+    { label: "reps", series: [{ t: idx, v: done.map((s) => s.reps), color: "#ffc83d", width: 3, dots: true }], range: [0, 1] },
+  ], null);
+  const g = $("progress").getContext("2d");
+  g.fillStyle = "#aab3d6"; g.font = "12px system-ui, sans-serif";
+  g.fillText("oldest session", 58, $("progress").clientHeight - 1);
+  const e = "newest (#" + (done.length ? done[done.length - 1].id : "–") + ")";
+  g.fillText(e, $("progress").clientWidth - 10 - g.measureText(e).width, $("progress").clientHeight - 1);
 }
 
 // ---- live ----
@@ -164,10 +169,17 @@ function onMessage(m) {
     $("n-x").textContent = fmt(m.x); $("n-f").textContent = fmt(m.force); $("n-k").textContent = fmt(m.k);
     dirty = true;
   } else if (m.type === "session_ended") {
+    refreshStatus();
     say("session " + m.session + " ended: " + m.status + (m.fault ? " — " + m.fault : ""), m.status === "completed");
     loadHistory();
   } else if (m.type === "stop_requested" && m.why) say("session " + m.session + " stopped: " + m.why);
-  else if (m.type === "estop") say("E-STOP latched", false);
+  else if (m.type === "estop") { say("E-STOP latched", false); refreshStatus(); }
+  else if (m.type === "session_started" || m.type === "estop_cleared") refreshStatus();
+}
+
+async function refreshStatus() {
+  const r = await api("GET", "/api/status");
+  if (r.ok) { status = r.data; showStatus(); }
 }
 
 function showStatus() {

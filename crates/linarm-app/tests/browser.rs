@@ -319,6 +319,21 @@ fn therapist_and_patient_pages_in_headless_chromium() {
         (n.as_i64().unwrap_or(0) >= 1).then_some(())
     });
 
+    // The page's header follows (its WebSocket status).
+    poll("the page shows no session", 10, || {
+        let t = b.js("return document.getElementById('sess').textContent");
+        t.as_str()
+            .filter(|t| t.starts_with("no session"))
+            .map(|_| ())
+    });
+    // A past session's plot and the progress view.
+    b.js("document.querySelector('#hist-body button').click(); document.getElementById('history').scrollIntoView();");
+    poll("the past session is plotted", 10, || {
+        let t = b.js("return document.getElementById('past-title').textContent");
+        t.as_str().filter(|t| t.contains("records")).map(|_| ())
+    });
+    b.screenshot("therapist-history.png");
+
     // ---- patient: the game follows the handle; the space bar stops ----
     b.go(&format!("{url}/"));
     poll("the game connects", 20, || {
