@@ -333,7 +333,6 @@ fn view_from(m: &Measured, view: &mut DeviceView) {
 
 /// The device thread's body: idle polling and commands until [`DevCmd::Shutdown`].
 pub fn run(mut dev: Dev, shared: Arc<Shared>, rx: mpsc::Receiver<DevCmd>) {
-    let mut wall = MonotonicClock;
     let mut n: u64 = 0;
     loop {
         match rx.recv_timeout(Duration::from_millis(20)) {
@@ -355,42 +354,7 @@ pub fn run(mut dev: Dev, shared: Arc<Shared>, rx: mpsc::Receiver<DevCmd>) {
             }
             shared.estop_sent.fetch_add(1, Ordering::SeqCst);
         }
-        // Idle: the newest state, a heartbeat now and then.
-        if let Dev::Lockstep { clock, .. } = &dev {
-            clock.advance(20_000_000);
-        }
-        let now_wall = wall.now_ns();
-        let poll = idle_device(&mut dev).map(|d| {
-            let now = match d.1 {
-                Some(t) => t,
-                None => Duration::from_nanos(now_wall),
-            };
-            let r = d.0.poll_state(now);
-            // Every idle period (20 ms, inside the device's command watchdog).
-            let _ = d.0.heartbeat();
-            r
-        });
-        let mut view = shared.view();
-        match poll {
-            Ok(Ok(Some(m))) => {
-                view_from(&m, &mut view);
-                view.link_error = None;
-            }
-            Ok(Ok(None)) => {}
-            Ok(Err(e)) => {
-                view.connected = false;
-                view.link_error = Some(e.to_string());
-                if let Dev::Realtime { link, .. } = &mut dev {
-                    *link = None; // reopened at the next poll
-                }
-            }
-            Err(e) => {
-                view.connected = false;
-                view.link_error = Some(e);
-            }
-        }
-        let x = view.x_m;
-        shared.set_view(view);
+        let x = idle_poll(&mut dev, &shared).1;
         n += 1;
         if n % 2 == 0 {
             if let Some(x) = x {
@@ -406,6 +370,47 @@ pub fn run(mut dev: Dev, shared: Arc<Shared>, rx: mpsc::Receiver<DevCmd>) {
     }
 }
 
+/// One idle period: the newest state (into the view), a heartbeat (inside the device's command
+/// watchdog). Returns whether a state arrived, and the handle's position.
+fn idle_poll(dev: &mut Dev, shared: &Shared) -> (bool, Option<f64>) {
+    if let Dev::Lockstep { clock, .. } = &*dev {
+        clock.advance(20_000_000);
+    }
+    let now_wall = MonotonicClock.now_ns();
+    let poll = idle_device(dev).map(|d| {
+        let now = match d.1 {
+            Some(t) => t,
+            None => Duration::from_nanos(now_wall),
+        };
+        let r = d.0.poll_state(now);
+        let _ = d.0.heartbeat();
+        r
+    });
+    let mut view = shared.view();
+    let mut fresh = false;
+    match poll {
+        Ok(Ok(Some(m))) => {
+            view_from(&m, &mut view);
+            view.link_error = None;
+            fresh = true;
+        }
+        Ok(Ok(None)) => {}
+        Ok(Err(e)) => {
+            view.connected = false;
+            view.link_error = Some(e.to_string());
+            if let Dev::Realtime { link, .. } = dev {
+                *link = None; // reopened at the next poll
+            }
+        }
+        Err(e) => {
+            view.connected = false;
+            view.link_error = Some(e);
+        }
+    }
+    let x = view.x_m;
+    shared.set_view(view);
+    (fresh, x)
+}
 /// The idle device and the time to poll it at (lockstep: the simulated clock).
 struct Idle<'a>(&'a mut dyn Device, Option<Duration>);
 
@@ -585,6 +590,13 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
     let db_err = shared
         .with_db(|c| db::finish_session(c, id, &res, Some(db::unix_now())))
         .err();
+    // The device as the session left it (disabled) before the session is reported over.
+    for _ in 0..10 {
+        if idle_poll(dev, shared).0 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
     shared.end_session(id);
     let fault = res.fault.as_deref().map_or("null".to_owned(), json_str);
     shared.event(&format!(
