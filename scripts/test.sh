@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# Every test: set up (system packages), the whole Rust workspace's tests (unit, integration, property,
-# doc tests; the default members, which never need Python), the no_std build of the wire crate for the
+# Every test: set up (system packages; headless Chromium and chromedriver for the browser test of
+# `linarm serve`), the whole Rust workspace's tests (unit, integration, property, doc tests, the
+# browser test; the default members, which never need Python), the no_std build of the wire crate for the
 # firmware's target, then the Python wheel's tests and stub check (building the wheel into .venv first
 # if needed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-cargo test
+bash scripts/browser-setup.sh
+# The browser test must run here (a missing chromedriver fails it instead of skipping it).
+LINARM_BROWSER_TEST=1 cargo test
 # The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
 rustup target list --installed | grep -qx thumbv7m-none-eabi || rustup target add thumbv7m-none-eabi
 cargo build -q -p linarm-proto --no-default-features --target thumbv7m-none-eabi
