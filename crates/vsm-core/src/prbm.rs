@@ -1,12 +1,12 @@
 //! Howell's pseudo-rigid-body model (PRBM) of an end-loaded cantilever: the load ratio n, the
 //! characteristic radius factor γ(n), the stiffness coefficient K_Θ(n) and the validity limit Θmax(n).
 //!
-//! Sources (see `shared/design/prbm.md`): γ(n) is the piecewise fit of Howell & Midha 1995
-//! (J. Mech. Des. 117), K_Θ(n) the fit of Howell, Midha & Norton 1996 (J. Mech. Des. 118:126), Θmax(n)
-//! the published 64.3° at n = 0 (Howell 2001, Table 5.1) and recomputed values elsewhere (prbm.md §1.5,
-//! "ours", not Howell's printed table).
+//! Sources: γ(n) is the piecewise fit of Howell & Midha 1995 (J. Mech. Des. 117), K_Θ(n) the fit of
+//! Howell, Midha & Norton 1996 (J. Mech. Des. 118:126), Θmax(n) the published 64.3° at n = 0 (Howell
+//! 2001, Table 5.1) and values recomputed here from the elastica elsewhere (this project's, not
+//! Howell's printed table).
 //!
-//! Sign convention (Howell, prbm.md §1.1): with u the undeformed beam axis (base → tip) and u⊥ = u
+//! Sign convention (Howell 2001, §5): with u the undeformed beam axis (base → tip) and u⊥ = u
 //! rotated by +90°, F_a = F·u and F_t = F·u⊥; n = −F_a/|F_t| (n > 0 ⇔ compression), and the beam
 //! deflects to the side sign(F_t).
 
