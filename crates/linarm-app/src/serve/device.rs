@@ -453,6 +453,33 @@ fn idle_device(dev: &mut Dev) -> Result<Idle<'_>, String> {
     }
 }
 
+/// One session through the runner on `inner`, wrapped so the operator's e-stop reaches it; notes in
+/// `estopped` whether the e-stop was sent during the run.
+fn run_app<D: Device, C: Clock>(
+    inner: D,
+    clock: &mut C,
+    shared: &Shared,
+    job: &Job,
+    on_tick: &mut dyn FnMut(&TickReport),
+    estopped: &mut bool,
+) -> linarm_ctl::Result<linarm_ctl::RunOutcome> {
+    let mut d = AppDevice {
+        inner,
+        shared,
+        estopped: false,
+    };
+    let r = run_exercise(
+        DevRef(&mut d),
+        clock,
+        &job.spec,
+        &job.opts,
+        job.stop.clone(),
+        on_tick,
+    );
+    *estopped = d.estopped;
+    r
+}
+
 fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
     let id = job.id;
     shared.event(&format!(
@@ -494,21 +521,15 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
             }) {
                 Ok(l) => {
                     let _ = setup_realtime(RtPolicy::BestEffort, 80);
-                    let mut d = AppDevice {
-                        inner: RealtimeSimDevice::new(l, rt),
-                        shared: sh,
-                        estopped: false,
-                    };
-                    let r = run_exercise(
-                        DevRef(&mut d),
+                    let device = RealtimeSimDevice::new(l, rt);
+                    run_app(
+                        device,
                         &mut MonotonicClock,
-                        &job.spec,
-                        &job.opts,
-                        job.stop.clone(),
+                        sh,
+                        &job,
                         &mut on_tick,
-                    );
-                    estopped = d.estopped;
-                    r
+                        &mut estopped,
+                    )
                 }
                 Err(e) => Err(e),
             }
@@ -521,39 +542,20 @@ fn run_job(dev: &mut Dev, shared: &Arc<Shared>, job: Job) {
                 speed: *speed,
                 origin: None,
             };
-            let mut d = AppDevice {
-                inner: DevRef(dev.as_mut()),
-                shared: sh,
-                estopped: false,
-            };
-            let r = run_exercise(
-                DevRef(&mut d),
-                &mut paced,
-                &job.spec,
-                &job.opts,
-                job.stop.clone(),
-                &mut on_tick,
-            );
-            estopped = d.estopped;
-            r
+            let device = DevRef(dev.as_mut());
+            run_app(device, &mut paced, sh, &job, &mut on_tick, &mut estopped)
         }
         Dev::Port { link } => {
             let _ = setup_realtime(RtPolicy::BestEffort, 80);
-            let mut d = AppDevice {
-                inner: DevRef(link),
-                shared: sh,
-                estopped: false,
-            };
-            let r = run_exercise(
-                DevRef(&mut d),
+            let device = DevRef(link);
+            run_app(
+                device,
                 &mut MonotonicClock,
-                &job.spec,
-                &job.opts,
-                job.stop.clone(),
+                sh,
+                &job,
                 &mut on_tick,
-            );
-            estopped = d.estopped;
-            r
+                &mut estopped,
+            )
         }
     };
     let mut res = db::SessionResult::default();
