@@ -244,12 +244,7 @@ impl Simulator {
         let (link_path, tmp_dir) = match &cfg.link_path {
             Some(p) => (p.clone(), None),
             None => {
-                let n = SIM_COUNTER.fetch_add(1, Ordering::Relaxed);
-                let dir =
-                    std::env::temp_dir().join(format!("linarm-sim-{}-{n}", std::process::id()));
-                std::fs::create_dir_all(&dir).map_err(|e| LinarmError::Pty {
-                    reason: format!("temp dir: {e}"),
-                })?;
+                let dir = claim_temp_dir()?;
                 (dir.join("ttyLINARM0"), Some(dir))
             }
         };
@@ -659,6 +654,35 @@ impl Simulator {
     pub fn spawn_realtime(self, tick: Duration) -> Result<RealtimeSim> {
         RealtimeSim::spawn(self, tick)
     }
+}
+
+/// A fresh, empty directory of our own for the port symlink: `create_dir` claims it atomically, and a
+/// name already taken (another simulator, or one left by a process killed with the same pid) is
+/// skipped, never reused or cleared.
+fn claim_temp_dir() -> Result<PathBuf> {
+    let base = std::env::temp_dir();
+    let pid = std::process::id();
+    let mut last = None;
+    for _ in 0..1000 {
+        let n = SIM_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let dir = base.join(format!("linarm-sim-{pid}-{n}"));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => last = Some(e),
+            Err(e) => {
+                return Err(LinarmError::Pty {
+                    reason: format!("temp dir {}: {e}", dir.display()),
+                })
+            }
+        }
+    }
+    Err(LinarmError::Pty {
+        reason: format!(
+            "temp dir: no free linarm-sim-{pid}-N name in {} ({:?})",
+            base.display(),
+            last
+        ),
+    })
 }
 
 impl Drop for Simulator {
