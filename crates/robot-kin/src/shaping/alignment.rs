@@ -16,14 +16,26 @@
 //! between τ and C_gτ, ‖P⊥C_gτ‖ ≤ sin φ (λmax − λmin) and τᵀC_gτ ≥ λmin give
 //! tan δ(c) ≤ sin φ(c)(κ(c) − 1); and κ(c) ≤ ρ·κ(JJᵀ) on the box. So
 //! sin φ ≥ tan δ_min / (ρ κ(JJᵀ) − 1), where tan δ_min = min ‖P⊥C_gτ‖/τᵀC_gτ is a second-order
-//! cone program solved globally (Clarabel). The bound is rigorous and usually weak.
+//! cone program solved globally (Clarabel). The bound is rigorous and usually weak; a tight one is
+//! the certified bracket of [`AlignmentOptions::bracket_tolerance`] (branch and bound over the
+//! principal axis's direction, [`super::alignment_bound`]).
+//!
+//! **Which c** ([`AlignmentOptions::practical`], on by default): where the convex answer certifies
+//! 0, the optimum is a whole convex set (τ an eigenvector and the most compliant axis: two linear
+//! equalities and a 2×2 LMI in c), and the SDP's point is an extreme member of it. The second stage
+//! ([`super::practical_axis`]) picks the member nearest the previous waypoint's c in log c, or the
+//! most central in the box; its misalignment is still 0. Where the optimum is not certified 0 the
+//! objective is nonconvex and `c` is the best local answer.
 
+use super::alignment_bound::alignment_bracket;
+pub use super::alignment_bound::AlignmentBracket;
 use super::bounds::{normalised_jacobian, unit_tangent, Bounds};
 use super::error::ShapingError;
 use super::isotropy::shape_isotropy;
 use super::local::nelder_mead;
+use super::practical_axis::{nearest_on_axis, AxisSet};
 use super::principal_axis::{normal_basis, solve_axis, Kind};
-use super::result::{Certificate, EigenStructure, Method, Status};
+use super::result::{Certificate, EigenStructure, Method, Selection, Status};
 use super::sdp::ConicProblem;
 use nalgebra::{Matrix3x4, Vector3, Vector4};
 
@@ -76,6 +88,39 @@ pub struct AlignmentResult {
     pub local: LocalAlignment,
     /// The convex principal-axis answer.
     pub principal_axis: PrincipalAxisAlignment,
+    /// How `c` was chosen among the optimal compliances ([`Selection::AnyOptimal`] for the local
+    /// answer or when [`AlignmentOptions::practical`] is off).
+    pub selection: Selection,
+    /// The certified bracket, when asked for ([`AlignmentOptions::bracket_tolerance`]) and the
+    /// optimum is not certified 0.
+    pub bracket: Option<AlignmentBracket>,
+}
+
+/// Options of [`shape_alignment_with`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AlignmentOptions {
+    /// Where the optimum is certified 0, choose among the exactly aligned c the nearest `previous`
+    /// (or the most central); off: the SDP's own (extreme) point.
+    pub practical: bool,
+    /// The previous waypoint's compliances. Unit: \[rad/(N·m)\].
+    pub previous: Option<Vector4<f64>>,
+    /// Width of the certified bracket [lower, misalignment] to prove where the optimum is not
+    /// certified 0 (branch and bound, tens of milliseconds); `None`: the cheap deflection bound
+    /// only. Unit: \[rad\].
+    pub bracket_tolerance: Option<f64>,
+    /// Budget of second-order cone solves of the bracket search.
+    pub max_bracket_solves: usize,
+}
+
+impl Default for AlignmentOptions {
+    fn default() -> Self {
+        Self {
+            practical: true,
+            previous: None,
+            bracket_tolerance: None,
+            max_bracket_solves: 20_000,
+        }
+    }
 }
 
 /// Maps an unconstrained u to the box (log scale).
@@ -144,7 +189,8 @@ fn objective(j: &Matrix3x4<f64>, c: &Vector4<f64>, t: &Vector3<f64>) -> f64 {
 }
 
 /// Minimises the paper's alignment objective (Fig. 14) over c ∈ `bounds`, locally from several
-/// starts, and solves the convex "tangent as most compliant axis" problem globally; returns both.
+/// starts, and solves the convex "tangent as most compliant axis" problem globally; returns both,
+/// with the default [`AlignmentOptions`] (the most central exactly aligned c, no bracket search).
 ///
 /// # Errors
 /// [`ShapingError::NonFiniteJacobian`], [`ShapingError::RankDeficient`], [`ShapingError::InvalidTangent`].
@@ -153,6 +199,29 @@ pub fn shape_alignment(
     tangent: &Vector3<f64>,
     bounds: &Bounds,
 ) -> Result<AlignmentResult, ShapingError> {
+    shape_alignment_with(j, tangent, bounds, &AlignmentOptions::default())
+}
+
+/// [`shape_alignment`] with options: the choice among optimal c and the certified bracket.
+///
+/// # Errors
+/// As [`shape_alignment`]; [`ShapingError::InvalidOption`] for a bracket tolerance that is not
+/// finite and > 0.
+pub fn shape_alignment_with(
+    j: &Matrix3x4<f64>,
+    tangent: &Vector3<f64>,
+    bounds: &Bounds,
+    opts: &AlignmentOptions,
+) -> Result<AlignmentResult, ShapingError> {
+    if let Some(tol) = opts.bracket_tolerance {
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(ShapingError::InvalidOption {
+                name: "bracket_tolerance",
+                value: tol,
+                reason: "must be finite and > 0 rad",
+            });
+        }
+    }
     let a = normalised_jacobian(j)?;
     let t = unit_tangent(tangent)?;
     // Convex: tangent the most compliant axis.
@@ -208,13 +277,13 @@ pub fn shape_alignment(
     let zero_tol = 1e-6;
     let convex_zero =
         axis.status.has_solution() && axis.certificate.certified && axis_mis <= zero_tol;
-    let lower_bound = if convex_zero {
+    let mut lower_bound = if convex_zero {
         0.0
     } else {
         deflection_bound(&a, &t, bounds)
     };
     let use_axis = axis.status.has_solution() && axis_mis <= local.misalignment;
-    let (c, misalignment, status, method) = if use_axis {
+    let (mut c, mut misalignment, status, method) = if use_axis {
         (axis.c, axis_mis, axis.status, Method::Clarabel)
     } else {
         (
@@ -223,6 +292,75 @@ pub fn shape_alignment(
             local.status,
             Method::LocalMultistart,
         )
+    };
+    let mut selection = Selection::AnyOptimal;
+    if use_axis && convex_zero && opts.practical && bounds.ratio() > 1.0 {
+        let cmin = bounds.c_min();
+        let rho = bounds.ratio();
+        let usable = opts
+            .previous
+            .filter(|p| p.iter().all(|v| v.is_finite() && *v > 0.0));
+        let (target, sel) = match usable {
+            Some(p) => (
+                p.map(|v| (v / cmin).clamp(1.0, rho)),
+                Selection::NearestPrevious,
+            ),
+            None => (Vector4::repeat(rho.sqrt()), Selection::MostCentral),
+        };
+        // Ratio ≥ 1: τ an eigenvector and the most compliant axis. Where the optimum ratio is
+        // below 1 (τ the middle axis at the SDP's point), the polyhedron λ_τ ≥ vᵀNv with v the
+        // least compliant normal direction there: τ stays among the two most compliant axes. Both
+        // with a margin (half the SDP point's, at most 10 %), so the chosen c never sits on a tie
+        // of eigenvalues, where the paper's "nearer axis" is undefined.
+        let set = if axis.ratio >= 1.0 {
+            let margin = (0.5 * (axis.ratio - 1.0)).min(0.1);
+            AxisSet::Ratio(Kind::TangentMostCompliant, 1.0 + margin)
+        } else {
+            let (n1, n2) = normal_basis(&t);
+            let cg = EigenStructure::of(&a, &axis.c).c_g;
+            let n = nalgebra::Matrix2::new(
+                n1.dot(&(cg * n1)),
+                n1.dot(&(cg * n2)),
+                n2.dot(&(cg * n1)),
+                n2.dot(&(cg * n2)),
+            );
+            let e = n.symmetric_eigen();
+            let k = usize::from(e.eigenvalues[1] < e.eigenvalues[0]);
+            let lt = t.dot(&(cg * t));
+            let low = e.eigenvalues[k];
+            let margin = if low > 0.0 {
+                (0.5 * (lt / low - 1.0)).clamp(0.0, 0.1)
+            } else {
+                0.0
+            };
+            AxisSet::AboveNormal(e.eigenvectors.column(k).into_owned(), 1.0 + margin)
+        };
+        let choice = nearest_on_axis(&a, &t, rho, set, &target, true);
+        selection = Selection::FellBack;
+        if let Some(ch) = choice {
+            let cc = ch.u.map(|v| (v * cmin).clamp(cmin, bounds.c_max()));
+            let mis = objective(j, &cc, &t);
+            if mis <= zero_tol {
+                c = cc;
+                misalignment = mis;
+                selection = sel;
+            }
+        }
+    }
+    let bracket = match opts.bracket_tolerance {
+        Some(tol) if !convex_zero && misalignment.is_finite() => {
+            let b = alignment_bracket(
+                &a,
+                &t,
+                bounds.ratio(),
+                misalignment,
+                tol,
+                opts.max_bracket_solves,
+            );
+            lower_bound = lower_bound.max(b.lower);
+            Some(b)
+        }
+        _ => None,
     };
     Ok(AlignmentResult {
         c,
@@ -234,6 +372,8 @@ pub fn shape_alignment(
         method,
         local,
         principal_axis,
+        selection,
+        bracket,
     })
 }
 

@@ -111,13 +111,7 @@ pub fn shape_isotropy_practical(
     epsilon: f64,
     previous: Option<&Vector4<f64>>,
 ) -> Result<IsotropyResult, ShapingError> {
-    if !(epsilon.is_finite() && (0.0..=MAX_EPSILON).contains(&epsilon)) {
-        return Err(ShapingError::InvalidOption {
-            name: "epsilon",
-            value: epsilon,
-            reason: "must be finite and in [0, 10]",
-        });
-    }
+    check_epsilon(epsilon)?;
     let usable = previous.filter(|p| p.iter().all(|v| v.is_finite() && *v > 0.0));
     let first = isotropy(j, bounds, IsotropySolver::Auto, usable)?;
     let rho = bounds.ratio();
@@ -173,6 +167,19 @@ pub fn shape_isotropy_practical(
         epsilon,
         selection,
     })
+}
+
+/// The ε of every second stage: finite and in [0, 10].
+pub(crate) fn check_epsilon(epsilon: f64) -> Result<(), ShapingError> {
+    if epsilon.is_finite() && (0.0..=MAX_EPSILON).contains(&epsilon) {
+        Ok(())
+    } else {
+        Err(ShapingError::InvalidOption {
+            name: "epsilon",
+            value: epsilon,
+            reason: "must be finite and in [0, 10]",
+        })
+    }
 }
 
 /// Practical, certified isotropy along a path of Jacobians `js`: every waypoint within (1 + ε) of

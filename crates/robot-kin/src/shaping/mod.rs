@@ -37,6 +37,7 @@
 //! ```
 
 mod alignment;
+mod alignment_bound;
 mod bounds;
 mod error;
 mod fast_isotropy;
@@ -44,19 +45,23 @@ mod isotropy;
 mod local;
 mod modes;
 mod practical;
+mod practical_axis;
 mod principal_axis;
 mod redundancy;
 mod result;
 mod sdp;
 
-pub use alignment::{shape_alignment, AlignmentResult, LocalAlignment, PrincipalAxisAlignment};
+pub use alignment::{
+    shape_alignment, shape_alignment_with, AlignmentBracket, AlignmentOptions, AlignmentResult,
+    LocalAlignment, PrincipalAxisAlignment,
+};
 pub use bounds::{Bounds, RANK_TOL};
 pub use error::ShapingError;
 pub use isotropy::{
     shape_isotropy, shape_isotropy_along, shape_isotropy_from, shape_isotropy_practical,
     shape_isotropy_with, IsotropySolver, DEFAULT_EPSILON,
 };
-pub use modes::{shape_mode, Mode, ModeResult};
+pub use modes::{shape_mode, shape_mode_practical, Mode, ModeResult};
 pub use redundancy::{
     shape_path, shape_path_with, shape_waypoint, Elbow, Objective, PathShape, RedundancyOptions,
     WaypointShape, DEFAULT_CLEARANCE, DEFAULT_JOINT_RATE, DEFAULT_PSI_RATE,

@@ -35,20 +35,23 @@
 //! When no ψ path meets them, the fixed-elbow path is returned and [`PathShape::constraints_met`]
 //! says so.
 //!
-//! **Practical compliances.** For isotropy the DP ranks ψ by the certified optimum κ*(ψ); once the
-//! path is chosen, each waypoint's c is re-chosen by [`shape_isotropy_practical`] (ε =
-//! [`RedundancyOptions::epsilon`]) nearest the previous waypoint's c, so c changes smoothly while κ
-//! stays within (1 + ε) of the optimum. The DP's smoothness term on ln c is therefore skipped for
-//! isotropy with ε > 0 (the first-stage c it would compare is an arbitrary member of a flat optimum).
+//! **Practical compliances.** The DP ranks ψ by the certified optimum of the objective at ψ (κ* for
+//! isotropy, the optimal ratio for the modes, the misalignment for alignment); once the path is
+//! chosen, each waypoint's c is re-chosen by the second stage (ε = [`RedundancyOptions::epsilon`]):
+//! [`shape_isotropy_practical`] along the path, [`super::shape_mode_practical`] and the practical
+//! choice of [`super::shape_alignment_with`] nearest the previous waypoint's c, so c changes smoothly
+//! while the objective stays within (1 + ε) of its optimum. The DP's smoothness term on ln c is
+//! therefore skipped with ε > 0 (the first-stage c it would compare is an arbitrary member of a flat
+//! optimum), except for the passive mode, whose optimum c = c_max is unique.
 
-use super::alignment::shape_alignment;
+use super::alignment::{shape_alignment_with, AlignmentOptions};
 use super::bounds::{unit_tangent, Bounds};
 use super::error::ShapingError;
 use super::isotropy::{
     shape_isotropy, shape_isotropy_along, shape_isotropy_from, shape_isotropy_practical,
     DEFAULT_EPSILON,
 };
-use super::modes::{shape_mode, Mode};
+use super::modes::{shape_mode_practical, Mode};
 use super::result::{EigenStructure, Status};
 use crate::human_arm::HumanArm;
 use crate::ik::IkBranch;
@@ -129,7 +132,8 @@ pub struct RedundancyOptions {
     pub refine: bool,
     /// IK branch used on the grid.
     pub branch: IkBranch,
-    /// ε of the practical isotropy stage along the path (0: the first stage's own optimum).
+    /// ε of the practical second stage along the path (isotropy, modes; alignment chooses among
+    /// its exactly aligned c when ε > 0); 0: the first stage's own optimum.
     pub epsilon: f64,
     /// Largest elbow-angle step |Δψ| between neighbouring waypoints. Unit: \[rad per waypoint\].
     pub psi_rate: f64,
@@ -344,15 +348,21 @@ fn shape_at(
             (r.c, r.kappa_star.ln(), f64::NAN, r.certified(), r.status)
         }
         Objective::Alignment => {
-            let r = shape_alignment(&j, tangent, bounds)?;
+            let opts = AlignmentOptions {
+                practical: epsilon > 0.0,
+                previous: warm.copied(),
+                ..AlignmentOptions::default()
+            };
+            let r = shape_alignment_with(&j, tangent, bounds, &opts)?;
             (r.c, r.misalignment, f64::NAN, r.certified, r.status)
         }
         Objective::Mode(mode) => {
-            let r = shape_mode(&j, tangent, mode, bounds)?;
+            let r = shape_mode_practical(&j, tangent, mode, bounds, epsilon, warm)?;
+            // The node cost is the certified optimum, whatever c the second stage picked.
             let cost = match mode {
-                Mode::Corrective => -r.ratio.ln(),
+                Mode::Corrective => -r.ratio_star.ln(),
                 Mode::Passive => -r.eigen.eigenvalues.x.ln(),
-                _ => r.ratio.ln(),
+                _ => r.ratio_star.ln(),
             };
             (r.c, cost, r.ratio, r.certificate.certified, r.status)
         }
@@ -520,7 +530,7 @@ pub fn shape_waypoint(
         sigma_min: 0.0,
         ratio: 0.0,
     })?;
-    if objective == Objective::Isotropy && opts.epsilon > 0.0 {
+    if opts.epsilon > 0.0 {
         // The practical choice at the winning ψ: the most central ε-optimal c.
         return shape_at(
             robot,
@@ -689,7 +699,7 @@ pub fn shape_path_with(
     let line = |k: usize| lines.as_ref().and_then(|l| l.get(k));
     let rules = Rules {
         opts,
-        c_term: !(objective == Objective::Isotropy && opts.epsilon > 0.0),
+        c_term: !(opts.epsilon > 0.0 && objective != Objective::Mode(Mode::Passive)),
     };
     let fixed_kind = if elbow == Elbow::Pinv {
         Elbow::Pinv
@@ -890,9 +900,9 @@ pub fn shape_path_with(
             }
         }
     }
-    // The chosen elbow path, re-shaped in order: practical isotropy picks each c nearest the
-    // previous waypoint's (the DP above ranked ψ by the certified optimum κ*).
-    if objective == Objective::Isotropy && opts.epsilon > 0.0 {
+    // The chosen elbow path, re-shaped in order: the practical second stage picks each c nearest
+    // the previous waypoint's (the DP above ranked ψ by the certified optimum).
+    if opts.epsilon > 0.0 {
         let chosen: Vec<(Vector4<f64>, f64)> = waypoints.iter().map(|w| (w.theta, w.psi)).collect();
         waypoints = shape_sequence(
             robot,
