@@ -45,6 +45,18 @@ pub struct ComplianceEllipsoid {
     pub axes: Matrix3<f64>,
 }
 
+/// The symmetric part of `m` and its eigen-decomposition with eigenvalues ascending (axes in the
+/// same order, one per column): the one sorted decomposition of the crate.
+pub(crate) fn sorted_eigen(m: &Matrix3<f64>) -> (Matrix3<f64>, Vector3<f64>, Matrix3<f64>) {
+    let sym = (m + m.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(sym);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let eigenvalues = Vector3::from_fn(|k, _| eig.eigenvalues[idx[k]]);
+    let axes = Matrix3::from_columns(&idx.map(|i| eig.eigenvectors.column(i).into_owned()));
+    (sym, eigenvalues, axes)
+}
+
 impl ComplianceEllipsoid {
     /// Eigen-decomposition of the symmetric part of `c_g`.
     ///
@@ -52,20 +64,7 @@ impl ComplianceEllipsoid {
     /// [`KinError::NonFinite`] for a non-finite entry.
     pub fn new(c_g: &Matrix3<f64>) -> Result<Self, KinError> {
         check_finite("compliance", c_g.as_slice())?;
-        let sym = (c_g + c_g.transpose()) * 0.5;
-        let eig = SymmetricEigen::new(sym);
-        let mut idx = [0usize, 1, 2];
-        idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-        let eigenvalues = Vector3::new(
-            eig.eigenvalues[idx[0]],
-            eig.eigenvalues[idx[1]],
-            eig.eigenvalues[idx[2]],
-        );
-        let axes = Matrix3::from_columns(&[
-            eig.eigenvectors.column(idx[0]).into_owned(),
-            eig.eigenvectors.column(idx[1]).into_owned(),
-            eig.eigenvectors.column(idx[2]).into_owned(),
-        ]);
+        let (_, eigenvalues, axes) = sorted_eigen(c_g);
         Ok(Self { eigenvalues, axes })
     }
 

@@ -174,28 +174,7 @@ fn grid_starts_find_the_global_basin_at_the_first_line_waypoint() {
         r.misalignment.to_degrees()
     );
     // No point of an independent, finer log scan (one compliance at c_max) does better.
-    let (l0, l1) = (b.c_min().ln(), b.c_max().ln());
-    let n = 13;
-    let lv = |k: usize| (l0 + (l1 - l0) * k as f64 / (n - 1) as f64).exp();
-    let mut best = f64::INFINITY;
-    for face in 0..4 {
-        for a in 0..n {
-            for bb in 0..n {
-                for d in 0..n {
-                    let mut it = [a, bb, d].into_iter();
-                    let c = Vector4::from_fn(|i, _| {
-                        if i == face {
-                            b.c_max()
-                        } else {
-                            lv(it.next().unwrap())
-                        }
-                    });
-                    let e = robot_kin::shaping::EigenStructure::of(&j, &c);
-                    best = best.min(e.misalignment(&line.tangents[0]));
-                }
-            }
-        }
-    }
+    let best = scan_min(&j, &line.tangents[0], &b, 13);
     assert!(
         r.misalignment <= best + 1e-9,
         "{} vs scan {}",

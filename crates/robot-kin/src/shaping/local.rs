@@ -1,7 +1,9 @@
 //! The private argmin adapter: Nelder–Mead on four unconstrained variables, the counterpart of the
-//! paper's fmincon. Local only — nothing here is ever called certified.
+//! paper's fmincon, and golden-section search on one (the elbow angle's refinement). Local only —
+//! nothing here is ever called certified.
 
 use argmin::core::{CostFunction, Error, Executor, State, TerminationReason, TerminationStatus};
+use argmin::solver::goldensectionsearch::GoldenSectionSearch;
 use argmin::solver::neldermead::NelderMead;
 
 /// What one local run found.
@@ -78,5 +80,56 @@ pub(crate) fn nelder_mead(
         u,
         cost: state.get_best_cost(),
         converged,
+    }
+}
+
+struct Scalar<'a> {
+    f: &'a dyn Fn(f64) -> f64,
+}
+
+impl CostFunction for Scalar<'_> {
+    type Param = f64;
+    type Output = f64;
+
+    fn cost(&self, x: &f64) -> Result<f64, Error> {
+        let v = (self.f)(*x);
+        Ok(if v.is_finite() { v } else { f64::MAX })
+    }
+}
+
+/// Golden-section search of `f` on [lo, hi] (argmin), at most `max_iters` steps from the midpoint;
+/// returns the best point and its cost, or `None` when the interval is empty or the search fails.
+pub(crate) fn golden_section(
+    f: &dyn Fn(f64) -> f64,
+    lo: f64,
+    hi: f64,
+    max_iters: u64,
+) -> Option<(f64, f64)> {
+    if !(lo < hi && lo.is_finite() && hi.is_finite()) {
+        return None;
+    }
+    let solver = GoldenSectionSearch::new(lo, hi)
+        .ok()?
+        .with_tolerance(1e-9)
+        .ok()?;
+    let res = Executor::new(Scalar { f }, solver)
+        .configure(|s| s.param(0.5 * (lo + hi)).max_iters(max_iters))
+        .run()
+        .ok()?;
+    let state = res.state();
+    let x = *state.get_best_param()?;
+    Some((x, state.get_best_cost()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn golden_section_finds_a_parabola_minimum() {
+        let f = |x: f64| (x - 0.3).powi(2);
+        let (x, v) = golden_section(&f, -1.0, 1.0, 60).unwrap();
+        assert!((x - 0.3).abs() < 1e-6 && v < 1e-12, "{x} {v}");
+        assert!(golden_section(&f, 1.0, -1.0, 60).is_none());
     }
 }

@@ -22,7 +22,7 @@
 //! u = p; the rotated cones make it a second-order cone program with one 2×2 PSD cone, solved by
 //! Clarabel (a few hundred microseconds: these objectives are not in the optimiser's hot loop).
 
-use super::principal_axis::{normal_basis, Kind};
+use super::principal_axis::{tangent_terms, Kind, TangentTerms};
 use super::result::Status;
 use super::sdp::ConicProblem;
 use nalgebra::{Matrix2, Matrix3x4, Vector3, Vector4};
@@ -66,7 +66,6 @@ pub(crate) fn nearest_on_axis(
     if !(usable_set && rho >= 1.0 && p.iter().all(|v| *v > 0.0)) {
         return None;
     }
-    let (n1, n2) = normal_basis(t);
     // Variables: u₀..u₃ (0..4), w₀..w₃ (4..8).
     const NV: usize = 8;
     let mut q = vec![0.0; NV];
@@ -75,20 +74,9 @@ pub(crate) fn nearest_on_axis(
         q[4 + i] = 1.0;
     }
     let mut prob = ConicProblem::new(NV, &q);
-    let mut lt = [0.0; 4];
-    let mut o1 = vec![0.0; NV];
-    let mut o2 = vec![0.0; NV];
-    let mut nm = [Matrix2::zeros(); 4];
-    for i in 0..4 {
-        let col = a.column(i);
-        let (pt, q1, q2) = (col.dot(t), col.dot(&n1), col.dot(&n2));
-        lt[i] = pt * pt;
-        o1[i] = pt * q1;
-        o2[i] = pt * q2;
-        nm[i] = Matrix2::new(q1 * q1, q1 * q2, q1 * q2, q2 * q2);
-    }
+    let TangentTerms { lt, o1, o2, nm } = tangent_terms(a, t);
     if keep_axis {
-        prob.eq(&[(o1, 0.0), (o2, 0.0)]);
+        prob.eq(&[(o1.to_vec(), 0.0), (o2.to_vec(), 0.0)]);
     }
     // 1 ≤ uᵢ ≤ ρ.
     let mut rows = Vec::with_capacity(8);

@@ -55,6 +55,35 @@ pub(crate) fn normal_basis(t: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (n1, n2)
 }
 
+/// The per-column terms of the module docs for normalised `a` and unit tangent `t`: λ_τ's
+/// coefficients (aᵢ·τ)², the two off-axis rows o₁, o₂ and the 2×2 normal blocks, in the basis of
+/// [`normal_basis`].
+pub(crate) struct TangentTerms {
+    pub lt: [f64; 4],
+    pub o1: [f64; 4],
+    pub o2: [f64; 4],
+    pub nm: [Matrix2<f64>; 4],
+}
+
+pub(crate) fn tangent_terms(a: &Matrix3x4<f64>, t: &Vector3<f64>) -> TangentTerms {
+    let (n1, n2) = normal_basis(t);
+    let mut out = TangentTerms {
+        lt: [0.0; 4],
+        o1: [0.0; 4],
+        o2: [0.0; 4],
+        nm: [Matrix2::zeros(); 4],
+    };
+    for i in 0..4 {
+        let col = a.column(i);
+        let (p, q1, q2) = (col.dot(t), col.dot(&n1), col.dot(&n2));
+        out.lt[i] = p * p;
+        out.o1[i] = p * q1;
+        out.o2[i] = p * q2;
+        out.nm[i] = Matrix2::new(q1 * q1, q1 * q2, q1 * q2, q2 * q2);
+    }
+    out
+}
+
 /// Solves one principal-axis program for normalised `a` and unit tangent `t`.
 pub(crate) fn solve_axis(
     a: &Matrix3x4<f64>,
@@ -64,19 +93,7 @@ pub(crate) fn solve_axis(
     relaxed: bool,
 ) -> AxisSolution {
     let rho = bounds.ratio();
-    let (n1, n2) = normal_basis(t);
-    let mut lt = [0.0; 4];
-    let mut o1 = [0.0; 4];
-    let mut o2 = [0.0; 4];
-    let mut nm = [Matrix2::zeros(); 4];
-    for i in 0..4 {
-        let col = a.column(i);
-        let (p, q1, q2) = (col.dot(t), col.dot(&n1), col.dot(&n2));
-        lt[i] = p * p;
-        o1[i] = p * q1;
-        o2[i] = p * q2;
-        nm[i] = Matrix2::new(q1 * q1, q1 * q2, q1 * q2, q2 * q2);
-    }
+    let TangentTerms { lt, o1, o2, nm } = tangent_terms(a, t);
     // Variables (x₁..x₄, t).
     let sign = match kind {
         Kind::TangentMostCompliant => -1.0,

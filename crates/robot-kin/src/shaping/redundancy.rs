@@ -51,6 +51,7 @@ use super::isotropy::{
     shape_isotropy, shape_isotropy_along, shape_isotropy_from, shape_isotropy_practical,
     DEFAULT_EPSILON,
 };
+use super::local::golden_section;
 use super::modes::{shape_mode_practical, Mode};
 use super::result::{EigenStructure, Status};
 use crate::human_arm::HumanArm;
@@ -417,33 +418,30 @@ fn wrap(a: f64) -> f64 {
     }
 }
 
-/// Golden-section search of `f` on [lo, hi]; returns (x, f(x)).
-fn golden(f: &mut dyn FnMut(f64) -> f64, lo: f64, hi: f64, iters: usize) -> (f64, f64) {
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (lo, hi);
-    let mut x1 = b - g * (b - a);
-    let mut x2 = a + g * (b - a);
-    let (mut f1, mut f2) = (f(x1), f(x2));
-    for _ in 0..iters {
-        if f1 <= f2 {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - g * (b - a);
-            f1 = f(x1);
-        } else {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + g * (b - a);
-            f2 = f(x2);
+/// Refines ψ around `centre` by golden-section search on [ψ − step, ψ + step]: `shape` shapes the
+/// waypoint at a ψ (or refuses), `score` ranks a shape. Returns the best shape the search evaluated
+/// with its score, so the winner is not solved twice.
+fn refine_psi(
+    centre: f64,
+    step: f64,
+    iters: u64,
+    shape: &dyn Fn(f64) -> Option<WaypointShape>,
+    score: &dyn Fn(&WaypointShape) -> f64,
+) -> Option<(f64, WaypointShape)> {
+    let found: std::cell::RefCell<Option<(f64, WaypointShape)>> = std::cell::RefCell::new(None);
+    let f = |psi: f64| {
+        let Some(w) = shape(wrap(psi)) else {
+            return f64::INFINITY;
+        };
+        let v = score(&w);
+        let mut best = found.borrow_mut();
+        if best.as_ref().is_none_or(|(b, _)| v < *b) {
+            *best = Some((v, w));
         }
-    }
-    if f1 <= f2 {
-        (x1, f1)
-    } else {
-        (x2, f2)
-    }
+        v
+    };
+    golden_section(&f, centre - step, centre + step, iters);
+    found.into_inner()
 }
 
 /// The best elbow angle ψ and compliances for one waypoint: a grid over the whole elbow circle,
@@ -494,27 +492,19 @@ pub fn shape_waypoint(
         }
     }
     if let (true, Some(bg)) = (opts.refine, best_grid) {
-        // Keep the best shape the search evaluates, so the winner is not solved twice.
-        let mut found: Option<WaypointShape> = None;
-        let mut f = |psi: f64| {
-            let Some(w) = shape_psi(
+        let shape = |psi: f64| {
+            shape_psi(
                 robot,
                 p,
-                wrap(psi),
+                psi,
                 &t,
                 objective,
                 bounds,
                 opts.branch,
                 Some(&bg.c),
-            ) else {
-                return f64::INFINITY;
-            };
-            if found.is_none_or(|b| w.cost < b.cost) {
-                found = Some(w);
-            }
-            w.cost
+            )
         };
-        golden(&mut f, bg.psi - step, bg.psi + step, 20);
+        let found = refine_psi(bg.psi, step, 20, &shape, &|w| w.cost).map(|(_, w)| w);
         if let Some(w) = found {
             if w.cost < bg.cost {
                 best_grid = Some(w);
@@ -867,29 +857,21 @@ pub fn shape_path_with(
                         + next.map_or(0.0, |b| transition(w, &b, &rules))
                 };
                 let base = local(&cur);
-                // Keep the best shape the search evaluates, so the winner is not solved twice.
-                let mut found: Option<(f64, WaypointShape)> = None;
-                let mut f = |psi: f64| {
-                    let Some(mut w) = shape_psi(
+                let shape = |psi: f64| {
+                    let mut w = shape_psi(
                         robot,
                         p,
-                        wrap(psi),
+                        psi,
                         &t,
                         objective,
                         bounds,
                         opts.branch,
                         Some(&cur.c),
-                    ) else {
-                        return f64::INFINITY;
-                    };
+                    )?;
                     w.clearance = clearance_of(robot, &w.theta, line(k));
-                    let v = local(&w);
-                    if found.is_none_or(|(best, _)| v < best) {
-                        found = Some((v, w));
-                    }
-                    v
+                    Some(w)
                 };
-                golden(&mut f, cur.psi - step, cur.psi + step, 14);
+                let found = refine_psi(cur.psi, step, 14, &shape, &local);
                 if let Some((v, w)) = found {
                     if v < base - 1e-12 {
                         if let Some(slot) = waypoints.get_mut(k) {
@@ -1022,12 +1004,5 @@ mod tests {
         ] {
             assert!((wrap(a) - w).abs() < 1e-12, "{a} → {} ≠ {w}", wrap(a));
         }
-    }
-
-    #[test]
-    fn golden_section_finds_a_parabola_minimum() {
-        let mut f = |x: f64| (x - 0.3).powi(2);
-        let (x, v) = golden(&mut f, -1.0, 1.0, 60);
-        assert!((x - 0.3).abs() < 1e-6 && v < 1e-12);
     }
 }

@@ -228,20 +228,7 @@ impl EigenStructure {
 
     /// Eigen-decomposition of the symmetric part of `c_g`, eigenvalues ascending.
     pub fn new(c_g: &Matrix3<f64>) -> Self {
-        let sym = (c_g + c_g.transpose()) * 0.5;
-        let eig = nalgebra::SymmetricEigen::new(sym);
-        let mut idx = [0usize, 1, 2];
-        idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-        let eigenvalues = Vector3::new(
-            eig.eigenvalues[idx[0]],
-            eig.eigenvalues[idx[1]],
-            eig.eigenvalues[idx[2]],
-        );
-        let axes = Matrix3::from_columns(&[
-            eig.eigenvectors.column(idx[0]).into_owned(),
-            eig.eigenvectors.column(idx[1]).into_owned(),
-            eig.eigenvectors.column(idx[2]).into_owned(),
-        ]);
+        let (sym, eigenvalues, axes) = crate::compliance::sorted_eigen(c_g);
         Self {
             c_g: sym,
             eigenvalues,
