@@ -1,4 +1,4 @@
-//! Kinematics benchmarks (issue 2): FK + actuator-space Jacobian per call and over a batch.
+//! Kinematics benchmarks: FK + actuator-space Jacobian per call and over a batch.
 //!
 //! Target: ≤ 60 ns per FK + ϕ-Jacobian call on the 2-core project machine.
 //!

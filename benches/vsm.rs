@@ -1,4 +1,4 @@
-//! vsm-core benchmarks (issue 3): the belt–idler–beam VSM equilibrium per carriage position (PRBM and
+//! vsm-core benchmarks: the belt–idler–beam VSM equilibrium per carriage position (PRBM and
 //! exact elastica) and the LINarm spring force + stiffness per call (the controller-tick path).
 //!
 //! Targets: PRBM equilibrium ≤ 2 µs per dl, exact ≤ 50 µs per dl, LINarm force + stiffness ≤ 20 ns.

@@ -16,7 +16,10 @@
 //!
 //! The paper gives no pulley radius; the presets use r = 1, and every plan prints it.
 //!
-//! Units follow the paper's unitless examples (L1 = L2 = 1; the fig8/fig9 VSM presets).
+//! Units: SI throughout — carriage positions dl in m, joint stiffnesses in N·m/rad, compliances in
+//! rad/(N·m), angles in rad. The paper's own examples are dimensionless (L1 = L2 = 1; the fig8/fig9
+//! presets' c = 10, EI = 3); read with those presets, the numbers are those of the paper's figures
+//! in metres and newtons.
 
 use robot_kin::nalgebra::{Vector3, Vector4};
 use robot_kin::shaping::{

@@ -126,7 +126,7 @@ fn summary(p: &VsmPreset, s: &PresetSummary) {
         verdict(s.max_screw_load_ratio <= c.screw_load_ratio_max)
     );
     println!(
-        "  PRBM vs exact elastica      (prbm.md §4: 1-6 % for a given load) model max tip-force error {:.2} %; all solves converged: {}",
+        "  PRBM vs exact elastica      (docs/prbm.md §4: 1-6 % for a given load) model max tip-force error {:.2} %; all solves converged: {}",
         100.0 * s.max_prbm_error,
         s.all_converged
     );
@@ -171,7 +171,6 @@ pub fn run(preset_name: &str) -> CliResult {
 ///
 /// # Errors
 /// A model error (none for the built-in presets).
-// Called from `cli::demo` (the lead wires it); until then the binary does not use it.
 pub fn demo_section() -> CliResult {
     println!("== Variable-stiffness elements (vsm-core) ==");
     for p in [VsmPreset::fig8(), VsmPreset::fig9()] {

@@ -10,7 +10,7 @@ const TINY: f64 = 1e-12;
 
 /// The locus of the elbow for one end-effector target (eqs. 5–10).
 ///
-/// ψ convention (ARCHITECTURE.md §5): ψ = 0 where the elbow is highest, i.e. along `u`, the component
+/// ψ convention (ARCHITECTURE.md, Conventions): ψ = 0 where the elbow is highest, i.e. along `u`, the component
 /// of +z normal to OP (when OP ∥ z, `u` is the component of +x normal to OP); ψ turns right-handed
 /// about `axis` = OP/|OP|, so elbow(ψ) = Q + r (cos ψ u + sin ψ v) with v = axis × u.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,7 +12,7 @@ use nalgebra::{Matrix3x4, Vector3, Vector4};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Space {
     /// Actuator inputs ϕ of the differentials (eq. 19). The stiffness elements sit between the motors
-    /// and the differentials, so this is the default compliance space (ARCHITECTURE.md §5).
+    /// and the differentials, so this is the default compliance space (ARCHITECTURE.md, Conventions).
     #[default]
     Input,
     /// Joint angles θ (eq. 18).

@@ -35,7 +35,7 @@
 
 pub use nalgebra;
 
-// Clarabel's PSD cones need BLAS/LAPACK: link the system OpenBLAS (ARCHITECTURE.md §8).
+// Clarabel's PSD cones need BLAS/LAPACK: link the system OpenBLAS (docs/build.md).
 extern crate openblas_src;
 
 pub mod shaping;

@@ -1,6 +1,6 @@
 //! The exact large-deflection cantilever (inextensible Euler–Bernoulli elastica) under a tip force at a
-//! fixed angle: the elliptic-integral closed form (Bisshopp & Drucker 1945 style, prbm.md §3.1) and an
-//! RK4 shooting solution as cross-check (prbm.md §3.2).
+//! fixed angle: the elliptic-integral closed form (Bisshopp & Drucker 1945 style, docs/prbm.md §3.1) and an
+//! RK4 shooting solution as cross-check (docs/prbm.md §3.2).
 //!
 //! Normalised frame (Howell's): clamp at the origin, undeformed axis along +x, L = EI = 1, the tip force
 //! at angle φ ∈ \[0, π\] from +x (counter-clockwise, towards the deflection side +y), no tip moment.
@@ -61,7 +61,7 @@ pub(crate) fn tip_for_angle_raw(phi: f64, theta0: f64) -> ElasticaTip {
             moment: 0.0,
         };
     }
-    // prbm.md §3.1: k = cos((φ − θ₀)/2), m = k², sin ξ_b = cos(φ/2)/k.
+    // docs/prbm.md §3.1: k = cos((φ − θ₀)/2), m = k², sin ξ_b = cos(φ/2)/k.
     let k = (0.5 * (phi - theta0)).cos();
     let m = k * k;
     let xi_b = ((0.5 * phi).cos() / k).clamp(-1.0, 1.0).asin();
@@ -84,7 +84,7 @@ pub(crate) fn tip_for_angle_raw(phi: f64, theta0: f64) -> ElasticaTip {
 }
 
 /// The exact tip for a given tip angle θ₀ ∈ [0, φ) and force angle φ ∈ \[0, π\] (closed form,
-/// prbm.md §3.1). For φ = π (pure compression) and θ₀ → 0 this is Euler's buckled branch.
+/// docs/prbm.md §3.1). For φ = π (pure compression) and θ₀ → 0 this is Euler's buckled branch.
 ///
 /// # Errors
 /// Non-finite input, φ outside \[0, π\] or θ₀ outside [0, φ).
@@ -104,7 +104,7 @@ pub fn elastica_tip_for_angle(phi: f64, theta0: f64) -> Result<ElasticaTip, VsmE
 }
 
 /// The exact tip for a given load F L²/EI ≥ 0 at angle φ ∈ \[0, π\]: Brent's method on
-/// λL(θ₀) = √(F L²/EI) over θ₀ ∈ (0, φ) (monotone, prbm.md §3.1), to |Δθ₀| ≤ 1e-14.
+/// λL(θ₀) = √(F L²/EI) over θ₀ ∈ (0, φ) (monotone, docs/prbm.md §3.1), to |Δθ₀| ≤ 1e-14.
 /// A compressive load below Euler's buckling load (φ = π, F L²/EI ≤ π²/4) leaves the beam straight.
 ///
 /// # Errors
@@ -169,7 +169,7 @@ fn integrate(phi: f64, load: f64, w: f64, steps: u32) -> (f64, f64, f64, f64) {
     (th, om, x, y)
 }
 
-/// The same tip by shooting (prbm.md §3.2): RK4 with `steps` steps, Brent on the clamp curvature
+/// The same tip by shooting (docs/prbm.md §3.2): RK4 with `steps` steps, Brent on the clamp curvature
 /// w = θ′(0) ∈ (0, F L²/EI] so that θ′(1) = 0. The cross-check of the closed form; also the route for a
 /// tip moment or a non-uniform beam later.
 ///
@@ -230,7 +230,7 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
-    /// prbm.md §3.3 table: (n, φ deg, F L²/EI, θ₀ deg, x/L, y/L).
+    /// docs/prbm.md §3.3 table: (n, φ deg, F L²/EI, θ₀ deg, x/L, y/L).
     const FIXTURES: [(f64, f64, f64, f64, f64, f64); 16] = [
         (0.0, 90.0, 0.5, 14.010746, 0.98408104, 0.16214358),
         (0.0, 90.0, 1.0, 26.433520, 0.94356676, 0.30172077),
@@ -271,7 +271,7 @@ mod tests {
 
     #[test]
     fn closed_form_matches_angle_fixture_and_bisshopp_drucker() {
-        // prbm.md §3.3: φ = 135°, θ₀ = 60° → F = 2.14821, x = 0.72757625, y = 0.61353028.
+        // docs/prbm.md §3.3: φ = 135°, θ₀ = 60° → F = 2.14821, x = 0.72757625, y = 0.61353028.
         let t = elastica_tip_for_angle(135f64.to_radians(), 60f64.to_radians()).unwrap();
         assert!((t.load - 2.14821).abs() < 1e-5);
         assert!((t.x - 0.727_576_25).abs() < 1e-6 && (t.y - 0.613_530_28).abs() < 1e-6);

@@ -23,7 +23,7 @@
 //! tip), n = −(F·u)/|F·u⊥|, so n > 0 is compression ([`howell_load_ratio`]); in the paper's
 //! configurations this equals its eq. (35), n = cot(φ_F − φ − π). The belt-force direction φ_F uses
 //! atan2 (eqs 32–34). γ(n), K_Θ(n): Howell & Midha 1995, Howell, Midha & Norton 1996 ([`gamma`],
-//! [`k_theta`]); Θmax(n) from `prbm.md` ([`theta_max`]).
+//! [`k_theta`]); Θmax(n) from this project's recomputation (`docs/prbm.md` §1.5, [`theta_max`]).
 //!
 //! ## LINarm's springs (Malosio et al., §II, eqs 1–7)
 //!

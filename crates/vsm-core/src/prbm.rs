@@ -15,7 +15,7 @@ pub(crate) const N_MIN: f64 = -5.0;
 /// Upper end of the fits' range of n (inclusive).
 pub(crate) const N_MAX: f64 = 10.0;
 
-/// The boundary between the linear and quadratic pieces of γ(n) (prbm.md §1.2: +0.5, not −0.5).
+/// The boundary between the linear and quadratic pieces of γ(n) (docs/prbm.md §1.2: +0.5, not −0.5).
 const GAMMA_BREAK_HI: f64 = 0.5;
 /// The boundary between the two linear pieces of γ(n).
 const GAMMA_BREAK_LO: f64 = -1.8316;
@@ -100,7 +100,7 @@ pub fn n_in_fit_range(n: f64) -> bool {
     n > N_MIN && n <= N_MAX
 }
 
-/// Θmax(n) knots: (n, Θmax in degrees); prbm.md §1.5 "usable Θmax(n)" (n = 0 published, the rest ours).
+/// Θmax(n) knots: (n, Θmax in degrees); docs/prbm.md §1.5 "usable Θmax(n)" (n = 0 published, the rest ours).
 const THETA_MAX_DEG: [(f64, f64); 17] = [
     (-5.0, 9.7),
     (-4.0, 12.2),
@@ -121,7 +121,7 @@ const THETA_MAX_DEG: [(f64, f64); 17] = [
     (10.0, 126.1),
 ];
 
-/// The PRBM's validity limit Θmax(n) \[rad\]: linear interpolation in n of prbm.md §1.5, end values held.
+/// The PRBM's validity limit Θmax(n) \[rad\]: linear interpolation in n of docs/prbm.md §1.5, end values held.
 #[must_use]
 pub fn theta_max(n: f64) -> f64 {
     let n = if n.is_nan() {
@@ -148,7 +148,7 @@ mod tests {
 
     #[test]
     fn transverse_force_gives_n_zero_and_compression_positive() {
-        // prbm.md §1.1: purely transverse → n = 0; a component towards the base → n > 0.
+        // docs/prbm.md §1.1: purely transverse → n = 0; a component towards the base → n > 0.
         let (n, side) = howell_load_ratio(0.0, 1.0, 0.0);
         assert_eq!(n, 0.0);
         assert_eq!(side, 1.0);

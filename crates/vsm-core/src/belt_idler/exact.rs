@@ -140,7 +140,7 @@ impl BeltIdlerVsm {
         }
         // Howell frame of the beam: u along the beam, side = deflection side.
         let mut phi_f = p.phi_f;
-        // θ₀ ≈ c_θ |Θ| (prbm.md §1.4) as the first guess.
+        // θ₀ ≈ c_θ |Θ| (docs/prbm.md §1.4) as the first guess.
         let mut theta0 = 1.24 * p.theta.abs();
         let mut status = SolveStatus::MaxIterations;
         let mut iterations = 0;
@@ -256,7 +256,7 @@ mod tests {
             let [x, y] = e.idler;
             assert!((x * x / (a * a) + y * y / (b * b) - 1.0).abs() < 1e-12);
             assert!(e.theta0 < 0.0 && e.tip_force > 0.0);
-            // prbm.md §4: force-driven PRBM error up to ~6 % of the load.
+            // docs/prbm.md §4: force-driven PRBM error up to ~6 % of the load.
             assert!(e.prbm_error.tip_force < 0.06, "{:?}", e.prbm_error);
             // Clamp moment magnitude below F L_b.
             assert!(e.moment.abs() <= e.tip_force * v.l_b());
@@ -282,7 +282,7 @@ mod tests {
             let e = v.joint_stiffness_exact(dl).unwrap();
             let p = v.joint_stiffness(dl).unwrap();
             assert!(e.status.is_converged());
-            // prbm.md §4: a K_Θ error of a few per cent feeds directly into the stiffness.
+            // docs/prbm.md §4: a K_Θ error of a few per cent feeds directly into the stiffness.
             assert!(
                 (p.stiffness - e.stiffness).abs() / e.stiffness < 0.06,
                 "dl {dl}: {p:?} vs {e:?}"

@@ -1,4 +1,4 @@
-//! Joint torque and stiffness of one idler span (ARCHITECTURE.md §4.1, beyond Nelson et al. 2020):
+//! Joint torque and stiffness of one idler span (beyond Nelson et al. 2020; `docs/shaping-and-vsm.md`):
 //! a relative rotation Δ of the output vs the input pulley (radius r) shortens the idler-side belt by
 //! rΔ, i.e. a_e → a_e − rΔ/2; the equilibrium on that ellipse gives the belt tension T and τ = T·r.
 //! τ is **one-sided and preloaded**: τ(0) = T₀r ≠ 0 away from the neutral carriage position, and
@@ -73,7 +73,7 @@ impl BeltIdlerVsm {
         })
     }
 
-    /// Joint torque τ(Δ) = T r (ARCHITECTURE.md §4.1): a relative rotation Δ \[rad\] of the output vs the
+    /// Joint torque τ(Δ) = T r: a relative rotation Δ \[rad\] of the output vs the
     /// input pulley shortens the idler-side belt by rΔ, i.e. a_e → a_e − rΔ/2; the PRBM equilibrium on
     /// that ellipse gives the tip force, the belt tension T (force balance at the idler) and τ.
     /// For Δ < 0 at the neutral carriage position the belt goes slack and τ = 0. Unit: \[N·m\].

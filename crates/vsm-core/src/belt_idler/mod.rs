@@ -1,7 +1,7 @@
 //! The belt–idler–beam variable-stiffness mechanism of Nelson, Nouaille & Poisson (2020), §6,
 //! eqs (24)–(39), with Howell's PRBM, the exact elastica, and the joint torque–deflection map.
 //!
-//! Frame (paper Fig. 5, ARCHITECTURE.md §4.1): input pulley centre at (−c, 0), output pulley at (+c, 0);
+//! Frame (paper Fig. 5): input pulley centre at (−c, 0), output pulley at (+c, 0);
 //! the idler centre P lies on the ellipse with foci (±c, 0), semi-minor axis b_e = L_b sin φ (eq. 24)
 //! and semi-major axis a_e = √(c² + b_e²) (eq. 25), x²/a_e² + y²/b_e² = 1 (eq. 29). The beam base sits
 //! on the lead-screw carriage at (dl, 0) and the undeflected beam points at angle φ from +x, so at
@@ -49,7 +49,7 @@ pub struct BeltIdlerVsm {
 
 /// Iteration limit of the γ ↔ n and φ_F fixed points.
 const MAX_FP_ITER: u32 = 100;
-/// Fixed-point tolerance on γ (ARCHITECTURE.md §4.1) and on φ_F.
+/// Fixed-point tolerance on γ and on φ_F.
 const FP_TOL: f64 = 1e-12;
 /// Scan step for the nearest circle–ellipse intersection.
 const SCAN_STEP: f64 = 0.02;
