@@ -1,17 +1,27 @@
 //! The `vsrehab` command-line tool: the papers' tables from the project's own models.
 //!
 //! Each subcommand lives in its own module under `src/cli/`; `main` only parses and dispatches.
+//! Conventions (`docs/cli.md`): every closed set is a fixed list of values shown by `--help`; `-`
+//! as a file name means standard output; `--json` prints one JSON document on standard output
+//! instead of the tables (field names documented in `docs/cli.md`).
+//!
+//! Exit codes: 0 success; 1 an error while running (a model or I/O error, with a message on
+//! standard error); 2 a usage error (an unknown subcommand, option or value: clap's message lists
+//! the possible values); 128 + signal when killed by a signal, e.g. 141 when standard output is a
+//! closed pipe (`vsrehab demo | head -c1`).
 
 mod cli;
 
 use clap::{Parser, Subcommand};
+use cli::args::{ArmArg, ElbowArg, JointArg, ObjectiveArg, Output, PathArg, PresetArg};
 use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(
     name = "vsrehab",
     version,
-    about = "Variable-stiffness rehabilitation robotics"
+    about = "Variable-stiffness rehabilitation robotics",
+    after_help = "Exit status: 0 success, 1 error, 2 usage error, 128+signal when killed (141: closed pipe)."
 )]
 struct Args {
     #[command(subcommand)]
@@ -21,36 +31,46 @@ struct Args {
 #[derive(Subcommand)]
 enum Command {
     /// Print the papers' tables: line tracking (Nelson Figs 12-13) and everything the other models add.
-    Demo,
+    Demo {
+        /// Print one JSON document instead of the tables.
+        #[arg(long)]
+        json: bool,
+    },
     /// The belt-idler-beam VSM per carriage position dl beside the paper's claims (Nelson Figs 8-9).
     Vsm {
-        /// Preset: fig8 or fig9.
-        #[arg(long, default_value = "fig8")]
-        preset: String,
+        /// VSM preset.
+        #[arg(long, value_enum, default_value_t = PresetArg::Fig8)]
+        preset: PresetArg,
+        /// Print one JSON document instead of the table.
+        #[arg(long)]
+        json: bool,
     },
     /// Task -> IK -> stiffness shaping -> VSM carriage positions per waypoint (Nelson Figs 12-18).
     Plan {
-        /// Task path: line or helix.
-        #[arg(long, default_value = "line")]
-        path: String,
-        /// isotropy, alignment, assistive, resistive, corrective or passive.
-        #[arg(long, default_value = "isotropy")]
-        objective: String,
-        /// Elbow placement: z0, pinv or free.
-        #[arg(long, default_value = "z0")]
-        elbow: String,
-        /// VSM preset on every actuator input: fig8 or fig9.
-        #[arg(long, default_value = "fig9")]
-        preset: String,
-        /// Joint spring: antagonistic (two mechanisms in opposition) or one-sided (one idler span).
-        #[arg(long, default_value = "antagonistic")]
-        joint: String,
-        /// The patient's arm kept clear of the robot: synthetic (the Fig. 16 stand-in) or none.
-        #[arg(long, default_value = "synthetic")]
-        arm: String,
-        /// Also write the table as CSV to this file.
-        #[arg(long)]
-        csv: Option<std::path::PathBuf>,
+        /// Task path.
+        #[arg(long, value_enum, default_value_t = PathArg::Line)]
+        path: PathArg,
+        /// What the compliances are shaped for.
+        #[arg(long, value_enum, default_value_t = ObjectiveArg::Isotropy)]
+        objective: ObjectiveArg,
+        /// Elbow placement.
+        #[arg(long, value_enum, default_value_t = ElbowArg::Z0)]
+        elbow: ElbowArg,
+        /// VSM preset on every actuator input.
+        #[arg(long, value_enum, default_value_t = PresetArg::Fig9)]
+        preset: PresetArg,
+        /// Joint spring built from the preset's mechanism.
+        #[arg(long, value_enum, default_value_t = JointArg::Antagonistic)]
+        joint: JointArg,
+        /// The patient's arm kept clear of the robot.
+        #[arg(long, value_enum, default_value_t = ArmArg::Synthetic)]
+        arm: ArmArg,
+        /// Also write the table as CSV to this file; `-` writes only the CSV to standard output.
+        #[arg(long, value_name = "FILE|-")]
+        csv: Option<Output>,
+        /// Print one JSON document instead of the table.
+        #[arg(long, conflicts_with = "csv")]
+        json: bool,
     },
 }
 
@@ -58,8 +78,8 @@ fn main() -> ExitCode {
     quiet_on_closed_pipe();
     let args = Args::parse();
     let result = match args.command {
-        Command::Demo => cli::demo::run(),
-        Command::Vsm { preset } => cli::vsm::run(&preset),
+        Command::Demo { json } => cli::demo::run(json),
+        Command::Vsm { preset, json } => cli::vsm::run(preset, json),
         Command::Plan {
             path,
             objective,
@@ -68,20 +88,24 @@ fn main() -> ExitCode {
             joint,
             arm,
             csv,
+            json,
         } => cli::plan::run(
-            &path,
-            &objective,
-            &elbow,
-            &preset,
-            &joint,
-            &arm,
-            csv.as_deref(),
+            &cli::plan::PlanArgs {
+                path,
+                objective,
+                elbow,
+                preset,
+                joint,
+                arm,
+            },
+            csv.as_ref(),
+            json,
         ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("vsrehab: error: {e}");
             ExitCode::FAILURE
         }
     }

@@ -273,11 +273,32 @@ pub fn plan_with(
     opts: &RedundancyOptions,
     arm: Option<&HumanArm>,
 ) -> Result<Plan, PlanError> {
+    let _span = tracing::debug_span!(
+        "plan",
+        waypoints = path.points.len(),
+        preset = preset.name,
+        ?objective,
+        ?elbow,
+        ?joint
+    )
+    .entered();
     // The inverse map is built once per plan, not re-sampled per joint and waypoint.
     let map = stiffness_map(preset, joint)?;
     let range = range_of(preset, &map)?;
     let bounds = range.bounds()?;
+    tracing::debug!(
+        k_min = range.k_min,
+        k_max = range.k_max,
+        c_min = bounds.c_min(),
+        c_max = bounds.c_max(),
+        "VSM stiffness range and compliance bounds"
+    );
     let shape = shape_path_with(robot, path, objective, elbow, &bounds, opts, arm)?;
+    tracing::debug!(
+        total_cost = shape.total_cost,
+        constraints_met = shape.constraints_met,
+        "path shaped"
+    );
     let mut rows: Vec<PlanRow> = Vec::with_capacity(shape.waypoints.len());
     for (w, point) in shape.waypoints.iter().zip(&path.points) {
         let k = w.c.map(|c| 1.0 / c);
@@ -289,10 +310,14 @@ pub fn plan_with(
             match map.dl_for(ki) {
                 Ok(s) if s.status == SolveStatus::Converged => dl[i] = s.dl,
                 Ok(s) => {
+                    tracing::warn!(waypoint = rows.len(), joint = i, k = ki, status = %s.status, "carriage position did not converge");
                     dl[i] = s.dl;
                     dl_converged = false;
                 }
-                Err(_) => dl_converged = false,
+                Err(e) => {
+                    tracing::warn!(waypoint = rows.len(), joint = i, k = ki, error = %e, "no carriage position for this stiffness");
+                    dl_converged = false;
+                }
             }
         }
         let carriage_travel = rows.last().map_or(0.0, |p| {

@@ -2,49 +2,122 @@
 //! demo section that sets the shaping beside the paper's statements (Nelson et al. 2020, §8,
 //! Figs. 14, 15 and 18), then frees the elbow angle ψ.
 
-use super::CliResult;
+use super::args::{name, ArmArg, ElbowArg, JointArg, ObjectiveArg, Output, PathArg, PresetArg};
+use super::{CliResult, Section};
 use robot_kin::nalgebra::Vector3;
 use robot_kin::shaping::{
     shape_alignment, shape_path, Bounds, Elbow, Objective, PathShape, RedundancyOptions, Status,
 };
-use robot_kin::{paper_helix, paper_line, HumanArm, Path, Robot, Space};
+use robot_kin::{paper_helix, paper_line, Robot, Space};
+use serde_json::{json, Value};
 use std::fmt::Write as _;
-use vsm_core::VsmPreset;
-use vsrehab::plan::{plan_with, Joint};
+use vsrehab::plan::{plan_with, Joint, Plan};
 
-/// Waypoints of the helix (the paper does not print its count).
-const HELIX_POINTS: usize = 100;
+use super::args::HELIX_POINTS;
 
-fn task(path: &str) -> Result<Path, Box<dyn std::error::Error>> {
-    match path {
-        "line" => Ok(paper_line()),
-        "helix" => Ok(paper_helix(HELIX_POINTS)?),
-        other => Err(format!("unknown path '{other}' (expected line or helix)").into()),
-    }
+/// The choices of one `vsrehab plan`.
+#[derive(Clone, Copy, Debug)]
+pub struct PlanArgs {
+    /// Task path.
+    pub path: PathArg,
+    /// Objective.
+    pub objective: ObjectiveArg,
+    /// Elbow placement.
+    pub elbow: ElbowArg,
+    /// VSM preset.
+    pub preset: PresetArg,
+    /// Joint spring.
+    pub joint: JointArg,
+    /// The patient's arm.
+    pub arm: ArmArg,
 }
 
-/// Runs `vsrehab plan`.
-pub fn run(
-    path: &str,
-    objective: &str,
-    elbow: &str,
-    preset: &str,
-    joint: &str,
-    arm: &str,
-    csv: Option<&std::path::Path>,
-) -> CliResult {
-    let p = task(path)?;
-    let objective: Objective = objective.parse()?;
-    let elbow: Elbow = elbow.parse()?;
-    let preset = VsmPreset::by_name(preset)
-        .ok_or_else(|| format!("unknown preset '{preset}' (expected fig8 or fig9)"))?;
-    let joint: Joint = joint.parse()?;
-    let arm = match arm {
-        "synthetic" => Some(HumanArm::synthetic()),
-        "none" => None,
-        other => return Err(format!("unknown arm '{other}' (expected synthetic or none)").into()),
-    };
+/// A shaping status's JSON name (its words with `_` for spaces).
+fn status_name(s: Status) -> String {
+    s.to_string().replace([' ', '-'], "_")
+}
+
+/// The plan as one JSON document (field names in `docs/cli.md`; NaN is `null`).
+fn plan_json(a: &PlanArgs, pl: &Plan, opts: &RedundancyOptions) -> Value {
+    let v4 = |v: &robot_kin::nalgebra::Vector4<f64>| vec![v[0], v[1], v[2], v[3]];
+    let rows: Vec<Value> = pl
+        .rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            json!({
+                "i": i,
+                "point_m": [r.point.x, r.point.y, r.point.z],
+                "theta_rad": v4(&r.theta),
+                "psi_rad": r.psi,
+                "c_rad_per_n_m": v4(&r.c),
+                "k_n_m_per_rad": v4(&r.k),
+                "dl_m": v4(&r.dl),
+                "dl_converged": r.dl_converged,
+                "carriage_travel_m": r.carriage_travel,
+                "kappa_star": r.kappa_star,
+                "kappa": r.kappa,
+                "misalignment_rad": r.misalignment,
+                "ratio": r.ratio,
+                "cond_j": r.cond_j,
+                "clearance_m": r.clearance,
+                "certified": r.certified,
+                "status": status_name(r.status),
+            })
+        })
+        .collect();
+    json!({
+        "path": name(&a.path),
+        "objective": name(&a.objective),
+        "elbow": name(&a.elbow),
+        "preset": name(&a.preset),
+        "joint": name(&a.joint),
+        "arm": name(&a.arm),
+        "pulley_radius_m": pl.pulley_radius,
+        "epsilon": pl.epsilon,
+        "clearance_margin_m": opts.clearance,
+        "range": {
+            "k_min_n_m_per_rad": pl.range.k_min,
+            "k_max_n_m_per_rad": pl.range.k_max,
+            "dl_min_m": pl.range.dl_min,
+            "dl_max_m": pl.range.dl_max,
+        },
+        "bounds": {
+            "c_min_rad_per_n_m": pl.bounds.c_min(),
+            "c_max_rad_per_n_m": pl.bounds.c_max(),
+        },
+        "rows": rows,
+        "max_carriage_travel_m": pl.max_carriage_travel(),
+        "max_log10_c_step": pl.shape.max_log10_c_step(),
+        "max_psi_step_rad": pl.shape.max_psi_step(),
+        "max_joint_step_rad": pl.shape.max_joint_step(),
+        "min_clearance_m": pl.shape.min_clearance(),
+        "total_cost": pl.shape.total_cost,
+        "reference_cost": pl.shape.reference_cost,
+        "constraints_met": pl.shape.constraints_met,
+    })
+}
+
+/// Runs `vsrehab plan`: the table (text), or with `--json` one JSON document, or with `--csv -`
+/// only the CSV on standard output.
+///
+/// # Errors
+/// A planning error (the library's message), or the CSV file could not be written.
+pub fn run(a: &PlanArgs, csv: Option<&Output>, as_json: bool) -> CliResult {
+    let p = a.path.path()?;
+    let objective = a.objective.objective();
+    let elbow = a.elbow.elbow();
+    let preset = a.preset.preset();
+    let joint = a.joint.joint();
+    let arm = a.arm.arm();
     let opts = RedundancyOptions::default();
+    let _span = tracing::info_span!(
+        "vsrehab_plan",
+        path = %name(&a.path),
+        objective = %name(&a.objective),
+        elbow = %name(&a.elbow)
+    )
+    .entered();
     let pl = plan_with(
         &Robot::paper(),
         &p,
@@ -55,13 +128,24 @@ pub fn run(
         &opts,
         arm.as_ref(),
     )?;
-    let path_name = if path == "helix" {
-        "helix (this project's: the paper gives no parameters)"
-    } else {
-        "line (the paper's)"
+    if as_json {
+        return super::print_json(&plan_json(a, &pl, &opts));
+    }
+    if csv == Some(&Output::Stdout) {
+        print!("{}", pl.to_csv());
+        if pl.rows.iter().any(|r| !r.dl_converged) {
+            eprintln!("vsrehab: note: some carriage positions did not converge (NaN in the CSV)");
+        }
+        return Ok(());
+    }
+    let path_name = match a.path {
+        PathArg::Helix => "helix (this project's: the paper gives no parameters)",
+        PathArg::Line => "line (the paper's)",
     };
     println!(
-        "Plan: path {path_name}, objective {objective:?}, elbow {elbow:?}, VSM preset {} on every actuator input as a {} joint, pulley radius r = {} (assumed: the paper gives none)",
+        "Plan: path {path_name}, objective {}, elbow {}, VSM preset {} on every actuator input as a {} joint, pulley radius r = {} (assumed: the paper gives none)",
+        name(&a.objective),
+        name(&a.elbow),
         preset.name,
         match joint {
             Joint::Antagonistic => "antagonistic (agonist/antagonist pair, both carriages at dl)",
@@ -84,7 +168,7 @@ pub fn run(
         None => println!("arm: none (no interference check)"),
     }
     println!(
-        "VSM joint stiffness reachable: k in [{:.4}, {:.4}] N·m/rad (dl in [{:.3}, {:.3}]) → compliance bounds c in [{:.4}, {:.4}] (ratio {:.1})",
+        "VSM joint stiffness reachable: k in [{:.4}, {:.4}] N·m/rad (dl in [{:.3}, {:.3}] m) → compliance bounds c in [{:.4}, {:.4}] rad/(N·m) (ratio {:.1})",
         pl.range.k_min,
         pl.range.k_max,
         pl.range.dl_min,
@@ -95,7 +179,7 @@ pub fn run(
     );
     print!("{}", pl.table());
     println!(
-        "max carriage travel between waypoints {:.3}; max |dlog10 c| {:.3}; max psi step {:.3} rad; max joint step {:.3} rad; min clearance {:.3}",
+        "max carriage travel between waypoints {:.3} m; max |dlog10 c| {:.3}; max psi step {:.3} rad; max joint step {:.3} rad; min clearance {:.3} m",
         pl.max_carriage_travel(),
         pl.shape.max_log10_c_step(),
         pl.shape.max_psi_step(),
@@ -111,14 +195,15 @@ pub fn run(
             opts.c_weight,
             opts.psi_rate,
             opts.joint_rate,
-            pl.shape.constraints_met
+            if pl.shape.constraints_met { "yes" } else { "no" }
         );
     }
     if pl.rows.iter().any(|r| !r.dl_converged) {
         println!("note: some carriage positions did not converge (NaN or flagged in the CSV)");
     }
-    if let Some(file) = csv {
-        std::fs::write(file, pl.to_csv())?;
+    if let Some(Output::File(file)) = csv {
+        std::fs::write(file, pl.to_csv())
+            .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
         println!("wrote {}", file.display());
     }
     Ok(())
@@ -130,12 +215,16 @@ fn max_by(v: &PathShape, f: impl Fn(&robot_kin::shaping::WaypointShape) -> f64) 
 
 /// The paper's three cases beside its statements, then the same with ψ free (the `vsrehab demo`
 /// section of the shaping optimiser).
-pub fn demo_section() -> CliResult {
-    print!("{}", demo_text()?);
-    Ok(())
+///
+/// JSON (`docs/cli.md`): `{"bounds", "fig14": {"rows", "max_misalignment_rad",
+/// "principal_axis_infeasible"}, "fig15": {"rows", "max_kappa_star", "max_kappa", ...}, "fig13_pinv",
+/// "fig18_helix", "free_psi"}`.
+pub fn demo_section() -> Result<Section, Box<dyn std::error::Error>> {
+    let (text, json) = demo_text()?;
+    Ok(Section { text, json })
 }
 
-fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
+fn demo_text() -> Result<(String, Value), Box<dyn std::error::Error>> {
     let robot = Robot::paper();
     let b = Bounds::paper();
     let opts = RedundancyOptions::default();
@@ -152,6 +241,7 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
         "k", "c1..c4", "mis[deg]", "tangent principal axis"
     );
     let mut infeasible = 0;
+    let mut fig14 = Vec::new();
     for (k, w) in al.waypoints.iter().enumerate() {
         let j = robot.jacobian(&w.theta, Space::Input)?;
         let t = line.tangents.get(k).copied().unwrap_or_else(Vector3::x);
@@ -159,6 +249,12 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
         if pa.status == Status::Infeasible {
             infeasible += 1;
         }
+        fig14.push(json!({
+            "k": k,
+            "c_rad_per_n_m": [w.c[0], w.c[1], w.c[2], w.c[3]],
+            "misalignment_rad": w.misalignment,
+            "principal_axis_status": status_name(pa.status),
+        }));
         let _ = writeln!(
             o,
             "{k:>3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>9.2} {:>22}",
@@ -184,11 +280,25 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
         "{:>3} {:>36} {:>8} {:>8} {:>9}",
         "k", "c1..c4 (practical)", "kappa*", "kappa", "certified"
     );
+    let mut fig15 = Vec::new();
     for (k, w) in iso.waypoints.iter().enumerate() {
+        fig15.push(json!({
+            "k": k,
+            "c_rad_per_n_m": [w.c[0], w.c[1], w.c[2], w.c[3]],
+            "kappa_star": w.kappa_star,
+            "kappa": w.kappa,
+            "certified": w.certified,
+        }));
         let _ = writeln!(
             o,
             "{k:>3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>9}",
-            w.c[0], w.c[1], w.c[2], w.c[3], w.kappa_star, w.kappa, w.certified
+            w.c[0],
+            w.c[1],
+            w.c[2],
+            w.c[3],
+            w.kappa_star,
+            w.kappa,
+            if w.certified { "yes" } else { "no" }
         );
     }
     let kmax = max_by(&iso, |w| w.kappa_star);
@@ -249,6 +359,7 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
         "{:>3} {:>8} {:>8} {:>8} | {:>9} {:>9} {:>8}",
         "k", "kappa* z0", "free", "psi", "mis z0", "free (local)", "psi"
     );
+    let mut free = Vec::new();
     for k in 0..line.len() {
         if let (Some(a), Some(bf), Some(c), Some(d)) = (
             iso.waypoints.get(k),
@@ -256,6 +367,15 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
             al.waypoints.get(k),
             al_free.waypoints.get(k),
         ) {
+            free.push(json!({
+                "k": k,
+                "kappa_star_z0": a.kappa_star,
+                "kappa_star_free": bf.kappa_star,
+                "psi_isotropy_rad": bf.psi,
+                "misalignment_z0_rad": c.misalignment,
+                "misalignment_free_rad": d.misalignment,
+                "psi_alignment_rad": d.psi,
+            }));
             let _ = writeln!(
                 o,
                 "{k:>3} {:>8.3} {:>8.3} {:>8.3} | {:>8.2}° {:>8.2}° {:>8.3}",
@@ -280,14 +400,47 @@ fn demo_text() -> Result<String, Box<dyn std::error::Error>> {
         hmax,
         max_by(&hel_free, |w| w.kappa_star)
     );
-    Ok(o)
+    let json = json!({
+        "bounds": {"c_min_rad_per_n_m": b.c_min(), "c_max_rad_per_n_m": b.c_max()},
+        "epsilon": opts.epsilon,
+        "fig14_alignment_z0": {
+            "rows": fig14,
+            "max_misalignment_rad": max_by(&al, |w| w.misalignment),
+            "principal_axis_infeasible": infeasible,
+            "waypoints": line.len(),
+        },
+        "fig15_isotropy_z0": {
+            "rows": fig15,
+            "max_kappa_star": kmax,
+            "max_kappa": max_by(&iso, |w| w.kappa),
+            "max_log10_c_step": iso.max_log10_c_step(),
+            "max_log10_c_step_first_stage": iso_any.max_log10_c_step(),
+        },
+        "fig13_isotropy_pinv": {"max_kappa_star": max_by(&pinv, |w| w.kappa_star)},
+        "fig18_isotropy_helix_pinv": {
+            "waypoints": HELIX_POINTS,
+            "min_kappa_star": hmin,
+            "max_kappa_star": hmax,
+            "max_kappa": max_by(&hel, |w| w.kappa),
+            "max_log10_c_step": hel.max_log10_c_step(),
+            "max_log10_c_step_first_stage": hel_any.max_log10_c_step(),
+        },
+        "free_psi": {
+            "rows": free,
+            "line_max_kappa_star": max_by(&iso_free, |w| w.kappa_star),
+            "line_max_psi_step_rad": iso_free.max_psi_step(),
+            "line_max_misalignment_rad": max_by(&al_free, |w| w.misalignment),
+            "helix_max_kappa_star": max_by(&hel_free, |w| w.kappa_star),
+        },
+    });
+    Ok((o, json))
 }
 
 #[cfg(test)]
 mod tests {
     #[test]
     fn demo_sets_ours_beside_the_paper() {
-        let t = super::demo_text().unwrap();
+        let (t, _) = super::demo_text().unwrap();
         println!("{t}");
         for s in ["\"severe\"", "4.5:1", "still not perfect", "psi free"] {
             assert!(t.contains(s), "missing {s}");
