@@ -2,8 +2,8 @@
 # Every test: set up (system packages; headless Chromium and chromedriver for the browser test of
 # `linarm serve`), the whole Rust workspace's tests (unit, integration, property, doc tests, the
 # browser test; the default members, which never need Python), the no_std build of the wire crate for the
-# firmware's target, then the Python wheel's tests and stub check (building the wheel into .venv first
-# if needed).
+# firmware's target, the Rust API docs (warnings as errors), then the Python wheel's tests and stub
+# check (building the wheel into .venv first if needed) and the Python API reference.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -13,4 +13,9 @@ LINARM_BROWSER_TEST=1 cargo test
 # The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
 rustup target list --installed | grep -qx thumbv7m-none-eabi || rustup target add thumbv7m-none-eabi
 cargo build -q -p linarm-proto --no-default-features --target thumbv7m-none-eabi
+# The Rust API reference: every public item documented, every intra-doc link resolved (warnings
+# are errors). The Python bindings need Python to build; their reference is scripts/api-docs.sh.
+RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps --workspace --exclude pyvsrehab
 bash scripts/py-test.sh
+# The Python API reference (pdoc over the module and its stubs), warnings are errors.
+bash scripts/api-docs.sh

@@ -1,6 +1,11 @@
-//! vsrehab: variable-stiffness rehabilitation robotics, from model to machine.
+#![doc = include_str!("../README.md")]
 //!
-//! The root package re-exports the workspace crates and holds the end-to-end planner and the `vsrehab` CLI.
+//! ## This crate
+//!
+//! The root package re-exports the workspace crates ([`vsm_core`], [`robot_kin`], [`linarm_ctl`])
+//! and holds the end-to-end planner ([`plan`]: task → IK → shaping → VSM carriage positions). The
+//! `vsrehab` command line is behind the `cli` feature (on by default); a library user writes
+//! `default-features = false` and gets neither clap nor serde_json.
 
 pub use linarm_ctl;
 pub use robot_kin;

@@ -114,7 +114,7 @@ const RANGE_SAMPLES: u32 = 81;
 const MIN_SLOPE_FRACTION: f64 = 0.25;
 
 /// The inverse joint-stiffness map of `preset` for the joint kind, over the preset's carriage range,
-/// without the flat ends of k(dl) ([`MIN_SLOPE_FRACTION`]).
+/// without the flat ends of k(dl) (a local slope of at least 25 % of the mean).
 ///
 /// # Errors
 /// [`PlanError::Vsm`] as [`vsm_core::BeltIdlerVsm::stiffness_map`].
