@@ -1,11 +1,14 @@
 //! `linarm status`, `linarm home`, `linarm estop`, `linarm clear-estop`: one command to a device.
+//! Each prints the device's state for a human, or with `--json` one document (`docs/cli.md`).
 
 use crate::common::{connect, embedded_sim, PortArgs};
+use crate::json_out::{self, SWITCH_NAMES};
 use crate::stop_on_signals;
 use linarm_ctl::{
     Clock, Controller, Device, Limits, LinarmError, Link, Measured, MonotonicClock, Safety,
     Session, SessionConfig,
 };
+use serde_json::json;
 use std::process::ExitCode;
 
 fn print_state(m: &Measured) {
@@ -29,15 +32,7 @@ fn print_state(m: &Measured) {
     if s.fault {
         outln!("{}", linarm_ctl::Fault::DeviceFault { code: s.fault_code });
     }
-    let names = [
-        "V1_HOME",
-        "V2_HOME",
-        "HANDLE_MIN",
-        "HANDLE_MAX",
-        "HANDLE_INDEX",
-        "SPRING_END",
-    ];
-    let closed: Vec<&str> = names
+    let closed: Vec<&str> = SWITCH_NAMES
         .iter()
         .zip(m.switches)
         .filter_map(|(n, on)| on.then_some(*n))
@@ -86,8 +81,18 @@ fn with_device<R>(
     r
 }
 
-pub fn cmd_status(port: &PortArgs) -> Result<ExitCode, LinarmError> {
+pub fn cmd_status(port: &PortArgs, as_json: bool) -> Result<ExitCode, LinarmError> {
     with_device(port, |s, clock| {
+        if as_json {
+            let hello = s.device().hello_ack().map(|a| json_out::hello(&a));
+            let m = s.wait_state(clock, 1.0)?;
+            json_out::print(&json!({
+                "hello": hello,
+                "state": json_out::measured(&m),
+                "link": json_out::link_stats(&s.device().stats()),
+            }));
+            return Ok(ExitCode::SUCCESS);
+        }
         if let Some(a) = s.device().hello_ack() {
             outln!(
                 "protocol v{}  firmware {}.{}  boot id {:#06x}  watchdog {} ms  state period {} µs",
@@ -113,17 +118,21 @@ pub fn cmd_status(port: &PortArgs) -> Result<ExitCode, LinarmError> {
     })
 }
 
-pub fn cmd_home(port: &PortArgs) -> Result<ExitCode, LinarmError> {
+pub fn cmd_home(port: &PortArgs, as_json: bool) -> Result<ExitCode, LinarmError> {
     with_device(port, |s, clock| {
         errln!("homing…");
         let m = s.home(clock, 60.0)?;
+        if as_json {
+            json_out::print(&json!({"homed": true, "state": json_out::measured(&m)}));
+            return Ok(ExitCode::SUCCESS);
+        }
         outln!("homed");
         print_state(&m);
         Ok(ExitCode::SUCCESS)
     })
 }
 
-pub fn cmd_estop(port: &PortArgs, clear: bool) -> Result<ExitCode, LinarmError> {
+pub fn cmd_estop(port: &PortArgs, clear: bool, as_json: bool) -> Result<ExitCode, LinarmError> {
     with_device(port, |s, clock| {
         // A state first: the clear answers the challenge in the newest one.
         s.wait_state(clock, 1.0)?;
@@ -139,15 +148,29 @@ pub fn cmd_estop(port: &PortArgs, clear: bool) -> Result<ExitCode, LinarmError> 
         let mut refused = Vec::new();
         s.device_mut().drain_events(&mut |e| {
             if let linarm_ctl::LinkEvent::Nack(n, _) = e {
-                refused.push(format!("{:?}", n.reason));
+                refused.push(n.reason.name());
             }
         });
+        let still_latched = clear && m.status.estop;
+        if as_json {
+            json_out::print(&json!({
+                "action": if clear { "clear_estop" } else { "estop" },
+                "refused": refused,
+                "estop_latched": m.status.estop,
+                "state": json_out::measured(&m),
+            }));
+            return Ok(if refused.is_empty() && !still_latched {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            });
+        }
         print_state(&m);
         if !refused.is_empty() {
             outln!("the device refused: {}", refused.join(", "));
             return Ok(ExitCode::FAILURE);
         }
-        if clear && m.status.estop {
+        if still_latched {
             outln!("the e-stop is still latched");
             return Ok(ExitCode::FAILURE);
         }

@@ -15,6 +15,7 @@
 //! (status 128 + signal); the device's command watchdog then disables it. `linarm sim` removes the
 //! port symlink it published on Ctrl-C.
 //!
+//! * `linarm ports` lists the machine's serial ports with their USB vendor and product.
 //! * `linarm serve` serves the therapy app (the therapist's page `/therapist`, the patient's game
 //!   `/`, the JSON and WebSocket API of `docs/app.md`) over the embedded simulator or `--port`;
 //!   every session goes through the same runner.
@@ -23,8 +24,12 @@
 //! `device_cmds`), `serve/` for the app; `common` holds the port arguments and the embedded
 //! simulator.
 //!
-//! Exit codes: 0 success, 1 error, 2 bad arguments or a session that ended with a fault,
-//! 128 + signal when interrupted, 141 when standard output is a closed pipe (`| head`).
+//! `--json` on `run`, `status`, `home`, `estop`, `clear-estop` and `ports` prints one JSON document
+//! instead of the human text (field names in `docs/cli.md`).
+//!
+//! Exit codes: 0 success, 1 error, 2 bad arguments (clap's usage errors, requests outside a limit)
+//! or a session that ended with a fault, 128 + signal when interrupted, 141 when standard output is
+//! a closed pipe (`| head`).
 
 #![deny(
     clippy::unwrap_used,
@@ -38,13 +43,14 @@ use common::{parse_baud, parse_watchdog_ms, PortArgs};
 use linarm_ctl::LinarmError;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
-use std::sync::{Arc, OnceLock};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, LazyLock, OnceLock};
 
-/// The stop flag the signal handler raises (shared with the session).
+/// The stop flag the signal handlers raise (shared with the session).
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 /// The signal that raised it (0 = none).
-pub(crate) static SIGNAL: AtomicI32 = AtomicI32::new(0);
+pub(crate) static SIGNAL: LazyLock<Arc<AtomicUsize>> =
+    LazyLock::new(|| Arc::new(AtomicUsize::new(0)));
 /// Standard output was a closed pipe.
 pub(crate) static BROKEN_PIPE: AtomicBool = AtomicBool::new(false);
 
@@ -72,29 +78,31 @@ macro_rules! errln {
 
 mod common;
 mod device_cmds;
+mod json_out;
+mod ports_cmd;
 mod run_cmd;
 mod serve;
 mod sim_cmd;
 
-extern "C" fn on_signal(sig: libc::c_int) {
-    // Async-signal-safe: atomics only, and `_exit` on the second signal.
-    if SIGNAL.swap(sig, Ordering::SeqCst) != 0 {
-        // SAFETY: `_exit` is async-signal-safe; the device's watchdog disables it.
-        unsafe { libc::_exit(128 + sig) };
-    }
-    if let Some(flag) = STOP.get() {
-        flag.store(true, Ordering::SeqCst);
-    }
-}
-
-/// Install the SIGINT/SIGTERM handler once; returns the stop flag it raises.
+/// Install the SIGINT/SIGTERM handlers once (`signal-hook`); returns the stop flag they raise.
+/// The first signal raises the flag and records its number; a second one exits at once with
+/// 128 + signal (the device's command watchdog then disables it).
 pub(crate) fn stop_on_signals() -> Arc<AtomicBool> {
+    static INSTALLED: OnceLock<()> = OnceLock::new();
     let flag = Arc::clone(STOP.get_or_init(|| Arc::new(AtomicBool::new(false))));
-    let handler = on_signal as extern "C" fn(libc::c_int) as libc::sighandler_t;
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: installing a handler that only touches atomics (and `_exit`).
-        unsafe { libc::signal(sig, handler) };
-    }
+    INSTALLED.get_or_init(|| {
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            // Order matters: the exit checks the flag before this signal raises it.
+            let _ =
+                signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&flag));
+            let _ = signal_hook::flag::register_usize(
+                sig,
+                Arc::clone(&SIGNAL),
+                usize::try_from(sig).unwrap_or(0),
+            );
+            let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
+        }
+    });
     flag
 }
 
@@ -192,27 +200,48 @@ enum Cmd {
         /// Embedded simulator on simulated time (fast, deterministic) instead of real time.
         #[arg(long)]
         lockstep: bool,
+        /// Print the session's summary as one JSON document instead of the text.
+        #[arg(long)]
+        json: bool,
     },
     /// Home the device.
     Home {
         #[command(flatten)]
         port: PortArgs,
+        /// Print one JSON document instead of the text.
+        #[arg(long)]
+        json: bool,
     },
     /// Print the device's handshake and state.
     Status {
         #[command(flatten)]
         port: PortArgs,
+        /// Print one JSON document instead of the text.
+        #[arg(long)]
+        json: bool,
     },
     /// Latch the device's e-stop (motors disabled until cleared and re-enabled).
     Estop {
         #[command(flatten)]
         port: PortArgs,
+        /// Print one JSON document instead of the text.
+        #[arg(long)]
+        json: bool,
     },
     /// Leave a latched e-stop: the operator's deliberate action (answers the device's challenge;
     /// the device stays disabled).
     ClearEstop {
         #[command(flatten)]
         port: PortArgs,
+        /// Print one JSON document instead of the text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the serial ports, with the USB vendor and product of USB devices.
+    Ports {
+        /// Print one JSON document instead of the list.
+        #[arg(long)]
+        json: bool,
     },
     /// Serve the therapy app in the browser: the therapist's page, the patient's game and the
     /// JSON/WebSocket API, over the embedded simulator or a device.
@@ -228,10 +257,11 @@ fn main() -> ExitCode {
             duration,
         } => sim_cmd::cmd_sim(link, baud, duration),
         Cmd::Run { .. } => run_cmd::cmd_run(&args.command),
-        Cmd::Home { port } => device_cmds::cmd_home(&port),
-        Cmd::Status { port } => device_cmds::cmd_status(&port),
-        Cmd::Estop { port } => device_cmds::cmd_estop(&port, false),
-        Cmd::ClearEstop { port } => device_cmds::cmd_estop(&port, true),
+        Cmd::Home { port, json } => device_cmds::cmd_home(&port, json),
+        Cmd::Status { port, json } => device_cmds::cmd_status(&port, json),
+        Cmd::Estop { port, json } => device_cmds::cmd_estop(&port, false, json),
+        Cmd::ClearEstop { port, json } => device_cmds::cmd_estop(&port, true, json),
+        Cmd::Ports { json } => ports_cmd::cmd_ports(json),
         Cmd::Serve(a) => serve::cmd_serve(a),
     };
     let code = match r {

@@ -100,7 +100,7 @@ fn print_summary(s: &SessionSummary) {
             let name = u8::try_from(code)
                 .ok()
                 .and_then(linarm_ctl::protocol::NackReason::from_u8)
-                .map_or_else(|| format!("reason {code}"), |r| format!("{r:?}"));
+                .map_or_else(|| format!("reason {code}"), |r| r.name().to_owned());
             format!("{name} {n}")
         })
         .collect();
@@ -139,6 +139,7 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         watchdog_ms,
         patient,
         lockstep,
+        json,
     } = cmd
     else {
         return Ok(ExitCode::FAILURE);
@@ -234,7 +235,11 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         );
     }
     let summary = outcome.summary;
-    print_summary(&summary);
+    if *json {
+        crate::json_out::print(&crate::json_out::summary(&summary));
+    } else {
+        print_summary(&summary);
+    }
     let sig = SIGNAL.load(Ordering::SeqCst);
     Ok(if summary.fault().is_some() {
         ExitCode::from(2)

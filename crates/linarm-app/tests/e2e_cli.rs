@@ -266,3 +266,70 @@ fn sim_never_replaces_an_existing_file_and_removes_its_link_on_ctrl_c() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn ports_lists_the_serial_ports_as_text_and_json() {
+    let out = linarm().arg("ports").output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    let text = String::from_utf8(out.stdout).unwrap();
+    let out = linarm().args(["ports", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let ports = v["ports"].as_array().unwrap();
+    // The same ports both ways; each entry has the documented fields.
+    assert_eq!(ports.len(), text.lines().count());
+    for p in ports {
+        assert!(p["port"].as_str().unwrap().starts_with("/dev/"), "{p}");
+        let kind = p["type"].as_str().unwrap();
+        assert!(
+            ["usb", "pci", "bluetooth", "unknown"].contains(&kind),
+            "{p}"
+        );
+        assert_eq!(p["vid"].is_u64(), kind == "usb", "{p}");
+        assert!(text.contains(p["port"].as_str().unwrap()));
+    }
+}
+
+#[test]
+fn status_and_run_print_json_with_the_documented_fields() {
+    let out = linarm().args(["status", "--json"]).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["hello"]["protocol_version"], 2);
+    assert!(v["state"]["x1_m"].is_number());
+    assert!(v["state"]["enabled"].is_boolean());
+    assert!(v["link"]["states_received"].as_u64().unwrap() >= 1);
+
+    let log = std::env::temp_dir().join(format!("linarm-json-{}.csv", std::process::id()));
+    let out = linarm()
+        .args(["run", "--lockstep", "--reps", "1", "--json", "--log"])
+        .arg(&log)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["end"], "completed");
+    assert_eq!(v["reps"], 1);
+    assert_eq!(v["safety"]["trips"], 0);
+    assert!(v["fault"].is_null());
+    assert_eq!(v["log"], log.display().to_string());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for debug in ["Completed", "SafetyCounters", "Some("] {
+        assert!(!text.contains(debug), "Debug text {debug:?}");
+    }
+    let _ = std::fs::remove_file(&log);
+}
