@@ -300,6 +300,7 @@ impl Link {
     }
 
     fn disconnect(&mut self, reason: String) -> LinarmError {
+        tracing::warn!(%reason, "serial link disconnected");
         self.port = None;
         self.handshaken = false;
         self.stale = false;
@@ -523,6 +524,7 @@ impl Link {
                 }
             } else if delta > 1 {
                 self.stats.states_lost += u64::from(delta - 1);
+                tracing::debug!(expected = prev.wrapping_add(1), got = p.seq, "sequence gap");
                 self.push_event(LinkEvent::SeqGap {
                     expected: prev.wrapping_add(1),
                     got: p.seq,
@@ -556,6 +558,11 @@ impl Link {
                 if let Some(old) = self.boot_id {
                     if old != a.boot_id {
                         self.stats.reboots += 1;
+                        tracing::warn!(
+                            old_boot_id = old,
+                            new_boot_id = a.boot_id,
+                            "device rebooted"
+                        );
                         self.push_event(LinkEvent::Rebooted {
                             old_boot_id: old,
                             new_boot_id: a.boot_id,
@@ -569,10 +576,17 @@ impl Link {
                 self.unread_state = false;
                 self.last_state_at = Some(now);
                 self.stale = false;
+                tracing::info!(
+                    protocol = a.protocol_version,
+                    firmware = a.firmware_version,
+                    boot_id = a.boot_id,
+                    "handshake answered"
+                );
                 self.push_event(LinkEvent::Handshaken(a));
                 false
             }
             Message::Fault(f) => {
+                tracing::warn!(fault = ?f, "device reported a fault");
                 self.push_event(LinkEvent::Fault(f));
                 false
             }
@@ -581,6 +595,11 @@ impl Link {
                     // The device lost our session (reboot, replug): a new hello is needed.
                     self.handshaken = false;
                 }
+                tracing::debug!(
+                    reason = n.reason.name(),
+                    ack = p.ack,
+                    "device refused a command"
+                );
                 self.push_event(LinkEvent::Nack(n, p.ack));
                 false
             }
@@ -624,10 +643,12 @@ impl Link {
             match self.open_port() {
                 Ok(()) => {
                     self.stats.reopens += 1;
+                    tracing::info!(path = %self.cfg.path.display(), "serial port reopened");
                     self.push_event(LinkEvent::Reopened);
                 }
                 Err(e) => {
                     self.stats.reopen_failures += 1;
+                    tracing::debug!(error = %e, "reopen failed; retrying after the back-off");
                     return Err(e);
                 }
             }

@@ -411,6 +411,14 @@ pub fn run_exercise<D: Device, C: Clock>(
     stop: Arc<AtomicBool>,
     on_tick: &mut dyn FnMut(&TickReport),
 ) -> Result<RunOutcome> {
+    let _span = tracing::info_span!(
+        "run_exercise",
+        exercise = spec.kind.name(),
+        mode = spec.mode.name(),
+        k_d = spec.k_d,
+        reps = spec.reps
+    )
+    .entered();
     spec.validate()?;
     opts.validate()?;
     let mut ex = spec.build()?;
@@ -450,7 +458,9 @@ pub fn run_exercise<D: Device, C: Clock>(
     if let Some(log) = log {
         s = s.with_log(log);
     }
+    tracing::info!(device = %s.device().describe(), log = ?opts.log, "session starts: homing");
     if let Err(e) = s.home(clock, opts.homing_timeout) {
+        tracing::warn!(error = %e, "homing failed: the session does not start");
         // The log says why the session never started, and is closed.
         let _ = s.finish_log();
         return Err(e);
@@ -461,9 +471,19 @@ pub fn run_exercise<D: Device, C: Clock>(
         let t0 = sim.now().as_secs_f64() + lead_in;
         sim.set_patient(patient.model(spec, t0));
     });
+    tracing::info!("homed: the exercise runs");
     let summary = s.run(&mut ex, clock, |r, _| on_tick(r));
     let log = s.finish_log();
     let summary = summary?;
+    tracing::info!(
+        end = ?summary.end,
+        reps = summary.reps,
+        duration_s = summary.duration,
+        ticks = summary.ticks,
+        safety_trips = summary.safety.trips,
+        nacks = summary.answers.nacks(),
+        "session over"
+    );
     Ok(RunOutcome { summary, log: log? })
 }
 
