@@ -8,6 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/browser-setup.sh
+# Every dependency's licence is one deny.toml allows (offline; advisories: docs/build.md).
+bash scripts/licenses.sh
 # The browser test must run here (a missing chromedriver fails it instead of skipping it).
 LINARM_BROWSER_TEST=1 cargo test
 # The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
