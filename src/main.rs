@@ -13,7 +13,7 @@
 mod cli;
 
 use clap::{Parser, Subcommand};
-use cli::args::{ArmArg, ElbowArg, JointArg, ObjectiveArg, Output, PathArg, PresetArg};
+use cli::args::{Output, PresetArg};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -47,24 +47,8 @@ enum Command {
     },
     /// Task -> IK -> stiffness shaping -> VSM carriage positions per waypoint (Nelson Figs 12-18).
     Plan {
-        /// Task path.
-        #[arg(long, value_enum, default_value_t = PathArg::Line)]
-        path: PathArg,
-        /// What the compliances are shaped for.
-        #[arg(long, value_enum, default_value_t = ObjectiveArg::Isotropy)]
-        objective: ObjectiveArg,
-        /// Elbow placement.
-        #[arg(long, value_enum, default_value_t = ElbowArg::Z0)]
-        elbow: ElbowArg,
-        /// VSM preset on every actuator input.
-        #[arg(long, value_enum, default_value_t = PresetArg::Fig9)]
-        preset: PresetArg,
-        /// Joint spring built from the preset's mechanism.
-        #[arg(long, value_enum, default_value_t = JointArg::Antagonistic)]
-        joint: JointArg,
-        /// The patient's arm kept clear of the robot.
-        #[arg(long, value_enum, default_value_t = ArmArg::Synthetic)]
-        arm: ArmArg,
+        #[command(flatten)]
+        choice: cli::plan::PlanArgs,
         /// Also write the table as CSV to this file; `-` writes only the CSV to standard output.
         #[arg(long, value_name = "FILE|-")]
         csv: Option<Output>,
@@ -80,27 +64,7 @@ fn main() -> ExitCode {
     let result = match args.command {
         Command::Demo { json } => cli::demo::run(json),
         Command::Vsm { preset, json } => cli::vsm::run(preset, json),
-        Command::Plan {
-            path,
-            objective,
-            elbow,
-            preset,
-            joint,
-            arm,
-            csv,
-            json,
-        } => cli::plan::run(
-            &cli::plan::PlanArgs {
-                path,
-                objective,
-                elbow,
-                preset,
-                joint,
-                arm,
-            },
-            csv.as_ref(),
-            json,
-        ),
+        Command::Plan { choice, csv, json } => cli::plan::run(&choice, csv.as_ref(), json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -16,19 +16,25 @@ use vsrehab::plan::{plan_with, Joint, Plan};
 use super::args::HELIX_POINTS;
 
 /// The choices of one `vsrehab plan`.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, clap::Args)]
 pub struct PlanArgs {
     /// Task path.
+    #[arg(long, value_enum, default_value_t = PathArg::Line)]
     pub path: PathArg,
-    /// Objective.
+    /// What the compliances are shaped for.
+    #[arg(long, value_enum, default_value_t = ObjectiveArg::Isotropy)]
     pub objective: ObjectiveArg,
     /// Elbow placement.
+    #[arg(long, value_enum, default_value_t = ElbowArg::Z0)]
     pub elbow: ElbowArg,
-    /// VSM preset.
+    /// VSM preset on every actuator input.
+    #[arg(long, value_enum, default_value_t = PresetArg::Fig9)]
     pub preset: PresetArg,
-    /// Joint spring.
+    /// Joint spring built from the preset's mechanism.
+    #[arg(long, value_enum, default_value_t = JointArg::Antagonistic)]
     pub joint: JointArg,
-    /// The patient's arm.
+    /// The patient's arm kept clear of the robot.
+    #[arg(long, value_enum, default_value_t = ArmArg::Synthetic)]
     pub arm: ArmArg,
 }
 

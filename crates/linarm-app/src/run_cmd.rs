@@ -91,18 +91,9 @@ fn print_summary(s: &SessionSummary) {
         s.safety.rate_limits
     );
     let a = &s.answers;
-    let nacks: Vec<String> = a
-        .nacks_by_reason
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| **n > 0)
-        .map(|(code, n)| {
-            let name = u8::try_from(code)
-                .ok()
-                .and_then(linarm_ctl::protocol::NackReason::from_u8)
-                .map_or_else(|| format!("reason {code}"), |r| r.name().to_owned());
-            format!("{name} {n}")
-        })
+    let nacks: Vec<String> = crate::json_out::nacks_by_reason(&a.nacks_by_reason)
+        .into_iter()
+        .map(|(name, n)| format!("{name} {n}"))
         .collect();
     outln!(
         "device answers: {} NACKs{}  {} fault reports  {} sequence gaps ({} frames lost)  {} late states  worst state age {:.1} ms",

@@ -6,11 +6,17 @@
 //! The argmin solve uses the same bracket and tolerance through the public
 //! `elastica_tip_for_angle`, and is checked to find the same θ₀ (to 1e-10 rad) before timing.
 //!
-//! Results (2-core shared VM, `cargo bench -p vsm-core --bench roots -- --warm-up-time 1
-//! --measurement-time 3`):
-//!   see the log below, recorded when this bench was added.
-//!
-//! Decision: recorded in docs/build.md ("Hand-written where a library exists").
+//! Results, 2026-12-16 (2-core VM shared with three other builds, load average ≈ 8; `cargo bench -p
+//! vsm-core --bench roots -- --warm-up-time 1 --measurement-time 3`), own vs argmin per solve:
+//!   n=0 F=1: 7.28 µs vs 8.79 µs; n=1 F=2: 11.8 µs vs 6.04 µs; n=3 F=4: 5.71 µs vs (noise-bound)
+//!   — wall-clock figures on this load swing by 2× between neighbouring runs, so they decide nothing.
+//! Evaluations (deterministic): identical, 11 / 10 / 12 — the same algorithm.
+//! Instructions (deterministic: `valgrind --tool=callgrind --toggle-collect=FN* BENCH --bench --test`,
+//! the three cases, each solved twice — the agreement check and the test run):
+//!   own `elastica_tip_for_load` 143 909 Ir, argmin `BrentRoot` through `Executor` 183 160 Ir:
+//!   argmin costs 27 % more instructions for the same evaluations (its executor's state, key-value
+//!   log and termination checks per iteration), although the own path also computes the final tip.
+//! Decision: keep `roots.rs` (docs/build.md, "Kept where a library exists").
 
 use argmin::core::{CostFunction, Error, Executor, State};
 use argmin::solver::brent::BrentRoot;
@@ -66,7 +72,10 @@ fn argmin_tip_for_load(phi: f64, load: f64) -> Result<(f64, u32), Error> {
         .configure(|s| s.max_iters(200))
         .timer(false)
         .run()?;
-    let theta0 = *res.state().get_best_param().ok_or_else(|| Error::msg("no root"))?;
+    let theta0 = *res
+        .state()
+        .get_best_param()
+        .ok_or_else(|| Error::msg("no root"))?;
     Ok((theta0, r.evals.get()))
 }
 
@@ -92,9 +101,11 @@ fn bench(c: &mut Criterion) {
             "{name}: theta0 {:.12} rad; evaluations: own Brent {}, argmin BrentRoot {evals}",
             own.tip.theta0, own.evaluations
         );
-        g.bench_with_input(BenchmarkId::new("own_brent", name), &(phi, load), |b, &(p, l)| {
-            b.iter(|| elastica_tip_for_load(black_box(p), black_box(l)))
-        });
+        g.bench_with_input(
+            BenchmarkId::new("own_brent", name),
+            &(phi, load),
+            |b, &(p, l)| b.iter(|| elastica_tip_for_load(black_box(p), black_box(l))),
+        );
         g.bench_with_input(
             BenchmarkId::new("argmin_brent_root", name),
             &(phi, load),
