@@ -18,6 +18,8 @@
 //!   log and termination checks per iteration), although the own path also computes the final tip.
 //! Decision: keep `roots.rs` (docs/build.md, "Kept where a library exists").
 
+#![allow(missing_docs, clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
 use argmin::core::{CostFunction, Error, Executor, State};
 use argmin::solver::brent::BrentRoot;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
