@@ -16,7 +16,10 @@
 //!
 //! The paper gives no pulley radius; the presets use r = 1, and every plan prints it.
 //!
-//! Units follow the paper's unitless examples (L1 = L2 = 1; the fig8/fig9 VSM presets).
+//! Units: SI throughout — carriage positions dl in m, joint stiffnesses in N·m/rad, compliances in
+//! rad/(N·m), angles in rad. The paper's own examples are dimensionless (L1 = L2 = 1; the fig8/fig9
+//! presets' c = 10, EI = 3); read with those presets, the numbers are those of the paper's figures
+//! in metres and newtons.
 
 use robot_kin::nalgebra::{Vector3, Vector4};
 use robot_kin::shaping::{
@@ -111,7 +114,7 @@ const RANGE_SAMPLES: u32 = 81;
 const MIN_SLOPE_FRACTION: f64 = 0.25;
 
 /// The inverse joint-stiffness map of `preset` for the joint kind, over the preset's carriage range,
-/// without the flat ends of k(dl) ([`MIN_SLOPE_FRACTION`]).
+/// without the flat ends of k(dl) (a local slope of at least 25 % of the mean).
 ///
 /// # Errors
 /// [`PlanError::Vsm`] as [`vsm_core::BeltIdlerVsm::stiffness_map`].
@@ -270,11 +273,32 @@ pub fn plan_with(
     opts: &RedundancyOptions,
     arm: Option<&HumanArm>,
 ) -> Result<Plan, PlanError> {
+    let _span = tracing::debug_span!(
+        "plan",
+        waypoints = path.points.len(),
+        preset = preset.name,
+        ?objective,
+        ?elbow,
+        ?joint
+    )
+    .entered();
     // The inverse map is built once per plan, not re-sampled per joint and waypoint.
     let map = stiffness_map(preset, joint)?;
     let range = range_of(preset, &map)?;
     let bounds = range.bounds()?;
+    tracing::debug!(
+        k_min = range.k_min,
+        k_max = range.k_max,
+        c_min = bounds.c_min(),
+        c_max = bounds.c_max(),
+        "VSM stiffness range and compliance bounds"
+    );
     let shape = shape_path_with(robot, path, objective, elbow, &bounds, opts, arm)?;
+    tracing::debug!(
+        total_cost = shape.total_cost,
+        constraints_met = shape.constraints_met,
+        "path shaped"
+    );
     let mut rows: Vec<PlanRow> = Vec::with_capacity(shape.waypoints.len());
     for (w, point) in shape.waypoints.iter().zip(&path.points) {
         let k = w.c.map(|c| 1.0 / c);
@@ -286,10 +310,14 @@ pub fn plan_with(
             match map.dl_for(ki) {
                 Ok(s) if s.status == SolveStatus::Converged => dl[i] = s.dl,
                 Ok(s) => {
+                    tracing::warn!(waypoint = rows.len(), joint = i, k = ki, status = %s.status, "carriage position did not converge");
                     dl[i] = s.dl;
                     dl_converged = false;
                 }
-                Err(_) => dl_converged = false,
+                Err(e) => {
+                    tracing::warn!(waypoint = rows.len(), joint = i, k = ki, error = %e, "no carriage position for this stiffness");
+                    dl_converged = false;
+                }
             }
         }
         let carriage_travel = rows.last().map_or(0.0, |p| {

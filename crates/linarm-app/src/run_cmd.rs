@@ -91,18 +91,9 @@ fn print_summary(s: &SessionSummary) {
         s.safety.rate_limits
     );
     let a = &s.answers;
-    let nacks: Vec<String> = a
-        .nacks_by_reason
-        .iter()
-        .enumerate()
-        .filter(|(_, n)| **n > 0)
-        .map(|(code, n)| {
-            let name = u8::try_from(code)
-                .ok()
-                .and_then(linarm_ctl::protocol::NackReason::from_u8)
-                .map_or_else(|| format!("reason {code}"), |r| format!("{r:?}"));
-            format!("{name} {n}")
-        })
+    let nacks: Vec<String> = crate::json_out::nacks_by_reason(&a.nacks_by_reason)
+        .into_iter()
+        .map(|(name, n)| format!("{name} {n}"))
         .collect();
     outln!(
         "device answers: {} NACKs{}  {} fault reports  {} sequence gaps ({} frames lost)  {} late states  worst state age {:.1} ms",
@@ -139,6 +130,7 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         watchdog_ms,
         patient,
         lockstep,
+        json,
     } = cmd
     else {
         return Ok(ExitCode::FAILURE);
@@ -234,7 +226,11 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         );
     }
     let summary = outcome.summary;
-    print_summary(&summary);
+    if *json {
+        crate::json_out::print(&crate::json_out::summary(&summary));
+    } else {
+        print_summary(&summary);
+    }
     let sig = SIGNAL.load(Ordering::SeqCst);
     Ok(if summary.fault().is_some() {
         ExitCode::from(2)
