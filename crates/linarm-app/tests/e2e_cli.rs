@@ -177,18 +177,16 @@ fn sigterm_stops_a_run_safely_too() {
 
 #[test]
 fn a_closed_stdout_ends_status_quietly_with_141() {
-    use std::io::Read;
-    // `linarm status | head -c1` on the embedded simulator.
+    // `linarm status | true` on the embedded simulator: the reader is gone before the first write
+    // (the status needs the device's answer first), so that write always meets a closed pipe. (Reading
+    // a byte first raced: the whole status can fit one write made before the reader closes.)
     let mut child = linarm()
         .arg("status")
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let mut out = child.stdout.take().unwrap();
-    let mut one = [0u8; 1];
-    out.read_exact(&mut one).unwrap();
-    drop(out);
+    drop(child.stdout.take());
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!err.contains("panicked"), "{err}");
