@@ -1,0 +1,80 @@
+//! linarm-fw: the LINarm firmware core — `#![no_std]`, no allocation, generic over a [`Board`].
+//!
+//! Malosio et al. §IV: the Arduino Due (Cortex-M3) "is in charge of closing control loops in real
+//! time"; the Linux computer runs the exercises over a serial link. This crate is that firmware's
+//! logic, written once: the host simulator (`linarm_ctl::sim`) runs it on a simulated board, and
+//! the MCU images (the repository's `firmware/` folder: QEMU's `lm3s6965evb`, the Arduino Due) run
+//! it on real (or emulated) hardware. The wire is `linarm-proto` (`docs/protocol.md`).
+//!
+//! # The board
+//! A [`Board`] provides: the two carriage motor outputs ([`Board::set_motor`], a signed fraction
+//! of full speed), the three raw encoder counters ([`Board::encoders`]: carriage 1, carriage 2,
+//! handle), the six microswitches ([`Board::switches`]), a monotonic microsecond clock
+//! ([`Board::now_us`]) and the UART ([`Board::uart_read`], [`Board::uart_write`] — whole frames).
+//!
+//! # Running the core
+//! [`Firmware`] holds no reference to the board; each call that touches hardware takes `&mut B`:
+//! * power-on: [`Firmware::boot`] (counts are zero at the current encoder readings);
+//! * UART receive interrupt: [`Firmware::isr_rx`] per byte, or [`Firmware::poll_uart`], into the
+//!   bounded receive queue ([`RxQueue`], [`FirmwareParams::rx_queue`] bytes; overflow is counted and
+//!   flagged, never blocks);
+//! * receive thread: [`Firmware::service_rx`] (frame decode, the commands);
+//! * periodic tick (1 kHz SysTick on the MCU; every physics step in the simulator):
+//!   [`Firmware::tick`] — command watchdog, homing, position servo, switch and following checks,
+//!   fault latching, the state stream.
+//!
+//! ```
+//! use linarm_fw::{Board, Encoders, Firmware, FirmwareParams, Motor};
+//! use linarm_proto::{Hello, Message, PacketDecoder, Status, Switches, PROTOCOL_VERSION};
+//!
+//! /// A board whose plant does not move: a clock, counters at rest, a loopback UART.
+//! #[derive(Default)]
+//! struct Bench { t_us: u64, rx: Vec<u8>, tx: Vec<u8>, drive: [f32; 2] }
+//! impl Board for Bench {
+//!     fn now_us(&mut self) -> u64 { self.t_us }
+//!     fn encoders(&mut self) -> Encoders { Encoders::default() }
+//!     fn switches(&mut self) -> Switches { Switches::EMPTY }
+//!     fn set_motor(&mut self, m: Motor, d: f32) { self.drive[m as usize] = d; }
+//!     fn uart_read(&mut self) -> Option<u8> { (!self.rx.is_empty()).then(|| self.rx.remove(0)) }
+//!     fn uart_write(&mut self, f: &[u8]) -> bool { self.tx.extend_from_slice(f); true }
+//! }
+//!
+//! let mut b = Bench::default();
+//! let mut fw = Firmware::boot(FirmwareParams::linarm_prototype(0.2), 7, 1, &mut b);
+//! let hello = Hello { protocol_version: PROTOCOL_VERSION, watchdog_ms: 50, state_period_us: 1000 };
+//! b.rx.extend_from_slice(Message::Hello(hello).encode(1, 0).as_bytes());
+//! for _ in 0..3 {
+//!     fw.poll_uart(&mut b);
+//!     fw.service_rx(&mut b);
+//!     fw.tick(&mut b);
+//!     b.t_us += 1000;
+//! }
+//! assert!(fw.status().contains(Status::HANDSHAKEN));
+//! let mut dec = PacketDecoder::new();
+//! let got: Vec<_> = b.tx.iter().filter_map(|&x| dec.push(x)).collect();
+//! assert!(matches!(got[0].msg, Message::HelloAck(a) if a.boot_id == 7));
+//! assert!(got[1..].iter().all(|p| matches!(p.msg, Message::State(_))));
+//! assert_eq!(b.drive, [0.0, 0.0]); // never homed, never enabled: braked
+//! ```
+//!
+//! # Units
+//! SI (m, s, N, N/m) inside and in [`FirmwareParams`]; encoder counts only at the board and on the
+//! wire (`linarm_proto::units`); time in µs from the board's clock.
+#![cfg_attr(not(test), no_std)]
+#![forbid(unsafe_code)]
+#![deny(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::panic,
+    clippy::indexing_slicing
+)]
+
+mod board;
+mod firmware;
+mod params;
+mod rx_queue;
+
+pub use board::{Board, Encoders, Motor};
+pub use firmware::{Firmware, FirmwareStats};
+pub use params::FirmwareParams;
+pub use rx_queue::{RxQueue, RX_QUEUE_CAPACITY};
