@@ -13,6 +13,8 @@ LINARM_BROWSER_TEST=1 cargo test
 # The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
 rustup target list --installed | grep -qx thumbv7m-none-eabi || rustup target add thumbv7m-none-eabi
 cargo build -q -p linarm-proto --no-default-features --target thumbv7m-none-eabi
-# The firmware core (linarm-fw) is no_std, no allocation: it must build for the Cortex-M3.
+# LINarm's springs (vsm-core without `std`) and the firmware core (linarm-fw) are no_std too.
+cargo build -q -p vsm-core --no-default-features --target thumbv7m-none-eabi
+# linarm-fw: no allocation; it must build for the Cortex-M3.
 cargo build -q -p linarm-fw --target thumbv7m-none-eabi
 bash scripts/py-test.sh

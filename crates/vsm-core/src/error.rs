@@ -198,6 +198,7 @@ pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<f64, VsmErr
     }
 }
 
+#[cfg(feature = "std")]
 /// A finite, non-empty carriage interval \[`dl_min`, `dl_max`\] (`dl_min` < `dl_max`).
 pub(crate) fn dl_interval(dl_min: f64, dl_max: f64) -> Result<(), VsmError> {
     finite("dl_min", dl_min)?;

@@ -33,6 +33,14 @@
 //! k_q,d = −∂f_q/∂d_q > 0. Set-points, handle equilibrium, force estimate and its error bound from the
 //! encoder resolutions, and a least-squares [`calibrate`] of (k_s, l_s0, b).
 //!
+//! ## `std` and `no_std`
+//!
+//! The `std` feature (default) holds everything above. Without it (`default-features = false`) the
+//! crate is `#![no_std]`, allocation-free, and exposes LINarm's springs only — [`TriangularSpring`],
+//! [`QuadSpring`] with its set-points, force estimate, equilibrium and error bounds, [`VsmError`],
+//! [`SolveStatus`] — with `libm` for the float functions (the std build uses `f64`'s own, so host
+//! results do not change). The firmware core `linarm-fw` builds it for `thumbv7m-none-eabi`.
+//!
 //! ## Errors and outcomes
 //!
 //! Bad input is a [`VsmError`] carrying the offending value and the limit, found before any
@@ -63,36 +71,56 @@
 //! # Ok(())
 //! # }
 //! ```
+#![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 
+#[cfg(feature = "std")]
 mod antagonistic;
+#[cfg(feature = "std")]
 mod belt_idler;
+#[cfg(feature = "std")]
 mod calibration;
+#[cfg(feature = "std")]
 mod design;
+#[cfg(feature = "std")]
 mod elastica;
 mod error;
+#[cfg(feature = "std")]
 mod estimate_cell;
+mod fmath;
+#[cfg(feature = "std")]
 mod inverse_map;
+#[cfg(feature = "std")]
 mod prbm;
+#[cfg(feature = "std")]
 mod presets;
 mod quad_spring;
+#[cfg(feature = "std")]
 mod roots;
 mod triangular;
 
+#[cfg(feature = "std")]
 pub use antagonistic::AntagonisticVsm;
+#[cfg(feature = "std")]
 pub use belt_idler::{
     BeltIdlerVsm, Equilibrium, ExactState, JointStiffness, JointStiffnessRange, PrbmError, VsmState,
 };
+#[cfg(feature = "std")]
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
+#[cfg(feature = "std")]
 pub use design::{DesignPoint, DesignSweep};
+#[cfg(feature = "std")]
 pub use elastica::{
     elastica_shooting, elastica_tip_for_angle, elastica_tip_for_load, ElasticaSolution, ElasticaTip,
 };
 pub use error::{SolveStatus, VsmError};
+#[cfg(feature = "std")]
 pub use inverse_map::{DlSolution, StiffnessMap};
+#[cfg(feature = "std")]
 pub use prbm::{
     gamma, gamma_slope, howell_load_ratio, k_theta, k_theta_slope, n_in_fit_range, theta_max,
 };
+#[cfg(feature = "std")]
 pub use presets::{PaperClaims, PresetSummary, VsmPreset, VsmRow};
 pub use quad_spring::{EncoderResolution, EstimateError, HandleEquilibrium, QuadEval, QuadSpring};
 pub use triangular::TriangularSpring;

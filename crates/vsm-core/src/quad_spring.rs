@@ -14,6 +14,7 @@
 //! f_m = −f_q(d_q, l_q) from positions only (Fig. 10).
 
 use crate::error::{finite, non_negative, positive, SolveStatus, VsmError};
+use crate::fmath;
 use crate::triangular::TriangularSpring;
 
 /// The quadrangular spring s_q of LINarm: two equal triangular springs in opposition (Malosio et al.,
@@ -119,7 +120,7 @@ impl QuadSpring {
                 max: f64::INFINITY,
             });
         }
-        let l_t_max = ((l_s_max - b) * (l_s_max + b)).sqrt();
+        let l_t_max = fmath::sqrt((l_s_max - b) * (l_s_max + b));
         Ok(Self {
             spring,
             l_s_max,
@@ -135,7 +136,7 @@ impl QuadSpring {
         Self {
             spring: TriangularSpring::new_unvalidated(k_s, b, b),
             l_s_max,
-            l_t_max: ((l_s_max - b) * (l_s_max + b)).sqrt(),
+            l_t_max: fmath::sqrt((l_s_max - b) * (l_s_max + b)),
         }
     }
 
@@ -195,7 +196,7 @@ impl QuadSpring {
         let worst = l1.abs().max(l2.abs());
         if worst > self.l_t_max {
             return Err(VsmError::SpringOverExtended {
-                length: worst.hypot(self.b()),
+                length: fmath::hypot(worst, self.b()),
                 max: self.l_s_max,
             });
         }
@@ -265,6 +266,7 @@ impl QuadSpring {
     ///
     /// # Errors
     /// As [`Self::eval`], and negative or non-finite resolutions.
+    #[cfg(feature = "std")]
     pub fn estimate_error(
         &self,
         d_q: f64,
@@ -317,8 +319,8 @@ impl QuadSpring {
             return Err(VsmError::StiffnessOutOfRange { k_q, min, max });
         }
         let b = self.b();
-        let l_s = (self.l_s0() * b * b / (1.0 - k_q / (4.0 * self.k_s()))).cbrt();
-        let l_t = ((l_s - b) * (l_s + b)).max(0.0).sqrt().min(self.l_t_max);
+        let l_s = fmath::cbrt(self.l_s0() * b * b / (1.0 - k_q / (4.0 * self.k_s())));
+        let l_t = fmath::sqrt(((l_s - b) * (l_s + b)).max(0.0)).min(self.l_t_max);
         Ok((x_e - l_t, x_e + l_t))
     }
 
@@ -337,7 +339,7 @@ impl QuadSpring {
         non_negative("l_q = x2 - x1", l_q)?;
         if l_q > self.l_q_max() {
             return Err(VsmError::SpringOverExtended {
-                length: (0.5 * l_q).hypot(self.b()),
+                length: fmath::hypot(0.5 * l_q, self.b()),
                 max: self.l_s_max,
             });
         }

@@ -6,6 +6,7 @@
 //! f_t = 2 f_s l_t / l_s (eq. 2), which pulls V towards O. f_t is odd in l_t (V may pass through O).
 
 use crate::error::{positive, VsmError};
+use crate::fmath;
 
 /// The triangular spring s_t of LINarm (Malosio et al., Fig. 4). Parameters are validated once, in
 /// [`TriangularSpring::new`]; the evaluations are then branch-free closed forms.
@@ -57,14 +58,14 @@ impl TriangularSpring {
     /// Coil spring length l_s = √(l_t² + b²) (Malosio et al., §II-A). Unit: \[m\].
     #[must_use]
     pub fn coil_length(&self, l_t: f64) -> f64 {
-        l_t.hypot(self.b)
+        fmath::hypot(l_t, self.b)
     }
 
     /// l_s = √(l_t² + b²) without `hypot`'s overflow care (the callers' lengths are bounded; an
     /// overflow gives ∞/NaN, never a panic).
     #[inline]
     fn l_s(&self, l_t: f64) -> f64 {
-        (l_t * l_t + self.b * self.b).sqrt()
+        fmath::sqrt(l_t * l_t + self.b * self.b)
     }
 
     /// `(f_t, k_t)` with one square root: the controller-tick path of [`crate::QuadSpring::eval`].
@@ -130,7 +131,7 @@ impl TriangularSpring {
     /// [`VsmError::NonFinite`] if `l_t` is not finite.
     pub fn average_stiffness(&self, l_t: f64) -> Result<f64, VsmError> {
         crate::error::finite("l_t", l_t)?;
-        let l_s = l_t.hypot(self.b);
+        let l_s = fmath::hypot(l_t, self.b);
         Ok(2.0 * self.k_s * (l_s - self.l_s0) / l_s)
     }
 }
