@@ -57,6 +57,12 @@
 //! assert_eq!(b.drive, [0.0, 0.0]); // never homed, never enabled: braked
 //! ```
 //!
+//! # The simulated plant
+//! [`plant`] and [`patient`] model the device's mechanics (carriages, the quadrangular spring of
+//! Malosio et al. §II, the handle, the switches, the raw encoder counters) and the patient's hand:
+//! the host simulator's board and the QEMU image's board step the same model
+//! ([`Plant::step_drive`] with the drives the firmware set, [`Plant::encoders`], [`Plant::switches`]).
+//!
 //! # Units
 //! SI (m, s, N, N/m) inside and in [`FirmwareParams`]; encoder counts only at the board and on the
 //! wire (`linarm_proto::units`); time in µs from the board's clock.
@@ -72,9 +78,13 @@
 mod board;
 mod firmware;
 mod params;
+pub mod patient;
+pub mod plant;
 mod rx_queue;
 
 pub use board::{Board, Encoders, Motor};
 pub use firmware::{Firmware, FirmwareStats};
 pub use params::FirmwareParams;
+pub use patient::{PatientModel, ReachingProfile};
+pub use plant::{Plant, PlantParams};
 pub use rx_queue::{RxQueue, RX_QUEUE_CAPACITY};

@@ -1,4 +1,6 @@
-//! The device simulator: the firmware and the physics of a LINarm behind a real pseudo-terminal.
+//! The device simulator: the firmware core (`linarm-fw`, the code the MCU runs) on a simulated
+//! board — the physics of a LINarm (`linarm_fw::plant`), the patient, fault injection — behind a
+//! real pseudo-terminal.
 //!
 //! The host talks to it exactly as to an Arduino Due: it opens [`Simulator::port_path`] (a stable
 //! symlink to the pty slave) with [`crate::Link`]. Two modes:
@@ -13,24 +15,21 @@
 //!
 //! Fidelity of each state field: see `docs/protocol.md` (physics / faithful / approximation / stub).
 
+mod board;
 mod fault;
-mod firmware;
-mod patient;
-mod physics;
 mod pty;
 mod realtime;
 mod wire;
 
 pub use fault::{Direction, Encoder, SimFault};
-pub use firmware::{FirmwareParams, FirmwareStats};
-pub use patient::{PatientModel, ReachingProfile};
-pub use physics::PlantParams;
+pub use linarm_fw::{FirmwareParams, FirmwareStats, PatientModel, PlantParams, ReachingProfile};
 pub use realtime::RealtimeSim;
 
 use crate::error::{LinarmError, Result};
 use crate::protocol::{Faults, Status, Switches};
-use firmware::Firmware;
-use physics::Plant;
+use board::{FrameFaults, SimBoard, Stuck};
+use linarm_fw::Board;
+use linarm_fw::{Firmware, Plant};
 use pty::Pty;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -134,19 +133,6 @@ pub struct SimStats {
     pub firmware: FirmwareStats,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
-struct FrameFaults {
-    duplicate: u32,
-    truncate: Option<u32>,
-}
-
-#[derive(Debug, Clone, Copy, Default)]
-struct Stuck {
-    mask: u8,
-    value: u8,
-    until_ns: Option<u64>,
-}
-
 static SIM_COUNTER: AtomicU64 = AtomicU64::new(0);
 
 /// A simulated LINarm behind a pseudo-terminal.
@@ -178,21 +164,17 @@ static SIM_COUNTER: AtomicU64 = AtomicU64::new(0);
 /// ```
 pub struct Simulator {
     cfg: SimConfig,
-    now_ns: u64,
     pty: Option<Pty>,
     link_path: PathBuf,
     tmp_dir: Option<PathBuf>,
-    to_device: Wire,
-    to_host: Wire,
     pending_out: Vec<u8>,
+    /// The firmware core, exactly as on the MCU.
     fw: Firmware,
-    plant: Plant,
-    patient: PatientModel,
+    /// Its board: the plant, the patient, the wires, the clock, the injected faults.
+    board: SimBoard,
     schedule: Vec<(u64, SimFault)>,
-    frame_faults: FrameFaults,
     stall_until_ns: u64,
     replug_at_ns: Option<u64>,
-    stuck: Stuck,
     frozen_until: [Option<u64>; 3],
     next_rx_service_ns: u64,
     rx_service_ns: u64,
@@ -250,36 +232,35 @@ impl Simulator {
         };
         let pty = Pty::open()?;
         pty::create_symlink(&link_path, pty.slave_path())?;
-        let plant = Plant {
-            x1,
-            x2,
-            xm,
-            ..Plant::default()
-        };
         let mut rng = cfg.seed ^ 0x9E37_79B9_7F4A_7C15;
         let boot_id = next_rand(&mut rng);
-        let fw = Firmware::boot(cfg.firmware, boot_id, rng, 0, &plant);
-        let to_device = Wire::new(cfg.baud, cfg.emulate_byte_time, 0);
-        let to_host = Wire::new(cfg.baud, cfg.emulate_byte_time, cfg.tx_buffer);
+        let mut board = SimBoard {
+            now_ns: 0,
+            plant: Plant::at_rest(x1, x2, xm),
+            params: cfg.plant,
+            patient: cfg.patient,
+            to_device: Wire::new(cfg.baud, cfg.emulate_byte_time, 0),
+            to_host: Wire::new(cfg.baud, cfg.emulate_byte_time, cfg.tx_buffer),
+            frame_faults: FrameFaults::default(),
+            stuck: Stuck::default(),
+            frozen: [None; 3],
+            plugged: true,
+            frames_dropped: 0,
+            drive: [0.0; 2],
+        };
+        let fw = Firmware::boot(cfg.firmware, boot_id, rng, &mut board);
         let rx_service_ns = dur_ns(cfg.rx_service_period).max(1);
-        let patient = cfg.patient;
         Ok(Self {
             cfg,
-            now_ns: 0,
             pty: Some(pty),
             link_path,
             tmp_dir,
-            to_device,
-            to_host,
             pending_out: Vec::new(),
             fw,
-            plant,
-            patient,
+            board,
             schedule: Vec::new(),
-            frame_faults: FrameFaults::default(),
             stall_until_ns: 0,
             replug_at_ns: None,
-            stuck: Stuck::default(),
             frozen_until: [None; 3],
             next_rx_service_ns: 0,
             rx_service_ns,
@@ -306,24 +287,25 @@ impl Simulator {
 
     /// Simulated time. Unit: \[s\].
     pub fn now(&self) -> Duration {
-        Duration::from_nanos(self.now_ns)
+        Duration::from_nanos(self.board.now_ns)
     }
 
     fn now_s(&self) -> f64 {
-        self.now_ns as f64 * 1e-9
+        self.board.now_ns as f64 * 1e-9
     }
 
     /// Counters.
     pub fn stats(&self) -> SimStats {
         SimStats {
-            firmware: self.fw.stats,
+            firmware: self.fw.stats(),
+            frames_dropped: self.board.frames_dropped,
             ..self.stats
         }
     }
 
     /// Replaces the patient model.
     pub fn set_patient(&mut self, patient: PatientModel) {
-        self.patient = patient;
+        self.board.patient = patient;
     }
 
     /// Whether the cable is plugged in.
@@ -348,10 +330,7 @@ impl Simulator {
 
     /// The true physical state.
     pub fn truth(&self) -> TrueState {
-        let p = &self.plant;
-        let t = self.cfg.plant.spring.triangular();
-        let l1 = p.xm - p.x1;
-        let l2 = p.x2 - p.xm;
+        let p = &self.board.plant;
         TrueState {
             t_s: self.now_s(),
             x1: p.x1,
@@ -363,7 +342,7 @@ impl Simulator {
             f_spring: p.f_spring,
             f_patient: p.f_patient,
             f_end_stop: p.f_end_stop,
-            k_q: t.stiffness_unchecked(l1) + t.stiffness_unchecked(l2),
+            k_q: p.stiffness_now(&self.cfg.plant),
             switches: p.switches(&self.cfg.plant),
             status: self.fw.status(),
             faults: self.fw.faults(),
@@ -383,7 +362,7 @@ impl Simulator {
     }
 
     fn apply(&mut self, fault: SimFault) {
-        let now = self.now_ns;
+        let now = self.board.now_ns;
         match fault {
             SimFault::DropBytes { dir, count } => self.wire(dir).corruption.drop += count,
             SimFault::FlipBits { dir, count, mask } => {
@@ -397,8 +376,8 @@ impl Simulator {
                     w.push_raw(now, b);
                 }
             }
-            SimFault::DuplicateFrame => self.frame_faults.duplicate += 1,
-            SimFault::TruncateFrame { keep } => self.frame_faults.truncate = Some(keep),
+            SimFault::DuplicateFrame => self.board.frame_faults.duplicate += 1,
+            SimFault::TruncateFrame { keep } => self.board.frame_faults.truncate = Some(keep),
             SimFault::Stall { duration } => {
                 self.stall_until_ns = self.stall_until_ns.max(now + dur_ns(duration))
             }
@@ -417,10 +396,10 @@ impl Simulator {
             }
             SimFault::Reboot => {
                 let boot_id = next_rand(&mut self.rng);
-                let stats = self.fw.stats;
-                self.fw = Firmware::boot(self.cfg.firmware, boot_id, self.rng, now, &self.plant);
-                self.fw.stats = stats;
-                self.to_host.clear(now);
+                let stats = self.fw.stats();
+                self.fw = Firmware::boot(self.cfg.firmware, boot_id, self.rng, &mut self.board);
+                self.fw.set_stats(stats);
+                self.board.to_host.clear(now);
                 self.pending_out.clear();
                 self.stats.reboots += 1;
             }
@@ -429,30 +408,28 @@ impl Simulator {
                 closed,
                 duration,
             } => {
-                self.stuck.mask |= switch.0;
+                let stuck = &mut self.board.stuck;
+                stuck.mask |= switch.0;
                 if closed {
-                    self.stuck.value |= switch.0;
+                    stuck.value |= switch.0;
                 } else {
-                    self.stuck.value &= !switch.0;
+                    stuck.value &= !switch.0;
                 }
-                self.stuck.until_ns = duration.map(|d| now + dur_ns(d));
+                stuck.until_ns = duration.map(|d| now + dur_ns(d));
             }
             SimFault::FrozenEncoder { encoder, duration } => {
-                let (m1, m2, h) = self.fw.encoder_counts(&self.plant);
+                let e = self.board.read_encoders();
                 let until = Some(duration.map_or(u64::MAX, |d| now + dur_ns(d)));
-                match encoder {
-                    Encoder::Motor1 => {
-                        self.fw.sensors.frozen_m1 = Some(m1);
-                        self.frozen_until[0] = until;
-                    }
-                    Encoder::Motor2 => {
-                        self.fw.sensors.frozen_m2 = Some(m2);
-                        self.frozen_until[1] = until;
-                    }
-                    Encoder::Handle => {
-                        self.fw.sensors.frozen_handle = Some(h);
-                        self.frozen_until[2] = until;
-                    }
+                let (i, raw) = match encoder {
+                    Encoder::Motor1 => (0, e.motor1),
+                    Encoder::Motor2 => (1, e.motor2),
+                    Encoder::Handle => (2, e.handle),
+                };
+                if let (Some(f), Some(u)) =
+                    (self.board.frozen.get_mut(i), self.frozen_until.get_mut(i))
+                {
+                    *f = Some(raw);
+                    *u = until;
                 }
             }
             SimFault::RxServicePeriod { period } => {
@@ -468,15 +445,17 @@ impl Simulator {
 
     fn wire(&mut self, dir: Direction) -> &mut Wire {
         match dir {
-            Direction::ToDevice => &mut self.to_device,
-            Direction::ToHost => &mut self.to_host,
+            Direction::ToDevice => &mut self.board.to_device,
+            Direction::ToHost => &mut self.board.to_host,
         }
     }
 
     fn unplug(&mut self) {
         self.pty = None;
-        self.to_device.clear(self.now_ns);
-        self.to_host.clear(self.now_ns);
+        self.board.plugged = false;
+        let now = self.board.now_ns;
+        self.board.to_device.clear(now);
+        self.board.to_host.clear(now);
         self.pending_out.clear();
     }
 
@@ -484,24 +463,25 @@ impl Simulator {
         let pty = Pty::open()?;
         pty::point_symlink(&self.link_path, pty.slave_path())?;
         self.pty = Some(pty);
+        self.board.plugged = true;
         self.fw.usb_reset();
         self.stats.replugs += 1;
         Ok(())
     }
 
     fn stalled(&self) -> bool {
-        self.now_ns < self.stall_until_ns
+        self.board.now_ns < self.stall_until_ns
     }
 
     /// Advances simulated time by `dt` (lockstep). Reads the host's bytes first, writes the device's
     /// bytes whose wire time has elapsed last. `Err` only if the pty itself fails.
     pub fn step(&mut self, dt: Duration) -> Result<()> {
-        let end = self.now_ns.saturating_add(dur_ns(dt));
+        let end = self.board.now_ns.saturating_add(dur_ns(dt));
         self.pump_in()?;
         let h = dur_ns(self.cfg.physics_dt).max(1);
-        while self.now_ns < end {
-            let sub = h.min(end - self.now_ns);
-            self.now_ns += sub;
+        while self.board.now_ns < end {
+            let sub = h.min(end - self.board.now_ns);
+            self.board.now_ns += sub;
             self.substep(sub);
         }
         self.pump_out()
@@ -511,8 +491,8 @@ impl Simulator {
     pub fn run_until(&mut self, t: Duration, max_step: Duration) -> Result<()> {
         let t = dur_ns(t);
         let m = dur_ns(max_step).max(1);
-        while self.now_ns < t {
-            self.step(Duration::from_nanos(m.min(t - self.now_ns)))?;
+        while self.board.now_ns < t {
+            self.step(Duration::from_nanos(m.min(t - self.board.now_ns)))?;
         }
         Ok(())
     }
@@ -530,9 +510,9 @@ impl Simulator {
             return Ok(());
         }
         self.stats.bytes_from_host += self.scratch.len() as u64;
-        let now = self.now_ns;
+        let now = self.board.now_ns;
         let bytes = std::mem::take(&mut self.scratch);
-        self.to_device.send(now, &bytes);
+        self.board.to_device.send(now, &bytes);
         self.scratch = bytes;
         Ok(())
     }
@@ -545,7 +525,7 @@ impl Simulator {
             return Ok(());
         }
         let mut out = std::mem::take(&mut self.pending_out);
-        self.to_host.arrived(self.now_ns, &mut out);
+        self.board.to_host.arrived(self.board.now_ns, &mut out);
         if let Some(pty) = self.pty.as_mut() {
             match pty.write_some(&out) {
                 Ok(n) => {
@@ -566,7 +546,7 @@ impl Simulator {
     }
 
     fn substep(&mut self, h_ns: u64) {
-        let now = self.now_ns;
+        let now = self.board.now_ns;
         while self.schedule.first().is_some_and(|(t, _)| *t <= now) {
             let (_, f) = self.schedule.remove(0);
             self.apply(f);
@@ -576,78 +556,39 @@ impl Simulator {
                 self.apply(SimFault::Replug);
             }
         }
-        if self.stuck.until_ns.is_some_and(|u| now >= u) {
-            self.stuck = Stuck::default();
+        if self.board.stuck.until_ns.is_some_and(|u| now >= u) {
+            self.board.stuck = Stuck::default();
         }
-        for (i, u) in self.frozen_until.iter_mut().enumerate() {
+        for (u, f) in self
+            .frozen_until
+            .iter_mut()
+            .zip(self.board.frozen.iter_mut())
+        {
             if u.is_some_and(|u| now >= u) {
                 *u = None;
-                match i {
-                    0 => self.fw.sensors.frozen_m1 = None,
-                    1 => self.fw.sensors.frozen_m2 = None,
-                    _ => self.fw.sensors.frozen_handle = None,
-                }
+                *f = None;
             }
         }
         // UART ISR: bytes whose last bit has arrived enter the bounded queue.
         if self.cfg.emulate_byte_time {
-            while let Some(b) = self.to_device.pop_arrived(now) {
-                self.fw.isr_rx(b);
-            }
+            self.fw.poll_uart(&mut self.board);
             if now >= self.next_rx_service_ns {
                 self.next_rx_service_ns = now + self.rx_service_ns;
-                self.fw.service_rx(now, &self.plant);
+                self.fw.service_rx(&mut self.board);
             }
         } else {
             // No wire time: the receive thread keeps up byte by byte.
-            while let Some(b) = self.to_device.pop_arrived(now) {
+            while let Some(b) = self.board.uart_read() {
                 self.fw.isr_rx(b);
-                self.fw.service_rx(now, &self.plant);
+                self.fw.service_rx(&mut self.board);
             }
         }
-        let true_sw = self.plant.switches(&self.cfg.plant);
-        let sw = Switches((true_sw.0 & !self.stuck.mask) | (self.stuck.value & self.stuck.mask));
-        let (u1, u2) = self.fw.tick(now, &self.plant, sw);
-        self.emit_frames();
+        self.fw.tick(&mut self.board);
         let h = h_ns as f64 * 1e-9;
         let t_s = now as f64 * 1e-9;
-        self.plant
-            .step(&self.cfg.plant, h, u1, u2, &self.patient, t_s);
-    }
-
-    fn emit_frames(&mut self) {
-        if self.fw.outbox.is_empty() {
-            return;
-        }
-        let frames = std::mem::take(&mut self.fw.outbox);
-        for f in &frames {
-            if self.pty.is_none() {
-                continue; // nobody on the cable: the CDC driver discards
-            }
-            let bytes = f.as_bytes();
-            let copies = if self.frame_faults.duplicate > 0 {
-                self.frame_faults.duplicate -= 1;
-                2
-            } else {
-                1
-            };
-            let bytes = match self.frame_faults.truncate.take() {
-                Some(keep) => bytes
-                    .get(..(keep as usize).min(bytes.len().saturating_sub(1)))
-                    .unwrap_or(bytes),
-                None => bytes,
-            };
-            for _ in 0..copies {
-                if self.to_host.fits(bytes.len()) {
-                    self.to_host.send(self.now_ns, bytes);
-                } else {
-                    self.stats.frames_dropped += 1;
-                }
-            }
-        }
-        let mut frames = frames;
-        frames.clear();
-        self.fw.outbox = frames;
+        let b = &mut self.board;
+        b.plant
+            .step_drive(&self.cfg.plant, h, b.drive, &b.patient, t_s);
     }
 
     /// Moves the simulator onto a thread that steps it in real time (see [`RealtimeSim`]).

@@ -1,9 +1,18 @@
-//! The plant: two position-servoed belt carriages, the quadrangular spring, the handle, the switches.
+//! The simulated plant: two velocity-controlled belt carriages, the quadrangular spring (Malosio et
+//! al. §II, eqs 1–6, `vsm_core::QuadSpring`), the handle with friction and end strokes, the six
+//! switches, and the raw encoder counters a board reads. no_std: the host simulator
+//! (`linarm_ctl::sim`) and the QEMU firmware image run this same model.
 
-use super::patient::PatientModel;
-use crate::protocol::units::{HANDLE_INDEX_M, HANDLE_STROKE_M, RAIL_LENGTH_M};
-use crate::protocol::Switches;
+use crate::board::Encoders;
+use crate::patient::PatientModel;
+use linarm_proto::units::{
+    HANDLE_INDEX_M, HANDLE_M_PER_COUNT, HANDLE_STROKE_M, MOTOR_M_PER_COUNT, RAIL_LENGTH_M,
+};
+use linarm_proto::Switches;
 use vsm_core::QuadSpring;
+
+/// Raw handle count at the index switch (an arbitrary origin, as a real counter has one).
+const HANDLE_RAW_AT_INDEX: i32 = 10_000;
 
 /// Physical parameters of the simulated device.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,25 +52,38 @@ impl PlantParams {
 }
 
 /// Lowest handle position (left end of the 600 mm stroke). Unit: \[m\].
-pub(crate) const HANDLE_MIN_M: f64 = (RAIL_LENGTH_M - HANDLE_STROKE_M) / 2.0;
+pub const HANDLE_MIN_M: f64 = (RAIL_LENGTH_M - HANDLE_STROKE_M) / 2.0;
 /// Highest handle position. Unit: \[m\].
-pub(crate) const HANDLE_MAX_M: f64 = HANDLE_MIN_M + HANDLE_STROKE_M;
+pub const HANDLE_MAX_M: f64 = HANDLE_MIN_M + HANDLE_STROKE_M;
 /// Travel of the carriage switches before the end stop. Unit: \[m\].
 const CARRIAGE_SWITCH_M: f64 = 1e-6;
 /// Width of the handle switches' closed zones. Unit: \[m\].
 const SWITCH_ZONE_M: f64 = 0.5e-3;
+/// Half width of the handle index switch's closed zone: under half a handle count (0.95 mm), so
+/// the raw count at its closing edge is the count of the index position itself and the firmware's
+/// reference (count 0 at the edge) is exact to the count. Unit: \[m\].
+const INDEX_ZONE_M: f64 = 0.4e-3;
 
-/// True continuous state of the plant.
+/// True continuous state of the plant (SI, rail frame).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub(crate) struct Plant {
+pub struct Plant {
+    /// Carriage 1 position. Unit: \[m\].
     pub x1: f64,
+    /// Carriage 1 velocity. Unit: \[m/s\].
     pub v1: f64,
+    /// Carriage 2 position. Unit: \[m\].
     pub x2: f64,
+    /// Carriage 2 velocity. Unit: \[m/s\].
     pub v2: f64,
+    /// Handle position x_m. Unit: \[m\].
     pub xm: f64,
+    /// Handle velocity. Unit: \[m/s\].
     pub vm: f64,
+    /// Spring force on the handle (last step). Unit: \[N\].
     pub f_spring: f64,
+    /// Patient's force on the handle (last step). Unit: \[N\].
     pub f_patient: f64,
+    /// End-stroke force on the handle (last step). Unit: \[N\].
     pub f_end_stop: f64,
 }
 
@@ -116,13 +138,77 @@ impl Plant {
                 + p.end_stop_damping * self.vm.max(0.0);
         }
         let f_patient = patient.force(t_s, self.xm, self.vm);
-        let friction = -p.handle_viscous * self.vm - p.handle_coulomb * (self.vm / 1e-3).tanh();
+        let friction = -p.handle_viscous * self.vm - p.handle_coulomb * libm::tanh(self.vm / 1e-3);
         let acc = (f_spring + stop + f_patient + friction) / p.handle_mass.max(1e-3);
         self.vm += acc * dt; // semi-implicit Euler
         self.xm += self.vm * dt;
         self.f_spring = f_spring;
         self.f_patient = f_patient;
         self.f_end_stop = stop;
+    }
+
+    /// At rest at carriage positions `x1`, `x2` and handle position `xm`. Unit: \[m\].
+    pub fn at_rest(x1: f64, x2: f64, xm: f64) -> Self {
+        Self {
+            x1,
+            x2,
+            xm,
+            ..Self::default()
+        }
+    }
+
+    /// The raw encoder counters a board reads: the motor counters 0 at x = 0 (0.02 mm per count),
+    /// the handle counter with an arbitrary origin (0.95 mm per count), rounded to the count.
+    pub fn encoders(&self) -> Encoders {
+        let count = |x: f64, res: f64, base: i32| -> i32 {
+            let c = libm::round(x / res).clamp(-1e9, 1e9);
+            #[allow(clippy::cast_possible_truncation)]
+            let c = c as i32;
+            c.saturating_add(base)
+        };
+        Encoders {
+            motor1: count(self.x1, MOTOR_M_PER_COUNT, 0),
+            motor2: count(self.x2, MOTOR_M_PER_COUNT, 0),
+            handle: count(
+                self.xm - HANDLE_INDEX_M,
+                HANDLE_M_PER_COUNT,
+                HANDLE_RAW_AT_INDEX,
+            ),
+        }
+    }
+
+    /// Spring force on the handle from true positions (no end strokes). Unit: \[N\].
+    pub fn spring_force_now(&self, p: &PlantParams) -> f64 {
+        Self::spring_force(p, self.x1, self.x2, self.xm, self.vm).0
+    }
+
+    /// True restoring stiffness k_q,d at the true (d_q, l_q) (Malosio et al. eq 6). Unit: \[N/m\].
+    pub fn stiffness_now(&self, p: &PlantParams) -> f64 {
+        let t = p.spring.triangular();
+        t.stiffness_unchecked(self.xm - self.x1) + t.stiffness_unchecked(self.x2 - self.xm)
+    }
+
+    /// [`Plant::step`] with the board's motor drives (fractions of full speed, as
+    /// [`Board::set_motor`](crate::Board::set_motor) receives them): u = drive ·
+    /// [`PlantParams::carriage_speed_max`].
+    pub fn step_drive(
+        &mut self,
+        p: &PlantParams,
+        dt: f64,
+        drive: [f32; 2],
+        patient: &PatientModel,
+        t_s: f64,
+    ) {
+        let [d1, d2] = drive;
+        let vmax = p.carriage_speed_max;
+        self.step(
+            p,
+            dt,
+            f64::from(d1) * vmax,
+            f64::from(d2) * vmax,
+            patient,
+            t_s,
+        );
     }
 
     /// The six microswitches from the true positions.
@@ -144,7 +230,7 @@ impl Plant {
         );
         s.set(
             Switches::HANDLE_INDEX,
-            (self.xm - HANDLE_INDEX_M).abs() <= SWITCH_ZONE_M,
+            (self.xm - HANDLE_INDEX_M).abs() <= INDEX_ZONE_M,
         );
         let lmax = p.spring.l_t_max();
         s.set(

@@ -1,4 +1,4 @@
-//! Patient models: the force a hand applies to the handle.
+//! Patient models: the force a hand applies to the handle (the simulated plant's load; no_std).
 
 /// A back-and-forth minimum-jerk reaching profile (Flash & Hogan 1985): `start_m` → `end_m` in
 /// `duration_s`, rest `rest_s`, back, rest, repeated.
@@ -22,7 +22,7 @@ impl ReachingProfile {
         let d = self.duration_s.max(1e-6);
         let r = self.rest_s.max(0.0);
         let cycle = 2.0 * (d + r);
-        let tau = (t_s - self.t0_s).max(0.0) % cycle;
+        let tau = libm::fmod((t_s - self.t0_s).max(0.0), cycle);
         let mj = |s: f64| {
             let s = s.clamp(0.0, 1.0);
             s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
