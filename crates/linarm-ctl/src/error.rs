@@ -249,6 +249,22 @@ pub enum LinarmError {
 /// `Result` with [`LinarmError`].
 pub type Result<T> = std::result::Result<T, LinarmError>;
 
+impl From<linarm_fw::control::ControlError> for LinarmError {
+    fn from(e: linarm_fw::control::ControlError) -> Self {
+        use linarm_fw::control::ControlError as C;
+        match e {
+            C::Parameter { name, value } => LinarmError::ControllerParameter { name, value },
+            C::UnknownMode => LinarmError::UnknownMode {
+                name: String::new(),
+            },
+            // A variant added later: its message is kept.
+            other => LinarmError::Protocol {
+                reason: other.to_string(),
+            },
+        }
+    }
+}
+
 impl From<crate::protocol::ProtocolError> for LinarmError {
     fn from(e: crate::protocol::ProtocolError) -> Self {
         use crate::protocol::ProtocolError as P;

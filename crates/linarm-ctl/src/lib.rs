@@ -93,20 +93,22 @@
 pub mod answers;
 mod bilateral;
 mod connect;
-mod controller;
 mod device;
 mod error;
 pub mod exercise;
-mod fault;
 pub mod link;
 pub mod rt_loop;
 pub mod runner;
-pub mod safety;
 mod session;
 pub mod session_log;
 pub mod sim;
 mod sim_device;
-mod types;
+
+// The controller, the safety stage, the fault list and the shared value types are no_std code in
+// the firmware core (`linarm_fw::control`): the host runs the same code as the device.
+/// The safety stage: `linarm_fw::control::safety` (pure limit checks, the latching supervisor).
+pub use linarm_fw::control::safety;
+use linarm_fw::control::{controller, fault, types};
 
 /// The wire: the `linarm-proto` crate (messages, framing, words, units; `docs/protocol.md`).
 pub use linarm_proto as protocol;

@@ -76,6 +76,7 @@
 )]
 
 mod board;
+pub mod control;
 mod firmware;
 mod params;
 pub mod patient;

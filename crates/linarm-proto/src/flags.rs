@@ -240,25 +240,49 @@ impl Faults {
     /// `"0x0200 unknown fault bit"`; an empty word is `"no fault"`.
     #[cfg(feature = "std")]
     pub fn describe(self) -> String {
-        if self.is_empty() {
-            return "no fault".to_owned();
+        self.description().to_string()
+    }
+
+    /// [`Faults::describe`] without allocation: a value whose `Display` writes the description
+    /// (no_std).
+    pub fn description(self) -> FaultsDescription {
+        FaultsDescription(self)
+    }
+}
+
+/// The `Display` form of [`Faults::describe`] ([`Faults::description`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultsDescription(pub Faults);
+
+impl core::fmt::Display for FaultsDescription {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let w = self.0;
+        if w.is_empty() {
+            return f.write_str("no fault");
         }
-        let mut parts: Vec<String> = self
-            .infos()
-            .map(|i| {
-                format!(
-                    "0x{:04X} {}: {}. What to do: {}.",
-                    i.bit.0, i.name, i.meaning, i.action
-                )
-            })
-            .collect();
-        let unknown = self.unknown_bits();
+        let mut first = true;
+        for i in w.infos() {
+            if !first {
+                f.write_str(" ")?;
+            }
+            first = false;
+            write!(
+                f,
+                "0x{:04X} {}: {}. What to do: {}.",
+                i.bit.0, i.name, i.meaning, i.action
+            )?;
+        }
+        let unknown = w.unknown_bits();
         for bit in 0..16 {
             let b = 1u16 << bit;
             if unknown.0 & b != 0 {
-                parts.push(format!("0x{b:04X} unknown fault bit (newer firmware?)."));
+                if !first {
+                    f.write_str(" ")?;
+                }
+                first = false;
+                write!(f, "0x{b:04X} unknown fault bit (newer firmware?).")?;
             }
         }
-        parts.join(" ")
+        Ok(())
     }
 }

@@ -33,7 +33,7 @@ pub mod flags;
 pub mod framing;
 pub mod units;
 
-pub use flags::{FaultInfo, Faults, Status, Switches};
+pub use flags::{FaultInfo, Faults, FaultsDescription, Status, Switches};
 
 /// What the wire layer can refuse. It depends on nothing else in the crate (the crate's
 /// `LinarmError` converts from it), so the protocol sits on the ground floor.

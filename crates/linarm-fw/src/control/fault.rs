@@ -1,7 +1,7 @@
 //! The fault list: why a session stopped, with the offending value and the limit. Shared by the
 //! safety stage, the session, the log and the errors (it imports none of them).
 
-use crate::protocol::{Faults, NackReason};
+use linarm_proto::{Faults, NackReason};
 
 /// The quantity a limit applies to, for fault reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -103,7 +103,7 @@ pub enum Fault {
         tolerance: f64,
     },
     /// The handle encoder did not change while the spring's force on the handle changed more than
-    /// any plausible hold of the handle allows ([`crate::safety::check_handle_moves`]): a frozen or slipping handle
+    /// any plausible hold of the handle allows ([`crate::control::safety::check_handle_moves`]): a frozen or slipping handle
     /// encoder (or a broken handle belt).
     HandleEncoderFrozen {
         /// Change of the estimated handle force since the handle count last changed. Unit: \[N\].
@@ -207,9 +207,21 @@ impl Fault {
     }
 }
 
-impl std::fmt::Display for Fault {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let opt = |v: Option<f64>| v.map_or_else(|| "none".to_owned(), |v| format!("{v}"));
+/// An optional limit as text: the value, or `none`.
+struct Opt(Option<f64>);
+
+impl core::fmt::Display for Opt {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.0 {
+            Some(v) => write!(f, "{v}"),
+            None => f.write_str("none"),
+        }
+    }
+}
+
+impl core::fmt::Display for Fault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let opt = Opt;
         match self {
             Fault::NonFinite { quantity } => write!(f, "{} is not finite", quantity.name()),
             Fault::PositionLimit {
@@ -315,6 +327,6 @@ impl std::fmt::Display for Fault {
 
 /// A device fault word, every set bit by name with what it means and what to do
 /// ([`Faults::describe`], `docs/protocol.md` §5).
-fn write_device_faults(f: &mut std::fmt::Formatter<'_>, code: u16) -> std::fmt::Result {
-    write!(f, "device fault {}", Faults(code).describe())
+fn write_device_faults(f: &mut core::fmt::Formatter<'_>, code: u16) -> core::fmt::Result {
+    write!(f, "device fault {}", Faults(code).description())
 }

@@ -50,16 +50,18 @@
 //! [`Controller::update`] is pure arithmetic on the controller's own fixed-size state: no I/O, no
 //! allocation, no locks. The pretension l_q for a new k_q is solved once per change of k_q and cached.
 
-use crate::error::{LinarmError, Result};
-use crate::types::{Command, Measured, Mode, Setpoint, Telemetry};
+use super::error::ControlError;
+use super::types::{Command, Measured, Mode, Setpoint, Telemetry};
 
-impl std::str::FromStr for Mode {
-    type Err = LinarmError;
+type Result<T> = core::result::Result<T, ControlError>;
+
+impl core::str::FromStr for Mode {
+    type Err = ControlError;
     fn from_str(s: &str) -> Result<Self> {
         Mode::ALL
             .into_iter()
             .find(|m| m.name() == s)
-            .ok_or(LinarmError::UnknownMode { name: s.to_owned() })
+            .ok_or(ControlError::UnknownMode)
     }
 }
 
@@ -191,7 +193,7 @@ impl VelocityFilter {
     /// A filter with natural frequency `bandwidth_hz` \[Hz\].
     pub fn new(bandwidth_hz: f64) -> Self {
         Self {
-            omega: 2.0 * std::f64::consts::PI * bandwidth_hz.max(0.0),
+            omega: 2.0 * core::f64::consts::PI * bandwidth_hz.max(0.0),
             p: 0.0,
             v: 0.0,
             initialised: false,
@@ -206,7 +208,7 @@ impl VelocityFilter {
             return 0.0;
         }
         // Sub-step so that ω·h stays small whatever dt the loop hands us.
-        let steps = ((dt * self.omega / 0.1).ceil() as usize).clamp(1, 64);
+        let steps = (libm::ceil(dt * self.omega / 0.1) as usize).clamp(1, 64);
         let h = dt / steps as f64;
         for _ in 0..steps {
             let a = self.omega * self.omega * (z - self.p) - 2.0 * self.omega * self.v;
@@ -259,7 +261,7 @@ fn check_param(name: &'static str, value: f64, ok: bool) -> Result<()> {
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err(LinarmError::ControllerParameter { name, value })
+        Err(ControlError::Parameter { name, value })
     }
 }
 
@@ -326,7 +328,7 @@ impl<S: SpringModel> Controller<S> {
         let l_s_max = spring.max_coil_length();
         check_param("spring.max_coil_length", l_s_max, l_s_max > b && b >= 0.0)?;
         // Largest l_t the end strokes allow: √(l_s,max² − b²); keep max_deflection of it free.
-        let l_t_max = (l_s_max * l_s_max - b * b).sqrt();
+        let l_t_max = libm::sqrt(l_s_max * l_s_max - b * b);
         let l_q_max = 2.0 * (l_t_max - cfg.max_deflection);
         check_param("max_deflection", cfg.max_deflection, l_q_max > 0.0)?;
         let k_q_max = spring.stiffness(0.0, l_q_max);
@@ -338,7 +340,7 @@ impl<S: SpringModel> Controller<S> {
         let l_q_min = spring
             .pretension_for(cfg.k_q_min)
             .filter(|l| l.is_finite() && *l >= 0.0 && *l <= l_q_max)
-            .ok_or(LinarmError::ControllerParameter {
+            .ok_or(ControlError::Parameter {
                 name: "k_q_min",
                 value: cfg.k_q_min,
             })?;
@@ -690,7 +692,7 @@ mod tests {
             ..Default::default()
         };
         match Controller::new(TestSpring, cfg) {
-            Err(LinarmError::ControllerParameter { name, value }) => {
+            Err(ControlError::Parameter { name, value }) => {
                 assert_eq!(name, "pretension_ratio");
                 assert_eq!(value, 1.5);
             }

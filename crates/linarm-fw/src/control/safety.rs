@@ -17,9 +17,9 @@
 //! Every check is also a free pure function, tested inside, at and beyond its bound; a bound equal to
 //! the limit passes (limits are inclusive).
 
-pub use crate::fault::{Fault, Quantity};
-pub use crate::types::coil_length;
-use crate::types::{Command, DeviceStatus, Measured, Telemetry};
+pub use super::fault::{Fault, Quantity};
+pub use super::types::coil_length;
+use super::types::{Command, DeviceStatus, Measured, Telemetry};
 
 /// Safety limits. Every field is data with a unit; `None` means "no limit".
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -104,7 +104,7 @@ impl Limits {
             handle_max: Some(0.7),
             carriage_min: Some(0.0),
             carriage_max: Some(0.8),
-            max_pretension: Some(2.0 * (l_s_max * l_s_max - b * b).sqrt()),
+            max_pretension: Some(2.0 * libm::sqrt(l_s_max * l_s_max - b * b)),
             hinge_half_distance: b,
             max_coil_length: Some(l_s_max),
             max_force: Some(50.0),
@@ -117,7 +117,7 @@ impl Limits {
             state_timeout: Some(2.5e-3),
             require_homing: true,
             switch_tolerance: Some(0.005),
-            handle_resolution: crate::protocol::units::HANDLE_M_PER_COUNT,
+            handle_resolution: linarm_proto::units::HANDLE_M_PER_COUNT,
             max_hold_stiffness: Some(5000.0),
             hold_force_margin: 2.0,
             min_still_time: 0.1,
@@ -126,12 +126,12 @@ impl Limits {
 
     /// The same, with the spring geometry (b, l_s,max and the largest pretension 2√(l_s,max² − b²))
     /// taken from `spring` (e.g. a calibrated model).
-    pub fn with_spring(mut self, spring: &impl crate::controller::SpringModel) -> Self {
+    pub fn with_spring(mut self, spring: &impl super::controller::SpringModel) -> Self {
         let b = spring.hinge_half_distance();
         let l_s_max = spring.max_coil_length();
         self.hinge_half_distance = b;
         self.max_coil_length = Some(l_s_max);
-        self.max_pretension = Some(2.0 * (l_s_max * l_s_max - b * b).max(0.0).sqrt());
+        self.max_pretension = Some(2.0 * libm::sqrt((l_s_max * l_s_max - b * b).max(0.0)));
         self
     }
 

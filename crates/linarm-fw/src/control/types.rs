@@ -13,7 +13,7 @@ pub const SWITCH_COUNT: usize = 6;
 /// (Malosio §II-A). Unit: \[m\].
 pub fn coil_length(d_q: f64, l_q: f64, b: f64) -> f64 {
     let l_t = 0.5 * l_q.abs() + d_q.abs();
-    l_t.hypot(b)
+    libm::hypot(l_t, b)
 }
 
 /// What a device reports each state period, converted to SI by the protocol layer.
