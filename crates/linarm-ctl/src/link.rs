@@ -35,6 +35,9 @@ pub struct LinkConfig {
     /// State period requested in the hello; 0 = firmware default (1 ms), lengthened automatically when
     /// the baud rate cannot carry it (see [`Link::requested_state_period_us`]). Unit: \[µs\].
     pub state_period_us: u16,
+    /// Set-point watchdog requested in the hello (protocol v3); 0 = firmware default (500 ms).
+    /// Unit: \[ms\].
+    pub setpoint_watchdog_ms: u16,
     /// The link is stale after this many state periods without a new state sequence.
     pub liveness_periods: u32,
     /// First reconnect back-off. Unit: \[s\].
@@ -52,6 +55,7 @@ impl LinkConfig {
             baud: 1_000_000,
             watchdog_ms: 0,
             state_period_us: 0,
+            setpoint_watchdog_ms: 0,
             liveness_periods: 3,
             backoff_initial: Duration::from_millis(20),
             backoff_max: Duration::from_secs(1),
@@ -367,6 +371,7 @@ impl Link {
             protocol_version: PROTOCOL_VERSION,
             watchdog_ms: self.cfg.watchdog_ms,
             state_period_us: self.requested_state_period_us(),
+            setpoint_watchdog_ms: self.cfg.setpoint_watchdog_ms,
         };
         let seq = self.send(Message::Hello(hello))?;
         self.hello_sent_at = Some(now);
@@ -393,6 +398,11 @@ impl Link {
     /// Sends motor targets (absolute carriage positions, counts).
     pub fn send_targets(&mut self, targets: MotorTargets) -> Result<u16> {
         self.send(Message::Targets(targets))
+    }
+
+    /// Sends a set-point for the device's own control loop (protocol v3, set-point mode).
+    pub fn send_setpoint(&mut self, sp: crate::protocol::SetpointCmd) -> Result<u16> {
+        self.send(Message::Setpoint(sp))
     }
 
     /// Starts homing on the device.

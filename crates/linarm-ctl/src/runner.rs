@@ -557,12 +557,14 @@ mod tests {
             Err(LinarmError::ForbiddenBaud { .. })
         ));
         assert!(check_baud(0).is_err());
-        for ok in [115_200, 460_800, 1_000_000] {
+        for ok in [230_400, 460_800, 1_000_000] {
             assert!(check_baud(ok).is_ok(), "{ok}");
         }
+        // v3's 40-byte state frames at 200 Hz with 50 % margin need 120 000 baud.
+        assert!(check_baud(115_200).is_err());
         // The refusal names a standard baud rate that is accepted.
         if let Err(LinarmError::BaudTooLow { min_baud, .. }) = check_baud(57_600) {
-            assert_eq!(min_baud, 115_200);
+            assert_eq!(min_baud, 230_400);
             assert!(check_baud(min_baud).is_ok());
         } else {
             panic!("57 600 baud should be too low");

@@ -35,6 +35,7 @@ impl Rig {
             protocol_version: PROTOCOL_VERSION,
             watchdog_ms: link.config().watchdog_ms,
             state_period_us: link.requested_state_period_us(),
+            setpoint_watchdog_ms: 0,
         });
         assert_eq!(link.last_command_seq(), 1);
         let mut r = Self {
@@ -271,6 +272,7 @@ fn a_replayed_estop_still_stops_and_a_v1_hello_is_refused() {
             protocol_version: 1,
             watchdog_ms: 0,
             state_period_us: 0,
+            setpoint_watchdog_ms: 0,
         }))
         .unwrap();
     assert_eq!(

@@ -34,8 +34,8 @@ fn thousands(n: u64) -> String {
 }
 
 #[test]
-fn the_state_frame_is_32_bytes_whatever_its_content() {
-    // COBS adds exactly one byte to a 30-byte block, zeros or not.
+fn the_state_frame_is_40_bytes_whatever_its_content() {
+    // COBS adds exactly one byte to a 38-byte block, zeros or not.
     for fill in [0u8, 0x55, 0xFF] {
         let f = |v: u8| i32::from_le_bytes([v; 4]);
         let s = DeviceState {
@@ -43,6 +43,7 @@ fn the_state_frame_is_32_bytes_whatever_its_content() {
             motor1: f(fill),
             motor2: f(fill),
             challenge: u32::from_le_bytes([fill; 4]),
+            overruns: u16::from_le_bytes([fill; 2]),
             ..DeviceState::default()
         };
         assert_eq!(
@@ -50,7 +51,7 @@ fn the_state_frame_is_32_bytes_whatever_its_content() {
             STATE_FRAME_BYTES
         );
     }
-    assert_eq!(STATE_FRAME_BYTES, 32);
+    assert_eq!(STATE_FRAME_BYTES, 40);
 }
 
 #[test]

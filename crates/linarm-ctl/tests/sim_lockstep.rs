@@ -166,6 +166,7 @@ fn hello_negotiates_watchdog_and_period_and_rejects_other_versions() {
         protocol_version: 99,
         watchdog_ms: 0,
         state_period_us: 0,
+        setpoint_watchdog_ms: 0,
     }))
     .unwrap();
     for _ in 0..5 {

@@ -3,13 +3,14 @@
 //! Generic over the [`Board`]; no allocation.
 
 use crate::board::{Board, Encoders, Motor};
+use crate::device_loop::{DeviceLoop, LoopEvent, LoopInput};
 use crate::params::FirmwareParams;
 use crate::rx_queue::RxQueue;
 use linarm_proto::units::{HANDLE_INDEX_M, MOTOR_M_PER_COUNT, V2_HOME_COUNTS};
 use linarm_proto::{
     DeviceState, FaultReport, Faults, HelloAck, Message, MotorTargets, Nack, NackReason, Packet,
-    PacketDecoder, Status, Switches, DEFAULT_STATE_PERIOD_US, DEFAULT_WATCHDOG_MS,
-    PROTOCOL_VERSION, WATCHDOG_RANGE_MS,
+    PacketDecoder, Status, Switches, DEFAULT_SETPOINT_WATCHDOG_MS, DEFAULT_STATE_PERIOD_US,
+    DEFAULT_WATCHDOG_MS, PROTOCOL_VERSION, SETPOINT_WATCHDOG_RANGE_MS, WATCHDOG_RANGE_MS,
 };
 
 /// Handle counts from the index to either end of the 600 mm handle stroke: 300 mm / 0.95 mm.
@@ -50,6 +51,8 @@ pub struct FirmwareStats {
     pub tx_dropped: u64,
     /// Ticks run.
     pub ticks: u64,
+    /// Set-point watchdog expiries (v3).
+    pub setpoint_timeouts: u64,
 }
 
 /// The firmware core's whole state. It holds no reference to the board: every call that touches
@@ -101,6 +104,9 @@ pub struct Firmware {
     follow1: Follow,
     follow2: Follow,
     stats: FirmwareStats,
+    /// Set-point mode's device loop (protocol v3).
+    lp: DeviceLoop,
+    setpoint_wd_us: u64,
 }
 
 impl Firmware {
@@ -145,6 +151,8 @@ impl Firmware {
             follow1: Follow::default(),
             follow2: Follow::default(),
             stats: FirmwareStats::default(),
+            lp: DeviceLoop::new(&p),
+            setpoint_wd_us: u64::from(DEFAULT_SETPOINT_WATCHDOG_MS) * 1000,
         }
     }
 
@@ -182,6 +190,8 @@ impl Firmware {
             self.handshaken || self.motors_active(),
         );
         s.set(Status::RX_OVERFLOW, self.rx_overflow);
+        s.set(Status::SETPOINT_MODE, self.lp.active());
+        s.set(Status::SETPOINT_STALE, self.lp.stale());
         s
     }
 
@@ -287,6 +297,7 @@ impl Firmware {
         let new = Faults(f.0 & !self.faults.0);
         self.faults.insert(f);
         self.enabled = false;
+        self.lp.leave();
         if self.homing.take().is_some() {
             self.homed = false;
         }
@@ -304,6 +315,23 @@ impl Firmware {
                 board,
             );
         }
+    }
+
+    /// A `FAULT` frame for an event that does not latch (v3: `SETPOINT_WATCHDOG`).
+    fn report_event<B: Board>(&mut self, f: Faults, detail: u32, now: u64, board: &mut B) {
+        let ms = (now.saturating_sub(self.boot_us) / 1000) & 0xFFFF;
+        #[allow(clippy::cast_possible_truncation)]
+        let device_time_ms = ms as u16;
+        self.stats.setpoint_timeouts += 1;
+        self.send(
+            Message::Fault(FaultReport {
+                faults: f,
+                latched: self.faults,
+                detail: i32::try_from(detail).unwrap_or(i32::MAX),
+                device_time_ms,
+            }),
+            board,
+        );
     }
 
     /// Explicit operator action (Enable, Home, never while the e-stop is latched): clears the latched
@@ -369,10 +397,18 @@ impl Firmware {
             } else {
                 h.state_period_us.max(100)
             };
+            let spwd = if h.setpoint_watchdog_ms == 0 {
+                DEFAULT_SETPOINT_WATCHDOG_MS
+            } else {
+                h.setpoint_watchdog_ms
+            };
+            let spwd = spwd.clamp(SETPOINT_WATCHDOG_RANGE_MS.0, SETPOINT_WATCHDOG_RANGE_MS.1);
             self.watchdog_us = u64::from(wd) * 1000;
             self.state_period_us = u64::from(sp);
+            self.setpoint_wd_us = u64::from(spwd) * 1000;
             self.handshaken = true;
             self.enabled = false; // a new session always starts disabled
+            self.lp.leave();
             if self.homing.take().is_some() {
                 self.homed = false;
             }
@@ -387,6 +423,7 @@ impl Firmware {
                     boot_id: self.boot_id,
                     watchdog_ms: wd,
                     state_period_us: sp,
+                    setpoint_watchdog_ms: spwd,
                 }),
                 board,
             );
@@ -431,6 +468,7 @@ impl Firmware {
             }
             Message::Disable => {
                 self.enabled = false;
+                self.lp.leave();
                 if self.homing.take().is_some() {
                     self.homed = false;
                 }
@@ -476,6 +514,7 @@ impl Firmware {
                 let (m1, m2, _) = self.counts(enc);
                 self.targets = MotorTargets { v1: m1, v2: m2 };
                 self.enabled = true;
+                self.lp.leave();
                 self.prev_switches = Switches::EMPTY;
                 self.reset_follow(enc, now);
             }
@@ -499,8 +538,23 @@ impl Firmware {
                     } else if self.tx_seq.wrapping_sub(p.ack) > self.p.max_ack_lag {
                         self.nack(t, NackReason::StaleState, board);
                     } else {
+                        // TARGETS is the host-closed (research) mode: it ends set-point mode.
+                        self.lp.leave();
                         self.targets = tg;
                     }
+                }
+            }
+            Message::Setpoint(sp) => {
+                if self.homing.is_some() {
+                    self.nack(t, NackReason::Busy, board);
+                } else if !self.faults.is_empty() {
+                    self.nack(t, NackReason::Faulted, board);
+                } else if !self.homed {
+                    self.nack(t, NackReason::NotHomed, board);
+                } else if !self.enabled {
+                    self.nack(t, NackReason::NotEnabled, board);
+                } else if self.lp.accept(sp, now, &self.p).is_err() {
+                    self.nack(t, NackReason::OutOfRange, board);
                 }
             }
             _ => self.nack(t, NackReason::UnknownType, board),
@@ -630,6 +684,29 @@ impl Firmware {
                 }
             }
             None => {
+                if self.enabled && self.homed && self.lp.active() {
+                    let input = LoopInput {
+                        now,
+                        boot_us: self.boot_us,
+                        counts: (m1, m2, h),
+                        switches,
+                        setpoint_wd_us: self.setpoint_wd_us,
+                        max_span: self.max_span_counts(),
+                    };
+                    let ev = self.lp.run(input, &self.p);
+                    match ev {
+                        LoopEvent::None => {}
+                        LoopEvent::SetpointTimeout(ms) => {
+                            self.report_event(Faults::SETPOINT_WATCHDOG, ms, now, board)
+                        }
+                        LoopEvent::Tripped(f) => {
+                            self.latch(Faults::LOOP_LIMIT, i32::from(f.code()), now, board)
+                        }
+                    }
+                    if let Some((v1, v2)) = self.lp.targets() {
+                        self.targets = MotorTargets { v1, v2 };
+                    }
+                }
                 if self.enabled && self.homed {
                     u1 = servo(self.targets.v1, m1, self.p.servo_gain);
                     u2 = servo(self.targets.v2, m2, self.p.servo_gain);
@@ -710,6 +787,7 @@ impl Firmware {
             .saturating_add(self.state_period_us)
             .max(now);
         let (m1, m2, h) = self.counts(enc);
+        let (force, k) = self.lp.telemetry();
         #[allow(clippy::cast_possible_truncation)]
         let device_time_us = now.saturating_sub(self.boot_us) as u32;
         let st = DeviceState {
@@ -723,11 +801,31 @@ impl Firmware {
             status: self.status(),
             faults: self.faults,
             challenge: self.challenge,
+            force_cn: force_cn(force),
+            k_rendered_dnm: k_dnm(k),
+            setpoint_age_ms: self.lp.setpoint_age_ms(now),
+            overruns: self.lp.overruns(),
         };
         self.rx_overflow = false;
         self.stats.states += 1;
         self.send(Message::State(st), board);
     }
+}
+
+/// Force \[N\] → 0.01 N, saturated.
+fn force_cn(f: f64) -> i16 {
+    let v = libm::round(f * 100.0).clamp(f64::from(i16::MIN), f64::from(i16::MAX));
+    #[allow(clippy::cast_possible_truncation)]
+    let v = if v.is_finite() { v as i16 } else { 0 };
+    v
+}
+
+/// Stiffness \[N/m\] → 0.1 N/m, saturated.
+fn k_dnm(k: f64) -> u16 {
+    let v = libm::round(k * 10.0).clamp(0.0, f64::from(u16::MAX));
+    #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+    let v = if v.is_finite() { v as u16 } else { 0 };
+    v
 }
 
 fn next_challenge(state: &mut u64) -> u32 {

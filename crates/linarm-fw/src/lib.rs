@@ -41,7 +41,9 @@
 //!
 //! let mut b = Bench::default();
 //! let mut fw = Firmware::boot(FirmwareParams::linarm_prototype(0.2), 7, 1, &mut b);
-//! let hello = Hello { protocol_version: PROTOCOL_VERSION, watchdog_ms: 50, state_period_us: 1000 };
+//! let hello = Hello {
+//!     protocol_version: PROTOCOL_VERSION, watchdog_ms: 50, state_period_us: 1000, setpoint_watchdog_ms: 0,
+//! };
 //! b.rx.extend_from_slice(Message::Hello(hello).encode(1, 0).as_bytes());
 //! for _ in 0..3 {
 //!     fw.poll_uart(&mut b);
@@ -77,6 +79,7 @@
 
 mod board;
 pub mod control;
+mod device_loop;
 mod firmware;
 mod params;
 pub mod patient;

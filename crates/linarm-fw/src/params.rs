@@ -1,5 +1,8 @@
 //! Firmware parameters (the prototype's defaults).
 
+use crate::control::{ControllerConfig, Limits};
+use vsm_core::QuadSpring;
+
 /// Firmware parameters. SI units except where a field says otherwise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FirmwareParams {
@@ -27,6 +30,19 @@ pub struct FirmwareParams {
     /// Targets whose header `ack` lags the device's frame sequence by more than this are refused
     /// (`NACK StaleState`, previous targets held): the host computed them from old states.
     pub max_ack_lag: u16,
+    /// The device control loop's period (set-point mode). Unit: \[µs\].
+    pub control_period_us: u32,
+    /// When the set-point watchdog expires, the rendered stiffness ramps to 0 over this (then
+    /// passive). Unit: \[s\].
+    pub passive_ramp_s: f64,
+    /// Longest interpolation between two set-points (a longer gap holds the newest). Unit: \[s\].
+    pub max_interpolation_s: f64,
+    /// The springs the device loop models (Malosio et al. eqs 1–7).
+    pub spring: QuadSpring,
+    /// The device loop's controller tuning (the same `Controller` as the host's).
+    pub controller: ControllerConfig,
+    /// The device loop's safety limits (the same `Safety` as the host's).
+    pub limits: Limits,
 }
 
 impl FirmwareParams {
@@ -43,6 +59,12 @@ impl FirmwareParams {
             following_timeout_s: 0.1,
             l_q_max,
             max_ack_lag: 50,
+            control_period_us: 1000,
+            passive_ramp_s: 0.5,
+            max_interpolation_s: 0.1,
+            spring: QuadSpring::linarm_prototype(),
+            controller: ControllerConfig::default(),
+            limits: Limits::linarm_prototype(),
         }
     }
 }

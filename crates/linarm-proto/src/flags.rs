@@ -64,6 +64,11 @@ bitword! {
         WATCHDOG_ARMED = 0x0040;
         /// The receive queue overflowed since the previous state frame (bytes were lost).
         RX_OVERFLOW = 0x0080;
+        /// Set-point mode (v3): the device's own 1 kHz loop renders the host's set-points.
+        SETPOINT_MODE = 0x0100;
+        /// The set-point watchdog expired (v3): no set-point for longer than its period; the device
+        /// ramped (or is ramping) to the safe passive state and stays there until a fresh set-point.
+        SETPOINT_STALE = 0x0200;
     }
 }
 
@@ -88,6 +93,12 @@ bitword! {
         HOMING = 0x0080;
         /// A motor target outside the stroke.
         TARGET_RANGE = 0x0100;
+        /// Set-point watchdog (v3): an *event*, reported once in a `FAULT` frame's `faults` when the
+        /// device ramps to passive for want of set-points. Never latched: the device stays enabled.
+        SETPOINT_WATCHDOG = 0x0200;
+        /// The device's control loop tripped a safety limit (v3, set-point mode): position, coil
+        /// spring length, force, speed or a frozen handle encoder (`linarm_fw::control::safety`).
+        LOOP_LIMIT = 0x0400;
     }
 }
 
@@ -122,7 +133,7 @@ pub struct FaultInfo {
     pub action: &'static str,
 }
 
-const FAULT_INFO: [FaultInfo; 9] = [
+const FAULT_INFO: [FaultInfo; 11] = [
     FaultInfo {
         bit: Faults::WATCHDOG,
         name: "WATCHDOG",
@@ -200,11 +211,28 @@ const FAULT_INFO: [FaultInfo; 9] = [
             "fix the host's target computation (it must clamp to the rail margin and the spring \
                  span), then re-enable",
     },
+    FaultInfo {
+        bit: Faults::SETPOINT_WATCHDOG,
+        name: "SETPOINT_WATCHDOG",
+        meaning: "set-point mode: no SETPOINT for the set-point watchdog period (500 ms by \
+                  default) — the host stalled; the device ramped to the safe passive state (zero \
+                  stiffness, still enabled); an event, never latched",
+        action: "check the host's load; the device resumes at the next fresh SETPOINT (the \
+                 session reports the stall)",
+    },
+    FaultInfo {
+        bit: Faults::LOOP_LIMIT,
+        name: "LOOP_LIMIT",
+        meaning: "set-point mode: the device's control loop tripped a safety limit (handle \
+                  position, coil spring length, force, speed or a frozen handle encoder; the \
+                  detail is the host fault code); motors disabled",
+        action: "check the patient and the exercise's stiffness, then re-enable (ENABLE)",
+    },
 ];
 
 impl Faults {
     /// Every defined bit, in bit order.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 11] = [
         Self::WATCHDOG,
         Self::ESTOP,
         Self::END_STROKE,
@@ -214,6 +242,8 @@ impl Faults {
         Self::SWITCH,
         Self::HOMING,
         Self::TARGET_RANGE,
+        Self::SETPOINT_WATCHDOG,
+        Self::LOOP_LIMIT,
     ];
 
     /// Name, meaning and action of a single defined bit; `None` for an undefined bit or for a value

@@ -72,6 +72,16 @@ pub enum ProtocolError {
         /// Highest encodable. Unit: \[m\].
         max_m: f64,
     },
+    /// A set-point field that is not finite or does not fit its wire unit (v3).
+    #[error(
+        "{name} = {value} cannot be encoded (not finite, negative or too large for its wire unit)"
+    )]
+    ValueOutOfRange {
+        /// Which field.
+        name: &'static str,
+        /// The value given (SI).
+        value: f64,
+    },
 }
 
 /// Results of the wire layer.
@@ -81,20 +91,27 @@ pub use framing::{
     MAX_BODY, MAX_ENCODED, MAX_FRAME,
 };
 
-/// Protocol version spoken by this crate (hello / hello-ack). A device speaking v2 answers a v1 hello
-/// `NACK BadVersion`.
-pub const PROTOCOL_VERSION: u16 = 2;
+/// Protocol version spoken by this crate (hello / hello-ack). A device answers a hello of any other
+/// version `NACK BadVersion`. v3 adds set-point mode (`SETPOINT`, the set-point watchdog in
+/// `HELLO`/`HELLO_ACK`) and the device loop's fields in `STATE`.
+pub const PROTOCOL_VERSION: u16 = 3;
 /// Header length. Unit: \[byte\].
 pub const HEADER_LEN: usize = 5;
-/// STATE payload length (v2: v1's 19 bytes + the 4-byte challenge). Unit: \[byte\].
-pub const STATE_PAYLOAD_LEN: usize = 23;
-/// A STATE frame on the wire: COBS(5 header + 23 payload + 2 CRC) + 1 delimiter = 32 bytes (COBS adds
+/// STATE payload length (v3: v2's 23 bytes + force estimate, rendered stiffness, set-point age and
+/// loop overruns, 2 bytes each). Unit: \[byte\].
+pub const STATE_PAYLOAD_LEN: usize = 31;
+/// A STATE frame on the wire: COBS(5 header + 31 payload + 2 CRC) + 1 delimiter = 40 bytes (COBS adds
 /// exactly one byte to any block shorter than 254 bytes). Unit: \[byte\].
 pub const STATE_FRAME_BYTES: usize = HEADER_LEN + STATE_PAYLOAD_LEN + 2 + 1 + 1;
 /// Firmware's default command watchdog, used when the hello asks for 0. Unit: \[ms\].
 pub const DEFAULT_WATCHDOG_MS: u16 = 50;
-/// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). Unit: \[ms\].
-pub const WATCHDOG_RANGE_MS: (u16, u16) = (5, 1000);
+/// Shortest and longest watchdog the firmware accepts (it clamps; it cannot be disabled). v3 allows
+/// up to 5 s, so that a host in set-point mode can outlast its own stalls. Unit: \[ms\].
+pub const WATCHDOG_RANGE_MS: (u16, u16) = (5, 5000);
+/// Firmware's default set-point watchdog (v3), used when the hello asks for 0. Unit: \[ms\].
+pub const DEFAULT_SETPOINT_WATCHDOG_MS: u16 = 500;
+/// Shortest and longest set-point watchdog the firmware accepts (it clamps). Unit: \[ms\].
+pub const SETPOINT_WATCHDOG_RANGE_MS: (u16, u16) = (20, 5000);
 /// Firmware's default state period, used when the hello asks for 0. Unit: \[µs\].
 pub const DEFAULT_STATE_PERIOD_US: u16 = 1000;
 
@@ -116,6 +133,8 @@ pub mod msg_type {
     pub const ESTOP: u8 = 0x07;
     /// Host → device: leave a latched e-stop, carrying the device's current challenge (v2).
     pub const CLEAR_ESTOP: u8 = 0x08;
+    /// Host → device: set-point for the device's control loop (v3).
+    pub const SETPOINT: u8 = 0x09;
     /// Device → host: hello acknowledgement.
     pub const HELLO_ACK: u8 = 0x81;
     /// Device → host: state.
@@ -126,7 +145,7 @@ pub mod msg_type {
     pub const NACK: u8 = 0x84;
 }
 
-/// Hello (host → device), 6-byte payload.
+/// Hello (host → device), 8-byte payload (v3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Hello {
     /// The host's protocol version.
@@ -135,9 +154,12 @@ pub struct Hello {
     pub watchdog_ms: u16,
     /// Requested state period; 0 = firmware default. Unit: \[µs\].
     pub state_period_us: u16,
+    /// Requested set-point watchdog (v3); 0 = firmware default ([`DEFAULT_SETPOINT_WATCHDOG_MS`]),
+    /// clamped to [`SETPOINT_WATCHDOG_RANGE_MS`]. Unit: \[ms\].
+    pub setpoint_watchdog_ms: u16,
 }
 
-/// Hello acknowledgement (device → host), 10-byte payload.
+/// Hello acknowledgement (device → host), 12-byte payload (v3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct HelloAck {
     /// The device's protocol version.
@@ -150,6 +172,8 @@ pub struct HelloAck {
     pub watchdog_ms: u16,
     /// State period in force. Unit: \[µs\].
     pub state_period_us: u16,
+    /// Set-point watchdog in force (v3). Unit: \[ms\].
+    pub setpoint_watchdog_ms: u16,
 }
 
 /// Motor targets (host → device), 8-byte payload: absolute carriage positions in motor counts.
@@ -179,7 +203,7 @@ impl MotorTargets {
     }
 }
 
-/// One state frame (device → host), 23-byte payload (v2), in wire units; SI accessors below.
+/// One state frame (device → host), 31-byte payload (v3), in wire units; SI accessors below.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct DeviceState {
     /// The frame's sequence number (header `seq`).
@@ -203,6 +227,17 @@ pub struct DeviceState {
     /// The device's current e-stop challenge (v2): a random nonce, renewed whenever the e-stop latches
     /// and after every `CLEAR_ESTOP`; a `CLEAR_ESTOP` must carry it.
     pub challenge: u32,
+    /// The device loop's force estimate f_m = −f_q(d_q, l_q) (v3; 0 outside set-point mode).
+    /// Unit: \[0.01 N\], saturated to ±327.67 N.
+    pub force_cn: i16,
+    /// The stiffness the device loop renders, k_d of eq 7 (v3; 0 outside set-point mode).
+    /// Unit: \[0.1 N/m\].
+    pub k_rendered_dnm: u16,
+    /// Age of the newest set-point when the state was sampled (v3; 0xFFFF = none yet or ≥ 65.5 s).
+    /// Unit: \[ms\].
+    pub setpoint_age_ms: u16,
+    /// Device control-loop ticks that overran their period since boot (v3; saturates).
+    pub overruns: u16,
 }
 
 impl DeviceState {
@@ -221,6 +256,105 @@ impl DeviceState {
     /// Device time. Unit: \[s\].
     pub fn device_time_s(&self) -> f64 {
         f64::from(self.device_time_us) * 1e-6
+    }
+    /// The device loop's force estimate (v3). Unit: \[N\].
+    pub fn force_n(&self) -> f64 {
+        f64::from(self.force_cn) * 0.01
+    }
+    /// The stiffness the device loop renders (v3). Unit: \[N/m\].
+    pub fn k_rendered(&self) -> f64 {
+        f64::from(self.k_rendered_dnm) * 0.1
+    }
+    /// Age of the newest set-point (v3); `None` if none yet. Unit: \[s\].
+    pub fn setpoint_age_s(&self) -> Option<f64> {
+        (self.setpoint_age_ms != u16::MAX).then(|| f64::from(self.setpoint_age_ms) * 1e-3)
+    }
+}
+
+/// A set-point for the device's control loop (host → device, v3), 17-byte payload, in wire units.
+/// Build it from SI with [`SetpointCmd::from_si`]; the device renders it (Malosio et al. eq 7, the
+/// modes of `linarm_fw::control`), interpolating between consecutive set-points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SetpointCmd {
+    /// Mode code: 0 passive, 1 assistive, 2 resistive, 3 corrective (others: `NACK OutOfRange`).
+    pub mode: u8,
+    /// Exercise reference position x_ref (assistive anchor, corrective corridor centre), rail
+    /// frame. Unit: \[µm\].
+    pub x_ref_um: i32,
+    /// Start of the movement (passive/resistive anchor). Unit: \[µm\].
+    pub x_anchor_um: i32,
+    /// Desired stiffness k_d. Unit: \[0.1 N/m\].
+    pub k_d_dnm: u16,
+    /// Corrective mode's corridor half-width. Unit: \[µm\].
+    pub corridor_um: u16,
+    /// Admittance time constant τ_a (b_v = τ_a (k_q + k_c)); 0 = the device's default.
+    /// Unit: \[0.1 ms\].
+    pub admittance_tau_dms: u16,
+    /// Lowest admittance damping b_min; 0 = the device's default. Unit: \[0.1 N·s/m\].
+    pub min_damping_dns: u16,
+}
+
+impl SetpointCmd {
+    /// From SI: positions \[m\] within the rail, `k_d` \[N/m\] in \[0, 6553.5\], `corridor` \[m\] in
+    /// \[0, 65.535 mm\], `admittance_tau` \[s\] in \[0, 6.5535 s\], `min_damping` \[N·s/m\] in
+    /// \[0, 6553.5\]; rounded to the wire units. `Err` for non-finite or out-of-range values.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_si(
+        mode: u8,
+        x_ref: f64,
+        x_anchor: f64,
+        k_d: f64,
+        corridor: f64,
+        admittance_tau: f64,
+        min_damping: f64,
+    ) -> Result<Self> {
+        let pos = |v: f64| -> Result<i32> {
+            units::m_to_motor_counts(v)?; // the rail check, with its error
+            #[allow(clippy::cast_possible_truncation)]
+            Ok((v * 1e6 + 0.5) as i32)
+        };
+        let word = |name: &'static str, v: f64, scale: f64| -> Result<u16> {
+            let w = v * scale;
+            if w.is_finite() && (0.0..=65_535.0).contains(&w) {
+                #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                Ok((w + 0.5).min(65_535.0) as u16)
+            } else {
+                Err(ProtocolError::ValueOutOfRange { name, value: v })
+            }
+        };
+        Ok(Self {
+            mode,
+            x_ref_um: pos(x_ref)?,
+            x_anchor_um: pos(x_anchor)?,
+            k_d_dnm: word("k_d", k_d, 10.0)?,
+            corridor_um: word("corridor", corridor, 1e6)?,
+            admittance_tau_dms: word("admittance_tau", admittance_tau, 1e4)?,
+            min_damping_dns: word("min_damping", min_damping, 10.0)?,
+        })
+    }
+    /// x_ref. Unit: \[m\].
+    pub fn x_ref_m(&self) -> f64 {
+        f64::from(self.x_ref_um) * 1e-6
+    }
+    /// x_anchor. Unit: \[m\].
+    pub fn x_anchor_m(&self) -> f64 {
+        f64::from(self.x_anchor_um) * 1e-6
+    }
+    /// k_d. Unit: \[N/m\].
+    pub fn k_d(&self) -> f64 {
+        f64::from(self.k_d_dnm) * 0.1
+    }
+    /// Corridor half-width. Unit: \[m\].
+    pub fn corridor_m(&self) -> f64 {
+        f64::from(self.corridor_um) * 1e-6
+    }
+    /// τ_a; `None` = the device's default. Unit: \[s\].
+    pub fn admittance_tau_s(&self) -> Option<f64> {
+        (self.admittance_tau_dms != 0).then(|| f64::from(self.admittance_tau_dms) * 1e-4)
+    }
+    /// b_min; `None` = the device's default. Unit: \[N·s/m\].
+    pub fn min_damping(&self) -> Option<f64> {
+        (self.min_damping_dns != 0).then(|| f64::from(self.min_damping_dns) * 0.1)
     }
 }
 
@@ -416,6 +550,8 @@ pub enum Message {
         /// The device's current challenge (from the newest `STATE`).
         challenge: u32,
     },
+    /// Host → device: a set-point for the device's control loop (v3, set-point mode).
+    Setpoint(SetpointCmd),
     /// Device → host: handshake answer.
     HelloAck(HelloAck),
     /// Device → host: state (its `seq`/`ack` fields are filled from the header on decode).
@@ -515,6 +651,7 @@ impl Message {
             Self::Heartbeat => HEARTBEAT,
             Self::EStop => ESTOP,
             Self::ClearEStop { .. } => CLEAR_ESTOP,
+            Self::Setpoint(_) => SETPOINT,
             Self::HelloAck(_) => HELLO_ACK,
             Self::State(_) => STATE,
             Self::Fault(_) => FAULT,
@@ -526,11 +663,12 @@ impl Message {
     pub fn payload_len(msg_type: u8) -> Option<usize> {
         use msg_type::*;
         Some(match msg_type {
-            HELLO => 6,
+            HELLO => 8,
             HOME | ENABLE | DISABLE | HEARTBEAT | ESTOP => 0,
             TARGETS => 8,
             CLEAR_ESTOP => 4,
-            HELLO_ACK => 10,
+            SETPOINT => 17,
+            HELLO_ACK => 12,
             STATE => STATE_PAYLOAD_LEN,
             FAULT => 10,
             NACK => 2,
@@ -557,6 +695,7 @@ impl Message {
                 w.put(&h.protocol_version.to_le_bytes());
                 w.put(&h.watchdog_ms.to_le_bytes());
                 w.put(&h.state_period_us.to_le_bytes());
+                w.put(&h.setpoint_watchdog_ms.to_le_bytes());
             }
             Self::Home | Self::Enable | Self::Disable | Self::Heartbeat | Self::EStop => {}
             Self::Targets(t) => {
@@ -564,12 +703,22 @@ impl Message {
                 w.put(&t.v2.to_le_bytes());
             }
             Self::ClearEStop { challenge } => w.put(&challenge.to_le_bytes()),
+            Self::Setpoint(s) => {
+                w.put(&[s.mode]);
+                w.put(&s.x_ref_um.to_le_bytes());
+                w.put(&s.x_anchor_um.to_le_bytes());
+                w.put(&s.k_d_dnm.to_le_bytes());
+                w.put(&s.corridor_um.to_le_bytes());
+                w.put(&s.admittance_tau_dms.to_le_bytes());
+                w.put(&s.min_damping_dns.to_le_bytes());
+            }
             Self::HelloAck(a) => {
                 w.put(&a.protocol_version.to_le_bytes());
                 w.put(&a.firmware_version.to_le_bytes());
                 w.put(&a.boot_id.to_le_bytes());
                 w.put(&a.watchdog_ms.to_le_bytes());
                 w.put(&a.state_period_us.to_le_bytes());
+                w.put(&a.setpoint_watchdog_ms.to_le_bytes());
             }
             Self::State(s) => {
                 w.put(&s.device_time_us.to_le_bytes());
@@ -580,6 +729,10 @@ impl Message {
                 w.put(&s.status.0.to_le_bytes());
                 w.put(&s.faults.0.to_le_bytes());
                 w.put(&s.challenge.to_le_bytes());
+                w.put(&s.force_cn.to_le_bytes());
+                w.put(&s.k_rendered_dnm.to_le_bytes());
+                w.put(&s.setpoint_age_ms.to_le_bytes());
+                w.put(&s.overruns.to_le_bytes());
             }
             Self::Fault(f) => {
                 w.put(&f.faults.0.to_le_bytes());
@@ -638,6 +791,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
             protocol_version: r.u16(),
             watchdog_ms: r.u16(),
             state_period_us: r.u16(),
+            setpoint_watchdog_ms: r.u16(),
         }),
         HOME => Message::Home,
         ENABLE => Message::Enable,
@@ -645,6 +799,15 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
         HEARTBEAT => Message::Heartbeat,
         ESTOP => Message::EStop,
         CLEAR_ESTOP => Message::ClearEStop { challenge: r.u32() },
+        SETPOINT => Message::Setpoint(SetpointCmd {
+            mode: r.u8(),
+            x_ref_um: r.i32(),
+            x_anchor_um: r.i32(),
+            k_d_dnm: r.u16(),
+            corridor_um: r.u16(),
+            admittance_tau_dms: r.u16(),
+            min_damping_dns: r.u16(),
+        }),
         TARGETS => Message::Targets(MotorTargets {
             v1: r.i32(),
             v2: r.i32(),
@@ -655,6 +818,7 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
             boot_id: r.u16(),
             watchdog_ms: r.u16(),
             state_period_us: r.u16(),
+            setpoint_watchdog_ms: r.u16(),
         }),
         STATE => Message::State(DeviceState {
             seq,
@@ -667,6 +831,10 @@ pub fn decode_body(body: &[u8]) -> Result<Packet> {
             status: Status(r.u16()),
             faults: Faults(r.u16()),
             challenge: r.u32(),
+            force_cn: r.i16(),
+            k_rendered_dnm: r.u16(),
+            setpoint_age_ms: r.u16(),
+            overruns: r.u16(),
         }),
         FAULT => Message::Fault(FaultReport {
             faults: Faults(r.u16()),
@@ -749,10 +917,10 @@ mod tests {
             assert!(b.describe().contains(i.name));
             all.insert(b);
         }
-        assert_eq!(all.0, 0x01FF);
+        assert_eq!(all.0, 0x07FF);
         assert_eq!(Faults::EMPTY.describe(), "no fault");
-        assert!(Faults(0x0201).describe().contains("WATCHDOG"));
-        assert!(Faults(0x0201).describe().contains("0x0200 unknown"));
+        assert!(Faults(0x0801).describe().contains("WATCHDOG"));
+        assert!(Faults(0x0801).describe().contains("0x0800 unknown"));
         assert!(Faults(0x0003).info().is_none());
         assert!(Faults::WATCHDOG.describe().contains("50 ms"));
     }

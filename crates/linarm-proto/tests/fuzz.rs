@@ -28,7 +28,7 @@ impl Rng {
 }
 
 fn random_message(r: &mut Rng) -> Message {
-    match r.below(5) {
+    match r.below(6) {
         0 => Message::Targets(MotorTargets {
             v1: r.next() as i32,
             v2: r.next() as i32,
@@ -44,11 +44,24 @@ fn random_message(r: &mut Rng) -> Message {
             status: Status(r.next() as u16),
             faults: Faults(r.next() as u16),
             challenge: r.next() as u32,
+            force_cn: r.next() as i16,
+            k_rendered_dnm: r.next() as u16,
+            setpoint_age_ms: r.next() as u16,
+            overruns: r.next() as u16,
         }),
         2 => Message::Heartbeat,
         3 => Message::ClearEStop {
             challenge: r.next() as u32,
         },
+        4 => Message::Setpoint(linarm_proto::SetpointCmd {
+            mode: r.next() as u8,
+            x_ref_um: r.next() as i32,
+            x_anchor_um: r.next() as i32,
+            k_d_dnm: r.next() as u16,
+            corridor_um: r.next() as u16,
+            admittance_tau_dms: r.next() as u16,
+            min_damping_dns: r.next() as u16,
+        }),
         _ => Message::Home,
     }
 }

@@ -1,4 +1,4 @@
-//! Test vectors: exact frame bytes, as listed in `docs/protocol.md` ("Test vectors"), protocol v2. A C
+//! Test vectors: exact frame bytes, as listed in `docs/protocol.md` ("Test vectors"), protocol v3. A C
 //! firmware checks the same bytes. Three independent sources agree: the hand-packed bodies and the
 //! CRC/COBS computed by a reference implementation in this file (a transcription of the doc's C
 //! receiver's arithmetic, not the crate's code), the crate's encoder/decoder, and the doc's table.
@@ -12,7 +12,7 @@
 
 use linarm_proto::{
     decode_body, DeviceState, FaultReport, Faults, Hello, HelloAck, Message, MotorTargets, Nack,
-    NackReason, PacketDecoder, Status, Switches, PROTOCOL_VERSION, STATE_FRAME_BYTES,
+    NackReason, PacketDecoder, SetpointCmd, Status, Switches, PROTOCOL_VERSION, STATE_FRAME_BYTES,
 };
 use linarm_proto::{MAX_BODY, MAX_FRAME};
 
@@ -25,9 +25,10 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
         (
             "hello",
             Message::Hello(Hello {
-                protocol_version: 2,
+                protocol_version: 3,
                 watchdog_ms: 0,
                 state_period_us: 0,
+                setpoint_watchdog_ms: 0,
             }),
             1,
             0,
@@ -57,11 +58,12 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
         (
             "hello_ack",
             Message::HelloAck(HelloAck {
-                protocol_version: 2,
+                protocol_version: 3,
                 firmware_version: 0x0100,
                 boot_id: 0xBEEF,
                 watchdog_ms: 50,
                 state_period_us: 1000,
+                setpoint_watchdog_ms: 500,
             }),
             1,
             1,
@@ -76,12 +78,30 @@ fn vectors() -> Vec<(&'static str, Message, u16, u16)> {
                 motor2: 22_500,
                 handle: -3,
                 switches: Switches::HANDLE_INDEX,
-                status: Status(0x004D),
+                status: Status(0x014D),
                 faults: Faults::EMPTY,
                 challenge: 0x1234_5678,
+                force_cn: -1234,
+                k_rendered_dnm: 3000,
+                setpoint_age_ms: 12,
+                overruns: 0,
             }),
             42,
             41,
+        ),
+        (
+            "setpoint",
+            Message::Setpoint(SetpointCmd {
+                mode: 1,
+                x_ref_um: 400_000,
+                x_anchor_um: 330_000,
+                k_d_dnm: 2000,
+                corridor_um: 0,
+                admittance_tau_dms: 300,
+                min_damping_dns: 100,
+            }),
+            0x0100,
+            0x0029,
         ),
         (
             "fault",
@@ -160,7 +180,7 @@ fn hex(b: &[u8]) -> String {
 
 /// The frames as documented: (name, body = header ‖ payload, CRC-16/XMODEM of the body, wire bytes).
 const EXPECTED: &[(&str, &str, u16, &str)] = &[
-    ("hello", "01 01 00 00 00 02 00 00 00 00 00", 0x3C4C, "03 01 01 01 01 02 02 01 01 01 01 03 4C 3C 00"),
+    ("hello", "01 01 00 00 00 03 00 00 00 00 00 00 00", 0x8E63, "03 01 01 01 01 02 03 01 01 01 01 01 01 03 63 8E 00"),
     ("home", "02 02 00 05 00", 0x561E, "03 02 02 02 05 03 1E 56 00"),
     ("enable", "03 03 00 02 01", 0x034D, "03 03 03 05 02 01 4D 03 00"),
     ("disable", "04 04 00 02 01", 0x35B4, "03 04 04 05 02 01 B4 35 00"),
@@ -168,8 +188,9 @@ const EXPECTED: &[(&str, &str, u16, &str)] = &[
     ("heartbeat", "06 FF FF 00 00", 0x4945, "04 06 FF FF 01 03 45 49 00"),
     ("estop", "07 07 00 07 00", 0xAF6E, "03 07 07 02 07 03 6E AF 00"),
     ("clear_estop", "08 09 00 2A 00 78 56 34 12", 0x1306, "03 08 09 02 2A 07 78 56 34 12 06 13 00"),
-    ("hello_ack", "81 01 00 01 00 02 00 00 01 EF BE 32 00 E8 03", 0x2345, "03 81 01 02 01 02 02 01 05 01 EF BE 32 05 E8 03 45 23 00"),
-    ("state", "82 2A 00 29 00 40 42 0F 00 5C 44 00 00 E4 57 00 00 FD FF 10 4D 00 00 00 78 56 34 12", 0xDAF0, "03 82 2A 02 29 04 40 42 0F 03 5C 44 01 03 E4 57 01 05 FD FF 10 4D 01 01 07 78 56 34 12 F0 DA 00"),
+    ("hello_ack", "81 01 00 01 00 03 00 00 01 EF BE 32 00 E8 03 F4 01", 0x8785, "03 81 01 02 01 02 03 01 05 01 EF BE 32 07 E8 03 F4 01 85 87 00"),
+    ("state", "82 2A 00 29 00 40 42 0F 00 5C 44 00 00 E4 57 00 00 FD FF 10 4D 01 00 00 78 56 34 12 2E FB B8 0B 0C 00 00 00", 0xF210, "03 82 2A 02 29 04 40 42 0F 03 5C 44 01 03 E4 57 01 06 FD FF 10 4D 01 01 0A 78 56 34 12 2E FB B8 0B 0C 01 01 03 10 F2 00"),
+    ("setpoint", "09 00 01 29 00 01 80 1A 06 00 10 09 05 00 D0 07 00 00 2C 01 64 00", 0x3755, "02 09 03 01 29 05 01 80 1A 06 04 10 09 05 03 D0 07 01 04 2C 01 64 03 55 37 00"),
     ("fault", "83 2B 00 29 00 01 00 01 00 33 00 00 00 D2 04", 0xC076, "03 83 2B 02 29 02 01 02 01 02 33 01 01 05 D2 04 76 C0 00"),
     ("nack", "84 2C 00 29 00 05 03", 0x5F7B, "03 84 2C 02 29 05 05 03 7B 5F 00"),
     ("nack_not_homed", "84 2D 00 29 00 03 02", 0xA05C, "03 84 2D 02 29 05 03 02 5C A0 00"),
@@ -329,17 +350,35 @@ fn an_independent_reference_frames_the_documented_bodies() {
 }
 
 #[test]
-fn v2_layouts_and_sizes() {
-    assert_eq!(PROTOCOL_VERSION, 2);
-    // The challenge is the last 4 bytes of the state payload, little-endian.
+fn v3_layouts_and_sizes() {
+    assert_eq!(PROTOCOL_VERSION, 3);
+    // The challenge follows v2's fields; v3's four device-loop fields close the payload.
     let state = EXPECTED.iter().find(|e| e.0 == "state").unwrap();
     let b = unhex(state.1);
-    assert_eq!(b.len(), 5 + 23);
+    assert_eq!(b.len(), 5 + 31);
     assert_eq!(&b[24..28], &0x1234_5678u32.to_le_bytes());
+    assert_eq!(&b[28..30], &(-1234i16).to_le_bytes());
     assert_eq!(unhex(state.3).len(), STATE_FRAME_BYTES);
-    assert_eq!(STATE_FRAME_BYTES, 32);
+    assert_eq!(STATE_FRAME_BYTES, 40);
     assert_eq!(Message::payload_len(0x08), Some(4));
-    assert_eq!(Message::payload_len(0x82), Some(23));
+    assert_eq!(Message::payload_len(0x09), Some(17));
+    assert_eq!(Message::payload_len(0x82), Some(31));
+    // The SI accessors of the v3 fields.
+    let Message::State(st) = vectors().into_iter().find(|v| v.0 == "state").unwrap().1 else {
+        panic!()
+    };
+    assert!((st.force_n() + 12.34).abs() < 1e-12 && (st.k_rendered() - 300.0).abs() < 1e-9);
+    assert_eq!(st.setpoint_age_s(), Some(0.012));
+    let sp = SetpointCmd::from_si(1, 0.4, 0.33, 200.0, 0.0, 0.03, 10.0).unwrap();
+    let Message::Setpoint(doc) = vectors().into_iter().find(|v| v.0 == "setpoint").unwrap().1
+    else {
+        panic!()
+    };
+    assert_eq!(sp, doc);
+    assert!(SetpointCmd::from_si(1, 0.9, 0.33, 200.0, 0.0, 0.03, 10.0).is_err());
+    assert!(SetpointCmd::from_si(1, 0.4, 0.33, -1.0, 0.0, 0.03, 10.0).is_err());
+    assert!(SetpointCmd::from_si(1, 0.4, 0.33, f64::NAN, 0.0, 0.03, 10.0).is_err());
+    assert!(SetpointCmd::from_si(1, 0.4, 0.33, 200.0, 0.1, 0.03, 10.0).is_err());
     // Every type's largest frame fits the decoder's bounds.
     for t in 0u8..=0xFF {
         if let Some(n) = Message::payload_len(t) {

@@ -401,6 +401,16 @@ impl<S: SpringModel> Controller<S> {
     pub fn telemetry(&self) -> &Telemetry {
         &self.telemetry
     }
+    /// Sets the admittance parameters (τ_a, b_min; the set-point's, protocol v3); `Err` (and
+    /// nothing changed) unless τ_a ≥ 0 and b_min > 0 are finite.
+    pub fn set_admittance(&mut self, tau: f64, min_damping: f64) -> Result<()> {
+        check_param("admittance_tau", tau, tau >= 0.0)?;
+        check_param("min_damping", min_damping, min_damping > 0.0)?;
+        self.cfg.admittance_tau = tau;
+        self.cfg.min_damping = min_damping;
+        Ok(())
+    }
+
     /// Forget the dynamic state (after a fault or a re-enable): the next tick starts from the
     /// measured equilibrium, so the targets do not jump.
     pub fn reset(&mut self) {
