@@ -1,4 +1,4 @@
-//! The state rate per baud in `docs/protocol.md` §1: computed from the real v2 state-frame size,
+//! The state rate per baud in `docs/protocol.md` §1: computed from the real v3 state-frame size,
 //! checked against what `Link` asks for at each baud (over a real pty) and against the doc's table.
 
 #![allow(
@@ -14,7 +14,7 @@ use linarm_ctl::{Link, LinkConfig};
 
 /// (baud, requested period µs) — the Link's rule: 1.5 × frame time ≤ 1 ms, else the next whole ms.
 const EXPECTED: [(u32, u16); 5] = [
-    (115_200, 5000),
+    (115_200, 6000),
     (230_400, 3000),
     (460_800, 2000),
     (921_600, 0),

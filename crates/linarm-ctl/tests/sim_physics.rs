@@ -153,8 +153,8 @@ fn a_reaching_patient_moves_a_soft_device_along_the_profile() {
 
 #[test]
 fn at_115200_baud_the_wire_limits_the_state_stream() {
-    // 32-byte v2 states take 2.78 ms at 115 200 baud: a 1 kHz stream cannot fit, the device buffer
-    // fills and drops whole frames, and the host sees about 360 states per second.
+    // 40-byte v3 states take 3.47 ms at 115 200 baud: a 1 kHz stream cannot fit, the device buffer
+    // fills and drops whole frames, and the host sees about 288 states per second.
     let cfg = SimConfig {
         baud: 115_200,
         ..SimConfig::default()
@@ -176,7 +176,7 @@ fn at_115200_baud_the_wire_limits_the_state_stream() {
         }
     }
     let rate = (link.stats().states_rx - before) as f64 / 2.0;
-    assert!((rate - 360.0).abs() < 15.0, "states per second {rate}");
+    assert!((rate - 288.0).abs() < 15.0, "states per second {rate}");
     assert!(sim.stats().frames_dropped > 1000);
     // Dropped frames show as sequence gaps at the host.
     assert!(link.stats().states_lost > 1000);
@@ -192,15 +192,15 @@ fn at_115200_baud_the_link_asks_for_a_period_the_wire_can_carry() {
     let mut lc = LinkConfig::new(sim.port_path());
     lc.baud = 115_200;
     let mut link = Link::connect(lc, sim.now()).unwrap();
-    // 2.78 ms per 32-byte state × 1.5 margin = 4.17 ms → the next whole millisecond, 5 ms.
-    assert_eq!(link.requested_state_period_us(), 5000);
+    // 3.47 ms per 40-byte state × 1.5 margin = 5.21 ms → the next whole millisecond, 6 ms.
+    assert_eq!(link.requested_state_period_us(), 6000);
     for _ in 0..1000 {
         sim.step(TICK).unwrap();
         link.poll(sim.now()).unwrap();
         link.heartbeat().unwrap();
     }
-    assert_eq!(link.hello_ack().unwrap().state_period_us, 5000);
-    assert!(link.stats().states_rx >= 190);
+    assert_eq!(link.hello_ack().unwrap().state_period_us, 6000);
+    assert!(link.stats().states_rx >= 160);
     assert_eq!(link.stats().states_lost, 0);
     assert_eq!(sim.stats().frames_dropped, 0);
 }
