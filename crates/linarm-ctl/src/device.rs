@@ -4,7 +4,7 @@
 
 use crate::error::{LinarmError, Result};
 use crate::link::{Link, LinkEvent};
-use crate::protocol::{DeviceState, MotorTargets, Status, Switches};
+use crate::protocol::{DeviceState, MotorTargets, SetpointCmd, Status, Switches};
 use crate::sim::Simulator;
 use crate::types::{Command, DeviceStatus, Measured, SWITCH_COUNT};
 use std::time::Duration;
@@ -35,6 +35,17 @@ pub trait Device {
     fn heartbeat(&mut self) -> Result<u16> {
         Ok(0)
     }
+    /// Sends a set-point for the device's own control loop (protocol v3, set-point mode); the
+    /// device renders it. Devices without a device-side loop refuse (`Err`).
+    fn send_setpoint(&mut self, _sp: &SetpointCmd) -> Result<u16> {
+        Err(LinarmError::Protocol {
+            reason: "this device has no set-point mode".into(),
+        })
+    }
+    /// What the device's own loop reported in the newest state (protocol v3), if anything.
+    fn loop_report(&self) -> Option<DeviceLoopReport> {
+        None
+    }
     /// Hand every answer of the device received since the last call (NACKs, fault reports,
     /// sequence gaps, reboots) to `f`, oldest first. Default: none.
     fn drain_events(&mut self, _f: &mut dyn FnMut(&LinkEvent)) {}
@@ -58,6 +69,37 @@ pub trait Device {
     /// A short description for logs ("simulator, lockstep", the port path …).
     fn describe(&self) -> String {
         String::from("device")
+    }
+}
+
+/// What the device's own control loop reports in each state (protocol v3, set-point mode), in SI.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DeviceLoopReport {
+    /// The device renders set-points (`SETPOINT_MODE`).
+    pub setpoint_mode: bool,
+    /// The set-point watchdog expired: ramping to, or in, the passive state (`SETPOINT_STALE`).
+    pub setpoint_stale: bool,
+    /// The device loop's force estimate f_m. Unit: \[N\].
+    pub force: f64,
+    /// The stiffness the device renders (k_d of eq 7). Unit: \[N/m\].
+    pub k_rendered: f64,
+    /// Age of the newest set-point at the device, if any. Unit: \[s\].
+    pub setpoint_age: Option<f64>,
+    /// Device loop periods missed since boot.
+    pub overruns: u16,
+}
+
+impl DeviceLoopReport {
+    /// From a state frame.
+    pub fn from_state(s: &DeviceState) -> Self {
+        Self {
+            setpoint_mode: s.status.contains(Status::SETPOINT_MODE),
+            setpoint_stale: s.status.contains(Status::SETPOINT_STALE),
+            force: s.force_n(),
+            k_rendered: s.k_rendered(),
+            setpoint_age: s.setpoint_age_s(),
+            overruns: s.overruns,
+        }
     }
 }
 
@@ -133,6 +175,12 @@ impl Device for Link {
     }
     fn heartbeat(&mut self) -> Result<u16> {
         Link::heartbeat(self)
+    }
+    fn send_setpoint(&mut self, sp: &SetpointCmd) -> Result<u16> {
+        Link::send_setpoint(self, *sp)
+    }
+    fn loop_report(&self) -> Option<DeviceLoopReport> {
+        self.last_state().map(|s| DeviceLoopReport::from_state(&s))
     }
     fn drain_events(&mut self, f: &mut dyn FnMut(&LinkEvent)) {
         for e in self.take_events() {

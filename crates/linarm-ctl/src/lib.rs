@@ -116,7 +116,7 @@ pub use linarm_proto as protocol;
 pub use bilateral::run_bilateral;
 pub use connect::{connect_realtime, HANDSHAKE_TIMEOUT_S};
 pub use controller::{Controller, ControllerConfig, SpringModel, VelocityFilter};
-pub use device::{measured_from_state, Device};
+pub use device::{measured_from_state, Device, DeviceLoopReport};
 pub use error::{LinarmError, Result};
 pub use exercise::{Exercise, ExerciseParams, PointToPoint};
 pub use fault::Fault;

@@ -345,7 +345,24 @@ pub struct RunOptions {
     pub program: String,
     /// The simulated patient (simulated devices only).
     pub patient: PatientSpec,
+    /// Set-point mode (protocol v3): stream set-points at this rate and let the device's own loop
+    /// render them — within [`SETPOINT_RATE_RANGE_HZ`]; `None` is the host-closed TARGETS mode at the
+    /// state rate (research). In set-point mode the host's state watchdog is at least
+    /// [`SETPOINT_STATE_WATCHDOG_S`], the session tolerates lost state frames and the device-time
+    /// jump across them (the device closes the loop), and the device must have been connected with a command watchdog longer than the
+    /// host's stalls ([`SETPOINT_COMMAND_WATCHDOG_MS`]).
+    pub setpoint_rate_hz: Option<f64>,
 }
+
+/// Set-point rates the runner accepts (the host streams at 50–100 Hz). Unit: \[Hz\].
+pub const SETPOINT_RATE_RANGE_HZ: (f64, f64) = (50.0, 100.0);
+/// The host's smallest state watchdog in set-point mode: longer than the device's set-point
+/// watchdog (500 ms), so a stalled host learns of a long stall from the device. Unit: \[s\].
+pub const SETPOINT_STATE_WATCHDOG_S: f64 = 1.0;
+/// The command watchdog a host in set-point mode asks for in its hello (`LinkConfig::watchdog_ms`):
+/// longer than its stalls, so a stall ramps the device to passive instead of disabling it.
+/// Unit: \[ms\].
+pub const SETPOINT_COMMAND_WATCHDOG_MS: u16 = 2000;
 
 impl Default for RunOptions {
     /// A 25 ms state watchdog, 60 s homing, no log, a reaching patient.
@@ -356,6 +373,7 @@ impl Default for RunOptions {
             log: None,
             program: format!("linarm-ctl {}", env!("CARGO_PKG_VERSION")),
             patient: PatientSpec::default(),
+            setpoint_rate_hz: None,
         }
     }
 }
@@ -380,6 +398,15 @@ impl RunOptions {
         if let PatientSpec::Reaching { k, c } = self.patient {
             in_range("patient k", k, (0.0, 1e5), "N/m", "a human arm")?;
             in_range("patient c", c, (0.0, 1e4), "N·s/m", "a human arm")?;
+        }
+        if let Some(rate) = self.setpoint_rate_hz {
+            in_range(
+                "set-point rate",
+                rate,
+                SETPOINT_RATE_RANGE_HZ,
+                "Hz",
+                "the host streams set-points at 50–100 Hz",
+            )?;
         }
         Ok(())
     }
@@ -415,9 +442,28 @@ pub fn run_exercise<D: Device, C: Clock>(
     opts.validate()?;
     let mut ex = spec.build()?;
     let period = device.state_period().as_secs_f64();
-    let limits = Limits {
-        state_timeout: Some(opts.state_watchdog),
-        ..Limits::linarm_prototype()
+    let limits = match opts.setpoint_rate_hz {
+        None => Limits {
+            state_timeout: Some(opts.state_watchdog),
+            ..Limits::linarm_prototype()
+        },
+        Some(_) => Limits {
+            state_timeout: Some(opts.state_watchdog.max(SETPOINT_STATE_WATCHDOG_S)),
+            // The device closes the loop: states lost while the host stalls (its transmit buffer
+            // and the pty drop what the host does not read) are counted, not fatal, and so is the
+            // forward jump of device time across them (it must still strictly increase).
+            max_seq_gap: None,
+            max_device_time_skew: None,
+            ..Limits::linarm_prototype()
+        },
+    };
+    let session_cfg = match opts.setpoint_rate_hz {
+        None => SessionConfig::default(),
+        Some(rate) => SessionConfig {
+            period: 1.0 / rate,
+            setpoint_mode: true,
+            ..SessionConfig::default()
+        },
     };
     let ctl = Controller::linarm_prototype()?;
     let log = match &opts.log {
@@ -436,6 +482,13 @@ pub fn run_exercise<D: Device, C: Clock>(
                 ("t_move_s", spec.t_move.to_string()),
                 ("state_watchdog_s", opts.state_watchdog.to_string()),
                 ("state_period_s", period.to_string()),
+                (
+                    "control",
+                    opts.setpoint_rate_hz.map_or_else(
+                        || "targets (host-closed loop)".to_owned(),
+                        |r| format!("set-point mode at {r} Hz (device-closed loop)"),
+                    ),
+                ),
                 ("device", device.describe()),
                 ("controller", format!("{:?}", ctl.config())),
                 ("limits", format!("{limits:?}")),
@@ -445,8 +498,7 @@ pub fn run_exercise<D: Device, C: Clock>(
         }
         None => None,
     };
-    let mut s = Session::new(device, ctl, Safety::new(limits), SessionConfig::default())?
-        .with_stop_flag(stop);
+    let mut s = Session::new(device, ctl, Safety::new(limits), session_cfg)?.with_stop_flag(stop);
     if let Some(log) = log {
         s = s.with_log(log);
     }

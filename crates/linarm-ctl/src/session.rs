@@ -23,7 +23,7 @@ use crate::error::{LinarmError, Result};
 use crate::exercise::{Exercise, Progress};
 use crate::fault::Fault;
 use crate::rt_loop::{Clock, DeviceClocked, JitterSummary, Periodic};
-use crate::safety::{safe_command, Safety, SafetyCounters, SafetyState};
+use crate::safety::{safe_command, Safety, SafetyCounters, SafetyOutcome, SafetyState};
 use crate::session_log::{LogRecord, LogStats, SessionLog};
 use crate::types::{Command, Measured, Setpoint, Telemetry};
 use std::path::PathBuf;
@@ -50,6 +50,9 @@ pub struct SessionConfig {
     pub clocking: Clocking,
     /// Stop after this long even if the exercise is not over. Unit: \[s\].
     pub max_duration: Option<f64>,
+    /// Set-point mode (protocol v3): every tick sends the exercise's set-point (`SETPOINT`) and the
+    /// device's own 1 kHz loop renders it; `false` is the host-closed TARGETS mode (research).
+    pub setpoint_mode: bool,
 }
 
 impl Default for SessionConfig {
@@ -58,6 +61,7 @@ impl Default for SessionConfig {
             period: 1e-3,
             clocking: Clocking::Deadline,
             max_duration: None,
+            setpoint_mode: false,
         }
     }
 }
@@ -426,6 +430,8 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             last_update_ns: None,
             t: 0.0,
             first: true,
+            last_setpoint_ns: None,
+            max_setpoint_gap: 0.0,
         };
         Ok(ActiveRun {
             session: self,
@@ -471,6 +477,9 @@ struct Run {
     last_update_ns: Option<u64>,
     t: f64,
     first: bool,
+    /// Set-point mode: when the previous set-point was sent, and the longest gap so far.
+    last_setpoint_ns: Option<u64>,
+    max_setpoint_gap: f64,
 }
 
 /// A running session (from [`Session::begin`]): drive it with [`ActiveRun::wait`] and
@@ -632,17 +641,82 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
         let Some((sp, progress)) = setpoint(t, &m) else {
             return Some(SessionEnd::Completed);
         };
-        s.controller.set_setpoint(sp);
-        let proposed = s.controller.update(&m, dt);
-        let tel = *s.controller.telemetry();
-        // ---- safety ----
-        let out = s.safety.step(&m, &tel, &proposed, dt);
-        // ---- write ----
-        let written = s.device.send_command(&out.command);
+        let (tel, out, written) = if s.cfg.setpoint_mode {
+            // ---- set-point mode: the device renders; the host checks and streams ----
+            let lr = s.device.loop_report().unwrap_or_default();
+            let tel = Telemetry {
+                mode: sp.mode,
+                force: lr.force,
+                position: m.x_m,
+                d_q: m.d_q(),
+                l_q: m.l_q(),
+                k_requested: sp.k_d,
+                k_d: lr.k_rendered,
+                x_d: sp.x_ref,
+                x_e: m.x_e(),
+                ..Telemetry::default()
+            };
+            let hold = Command {
+                enable: true,
+                ..Command::hold(&m)
+            };
+            let mut out = SafetyOutcome {
+                command: hold,
+                tripped: None,
+                position_clamped: false,
+                rate_limited: false,
+            };
+            let check = if lr.setpoint_stale {
+                // The gap that is ending now counts too (the stall this tick wakes from).
+                let current = run
+                    .last_setpoint_ns
+                    .map_or(0.0, |prev| now.saturating_sub(prev) as f64 * 1e-9);
+                Err(Fault::SetpointTimeout {
+                    gap: run.max_setpoint_gap.max(current),
+                })
+            } else {
+                s.safety.check_state(&m, &tel, true)
+            };
+            if let Err(f) = check {
+                s.safety.trip(f);
+                out.tripped = Some(f);
+                out.command = Command::hold(&m);
+            }
+            let cfg = *s.controller.config();
+            let written = match setpoint_cmd(&sp, cfg.admittance_tau, cfg.min_damping) {
+                Some(cmd) if out.tripped.is_none() => {
+                    if let Some(prev) = run.last_setpoint_ns {
+                        let gap = now.saturating_sub(prev) as f64 * 1e-9;
+                        run.max_setpoint_gap = run.max_setpoint_gap.max(gap);
+                    }
+                    run.last_setpoint_ns = Some(now);
+                    s.device.send_setpoint(&cmd)
+                }
+                Some(_) => Ok(0),
+                None => {
+                    let f = Fault::NonFinite {
+                        quantity: crate::fault::Quantity::Target1,
+                    };
+                    s.safety.trip(f);
+                    out.tripped = Some(f);
+                    Ok(0)
+                }
+            };
+            (tel, out, written)
+        } else {
+            s.controller.set_setpoint(sp);
+            let proposed = s.controller.update(&m, dt);
+            let tel = *s.controller.telemetry();
+            // ---- safety ----
+            let out = s.safety.step(&m, &tel, &proposed, dt);
+            // ---- write ----
+            let written = s.device.send_command(&out.command);
+            if let Ok(seq) = written {
+                run.monitor.on_targets_sent(seq);
+            }
+            (tel, out, written)
+        };
         s.last_command = out.command;
-        if let Ok(seq) = written {
-            run.monitor.on_targets_sent(seq);
-        }
         // ---- outside the time-critical part ----
         let summary = &mut run.summary;
         summary.reps = summary.reps.max(progress.rep);
@@ -729,4 +803,24 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
         summary.answers = run.monitor.stats();
         summary
     }
+}
+
+/// The wire set-point for an exercise set-point (protocol v3): positions clamped to the rail,
+/// k_d to what the wire carries; `None` if a value is not finite.
+fn setpoint_cmd(
+    sp: &Setpoint,
+    admittance_tau: f64,
+    min_damping: f64,
+) -> Option<crate::protocol::SetpointCmd> {
+    let rail = |x: f64| x.clamp(0.0, crate::RAIL_LENGTH_M);
+    crate::protocol::SetpointCmd::from_si(
+        sp.mode.code(),
+        rail(sp.x_ref),
+        rail(sp.x_anchor),
+        sp.k_d.clamp(0.0, 6553.0),
+        sp.corridor.abs().min(0.065),
+        admittance_tau.clamp(0.0, 6.5),
+        min_damping.clamp(0.1, 6553.0),
+    )
+    .ok()
 }

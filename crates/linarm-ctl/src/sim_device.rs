@@ -124,6 +124,12 @@ macro_rules! commands_via_link {
         fn heartbeat(&mut self) -> Result<u16> {
             Device::heartbeat(&mut self.link)
         }
+        fn send_setpoint(&mut self, sp: &crate::protocol::SetpointCmd) -> Result<u16> {
+            Device::send_setpoint(&mut self.link, sp)
+        }
+        fn loop_report(&self) -> Option<crate::device::DeviceLoopReport> {
+            Device::loop_report(&self.link)
+        }
         fn drain_events(&mut self, f: &mut dyn FnMut(&LinkEvent)) {
             self.link.drain_events(f);
         }

@@ -3,7 +3,8 @@
 //! and closes the 1 kHz loop itself — force estimate from (d_q, l_q) (Malosio et al. Fig. 10), the
 //! stiffness split and the series virtual spring of eq 7, the modes — with the same
 //! [`Controller`] and [`Safety`] as the host (`crate::control`). A set-point watchdog ramps the
-//! rendered stiffness to zero and leaves the device passive (still enabled) when set-points stop.
+//! rendered stiffness to zero and leaves the device passive (still enabled) when set-points stop,
+//! until the next `ENABLE`.
 
 use crate::control::{
     Command, Controller, DeviceStatus, Fault, Measured, Mode, Safety, Setpoint, SWITCH_COUNT,
@@ -156,6 +157,13 @@ impl DeviceLoop {
         let rail = 0..=V2_HOME_COUNTS * 20; // µm: 0 … 0.8 m
         if !rail.contains(&sp.x_ref_um) || !rail.contains(&sp.x_anchor_um) {
             return Err(());
+        }
+        if self.active && self.stale {
+            // After a set-point watchdog the device stays passive until the operator's ENABLE:
+            // set-points are taken (they feed the command watchdog; the age restarts) but not
+            // rendered, so a host that comes back cannot miss the stall, nor jerk the patient.
+            self.newest_us = Some(now);
+            return Ok(());
         }
         let ctl = self.ctl.as_mut().ok_or(())?;
         let tau = sp.admittance_tau_s().unwrap_or(p.controller.admittance_tau);

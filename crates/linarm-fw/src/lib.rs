@@ -46,8 +46,11 @@
 //! };
 //! b.rx.extend_from_slice(Message::Hello(hello).encode(1, 0).as_bytes());
 //! for _ in 0..3 {
-//!     fw.poll_uart(&mut b);
-//!     fw.service_rx(&mut b);
+//!     // The receive interrupt and thread, byte by byte (the queue holds 16 bytes).
+//!     while let Some(x) = b.uart_read() {
+//!         fw.isr_rx(x);
+//!         fw.service_rx(&mut b);
+//!     }
 //!     fw.tick(&mut b);
 //!     b.t_us += 1000;
 //! }

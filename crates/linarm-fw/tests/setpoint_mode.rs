@@ -201,7 +201,7 @@ fn setpoints_are_rendered_by_the_device_loop() {
 }
 
 #[test]
-fn the_setpoint_watchdog_ramps_to_passive_reports_it_and_a_fresh_setpoint_resumes() {
+fn the_setpoint_watchdog_ramps_to_passive_reports_it_and_stays_passive_until_enable() {
     let mut r = Rig::new();
     r.ready();
     for _ in 0..50 {
@@ -272,7 +272,15 @@ fn the_setpoint_watchdog_ramps_to_passive_reports_it_and_a_fresh_setpoint_resume
     }
     assert!(r.b.plant.xm - x0 > 0.03, "moved {} m", r.b.plant.xm - x0);
     r.b.patient = PatientModel::Free;
-    // A fresh set-point resumes at once.
+    // A returning host's set-points are taken but not rendered: still passive, still reported.
+    r.setpoint(0.40, 250.0);
+    r.run_ms(5);
+    let s = r.last_state().unwrap();
+    assert!(s.status.contains(Status::SETPOINT_STALE), "{}", s.status);
+    assert_eq!(s.k_rendered(), 0.0);
+    assert!(s.setpoint_age_ms <= 5 && r.nacks().is_empty());
+    // The operator's ENABLE, then set-points render again.
+    r.send(Message::Enable);
     r.setpoint(0.40, 250.0);
     r.run_ms(5);
     let s = r.last_state().unwrap();

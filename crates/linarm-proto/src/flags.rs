@@ -67,7 +67,7 @@ bitword! {
         /// Set-point mode (v3): the device's own 1 kHz loop renders the host's set-points.
         SETPOINT_MODE = 0x0100;
         /// The set-point watchdog expired (v3): no set-point for longer than its period; the device
-        /// ramped (or is ramping) to the safe passive state and stays there until a fresh set-point.
+        /// ramped (or is ramping) to the safe passive state and stays there until the next `ENABLE`.
         SETPOINT_STALE = 0x0200;
     }
 }
@@ -217,8 +217,8 @@ const FAULT_INFO: [FaultInfo; 11] = [
         meaning: "set-point mode: no SETPOINT for the set-point watchdog period (500 ms by \
                   default) — the host stalled; the device ramped to the safe passive state (zero \
                   stiffness, still enabled); an event, never latched",
-        action: "check the host's load; the device resumes at the next fresh SETPOINT (the \
-                 session reports the stall)",
+        action: "check the host's load; the device stays passive until ENABLE (the session \
+                 reports the stall)",
     },
     FaultInfo {
         bit: Faults::LOOP_LIMIT,

@@ -156,6 +156,13 @@ pub enum Fault {
         /// The limit.
         max: u32,
     },
+    /// Set-point mode (protocol v3): the device's set-point watchdog expired — no set-point
+    /// reached it for its period, so it ramped to the safe passive state (`SETPOINT_STALE`).
+    SetpointTimeout {
+        /// The longest gap between two set-points the host sent in this run (its stall), on the
+        /// host's clock. Unit: \[s\].
+        gap: f64,
+    },
 }
 
 impl Fault {
@@ -180,6 +187,7 @@ impl Fault {
             Fault::CarriageOrder { .. } => "carriage_order",
             Fault::DeviceTime { .. } => "device_time",
             Fault::SeqGap { .. } => "seq_gap",
+            Fault::SetpointTimeout { .. } => "setpoint_timeout",
         }
     }
     /// Small stable code for logs (0 = no fault).
@@ -201,6 +209,7 @@ impl Fault {
             Fault::CarriageOrder { .. } => 16,
             Fault::DeviceTime { .. } => 17,
             Fault::SeqGap { .. } => 18,
+            Fault::SetpointTimeout { .. } => 19,
             Fault::SwitchInconsistent { .. } => 12,
             Fault::HandleEncoderFrozen { .. } => 13,
         }
@@ -320,6 +329,13 @@ impl core::fmt::Display for Fault {
                 f,
                 "{lost} device frames lost at once (limit {max}): the link is dropping data — \
                  check the cable and the baud rate"
+            ),
+            Fault::SetpointTimeout { gap } => write!(
+                f,
+                "set-point watchdog: the device went without a set-point for longer than its \
+                 watchdog and ramped to the passive state (zero stiffness); the host's longest \
+                 gap between set-points was {gap} s — the host stalled; check its load, then \
+                 re-enable"
             ),
         }
     }
