@@ -41,10 +41,21 @@ pub struct PortArgs {
     pub baud: u32,
 }
 
-/// Open and handshake a link in real time.
+/// Open and handshake a link in real time (firmware-default command watchdog).
 pub fn connect(path: PathBuf, baud: u32) -> Result<Link, LinarmError> {
+    connect_with_watchdog(path, baud, 0)
+}
+
+/// Open and handshake a link in real time, asking for a command watchdog of `watchdog_ms` (0 = the
+/// firmware's default; set-point mode asks for one longer than a host stall).
+pub fn connect_with_watchdog(
+    path: PathBuf,
+    baud: u32,
+    watchdog_ms: u16,
+) -> Result<Link, LinarmError> {
     linarm_ctl::connect_realtime(LinkConfig {
         baud,
+        watchdog_ms,
         ..LinkConfig::new(path)
     })
 }

@@ -192,6 +192,11 @@ enum Cmd {
         /// Embedded simulator on simulated time (fast, deterministic) instead of real time.
         #[arg(long)]
         lockstep: bool,
+        /// Research mode: the host closes the 1 kHz loop across the link (protocol TARGETS).
+        /// Default: set-point mode — the host streams set-points at 100 Hz and the device's own loop
+        /// renders them (a stalled host does not fault the session).
+        #[arg(long)]
+        targets: bool,
     },
     /// Home the device.
     Home {

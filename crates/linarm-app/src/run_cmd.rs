@@ -1,6 +1,10 @@
 //! `linarm run`: one exercise through the session runner, with a progress bar.
 
-use crate::common::{connect, embedded_sim};
+use crate::common::{connect_with_watchdog, embedded_sim};
+use linarm_ctl::runner::SETPOINT_COMMAND_WATCHDOG_MS;
+
+/// The rate at which `linarm run` streams set-points in set-point mode. Unit: \[Hz\].
+const SETPOINT_RATE_HZ: f64 = 100.0;
 use crate::{stop_on_signals, Cmd, KindArg, ModeArg, PatientKind, SIGNAL};
 use indicatif::{ProgressBar, ProgressStyle};
 use linarm_ctl::rt_loop::{setup_realtime, RtPolicy};
@@ -139,6 +143,7 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         watchdog_ms,
         patient,
         lockstep,
+        targets,
     } = cmd
     else {
         return Ok(ExitCode::FAILURE);
@@ -176,7 +181,14 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
             PatientKind::Free => PatientSpec::Free,
             PatientKind::Reaching => PatientSpec::default(),
         },
+        setpoint_rate_hz: (!*targets).then_some(SETPOINT_RATE_HZ),
         ..RunOptions::default()
+    };
+    // Set-point mode asks the device for a command watchdog longer than a host stall.
+    let cmd_watchdog_ms = if *targets {
+        0
+    } else {
+        SETPOINT_COMMAND_WATCHDOG_MS
     };
     // Bad requests are refused before anything is opened or moves.
     spec.validate()?;
@@ -200,6 +212,7 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
                 },
                 |p| LinkConfig {
                     baud: port.baud,
+                    watchdog_ms: cmd_watchdog_ms,
                     ..LinkConfig::new(p)
                 },
             )?;
@@ -210,14 +223,18 @@ pub fn cmd_run(cmd: &Cmd) -> Result<ExitCode, LinarmError> {
         (None, false) => {
             let rt_sim = embedded_sim(port.baud)?;
             errln!("embedded simulator at {}", rt_sim.port_path().display());
-            let link = connect(rt_sim.port_path().to_path_buf(), port.baud)?;
+            let link = connect_with_watchdog(
+                rt_sim.port_path().to_path_buf(),
+                port.baud,
+                cmd_watchdog_ms,
+            )?;
             let dev = RealtimeSimDevice::new(link, &rt_sim);
             let r = run_exercise(dev, &mut MonotonicClock, &spec, &opts, stop, &mut on_tick);
             let _ = rt_sim.stop();
             r?
         }
         (Some(p), _) => {
-            let link = connect(p.clone(), port.baud)?;
+            let link = connect_with_watchdog(p.clone(), port.baud, cmd_watchdog_ms)?;
             run_exercise(link, &mut MonotonicClock, &spec, &opts, stop, &mut on_tick)?
         }
     };

@@ -11,7 +11,14 @@
 //! * [`Device`] — the hardware trait, implemented by [`Link`] (a serial port), [`SimDevice`]
 //!   (lockstep simulator) and [`RealtimeSimDevice`].
 //! * [`Controller`] (the pure per-tick control law), [`Limits`] and [`Safety`] (limits as data,
-//!   latching faults), [`Fault`] (every stop, named, with the offending values and what to do).
+//!   latching faults), [`Fault`] (every stop, named, with the offending values and what to do) —
+//!   no_std code of the firmware core (`linarm_fw::control`), re-exported: the device runs the same
+//!   controller and safety stage in set-point mode.
+//! * Two ways to close the loop ([`RunOptions::setpoint_rate_hz`]): **set-point mode** (protocol v3:
+//!   the host streams set-points at 50–100 Hz, [`Device::send_setpoint`]; the device's own 1 kHz loop
+//!   renders them and reports what it did, [`DeviceLoopReport`]; host stalls shorter than the
+//!   device's set-point watchdog do not fault the session) and the host-closed **TARGETS mode**
+//!   (research; the default of [`RunOptions`]).
 //! * The modules hold the rest: [`protocol`] (the wire, `docs/protocol.md`), [`sim`] (the
 //!   simulator, its faults and patient models), [`answers`] (what the host checks of the device's
 //!   answers), [`safety`] (the pure checks), [`rt_loop`] (clocks and the absolute-deadline loop),
@@ -69,10 +76,12 @@
 //!
 //! # Testing (`TESTING.md` levels)
 //! * **Pure**: the controller, the safety checks (inside, at and beyond each bound), framing and
-//!   the protocol vectors of `docs/protocol.md`: `cargo test -p linarm-ctl --test controller_pure
+//!   the protocol vectors of `docs/protocol.md` (and the firmware core itself: `cargo test -p
+//!   linarm-fw`): `cargo test -p linarm-ctl --test controller_pure
 //!   --test safety_limits` and `cargo test -p linarm-proto` (framing, fuzz, the documented test vectors).
-//! * **Simulated device, lockstep** (simulated clock, no wall-clock assertion):
-//!   `sim_*.rs`, `e2e_pty.rs`, `session_*.rs`.
+//! * **Simulated device, lockstep** (simulated clock, no wall-clock assertion; the simulator runs
+//!   the firmware core `linarm-fw` on a simulated board): `sim_*.rs`, `e2e_pty.rs`, `session_*.rs`,
+//!   `setpoint_mode.rs` (host stalls in set-point mode).
 //! * **Pseudo-terminal**: real serial I/O through `serialport` over a pty — `link_*.rs`,
 //!   `fault_link.rs`, the fault campaign `campaign_faults.rs` (the `linarm` CLI's own tests live
 //!   with it in `crates/linarm-app`). All of the
