@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 /// A baud rate that can carry the state stream (1200, which resets an Arduino Due, and rates too
-/// slow for 250 states/s are refused).
+/// slow for the 200 states/s minimum with a 50 % margin are refused).
 pub fn parse_baud(s: &str) -> Result<u32, String> {
     let baud: u32 = s
         .parse()
@@ -36,7 +36,7 @@ pub struct PortArgs {
     /// Serial port of the device (e.g. /dev/serial/by-id/...). Default: an embedded simulator.
     #[arg(long)]
     pub port: Option<PathBuf>,
-    /// Baud rate (≥ 115 200 for the state stream; 1200 is refused: it resets an Arduino Due).
+    /// Baud rate (≥ 230 400 for the state stream; 1200 is refused: it resets an Arduino Due).
     #[arg(long, default_value = "1000000", value_parser = parse_baud)]
     pub baud: u32,
 }

@@ -188,3 +188,70 @@ fn the_same_exercise_over_a_pty_against_the_realtime_simulator_in_setpoint_mode(
     assert_eq!(s.reps, 3);
     assert_eq!(s.answers.nacks(), 0);
 }
+
+/// Under a CPU-hog load (one busy thread per core), the 3-rep exercise in set-point mode against the
+/// real-time simulator completes every time. Ignored by default (it takes minutes and loads the
+/// machine): `cargo test -p linarm-ctl --release --test setpoint_mode -- --ignored` (runs from
+/// `LINARM_HOG_RUNS`, default 20; busy threads from `LINARM_HOG_THREADS`, default one per core).
+#[test]
+#[ignore = "minutes of real time under a CPU-hog load"]
+fn twenty_runs_under_cpu_hog_load_complete() {
+    use std::sync::atomic::Ordering;
+    let runs: u32 = std::env::var("LINARM_HOG_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20);
+    let stop = Arc::new(AtomicBool::new(false));
+    let cores = std::env::var("LINARM_HOG_THREADS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    let hogs: Vec<_> = (0..cores)
+        .map(|_| {
+            let stop = stop.clone();
+            std::thread::spawn(move || {
+                let mut x = 1u64;
+                while !stop.load(Ordering::Relaxed) {
+                    x = std::hint::black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
+                }
+            })
+        })
+        .collect();
+    let mut ends = Vec::new();
+    for _ in 0..runs {
+        let sim = Simulator::new(SimConfig::default()).unwrap();
+        let rt = sim.spawn_realtime(Duration::from_micros(250)).unwrap();
+        let link = connect_realtime(LinkConfig {
+            watchdog_ms: SETPOINT_COMMAND_WATCHDOG_MS,
+            ..LinkConfig::new(rt.port_path())
+        })
+        .unwrap();
+        let dev = RealtimeSimDevice::new(link, &rt);
+        let spec = ExerciseSpec {
+            t_move: 0.8,
+            rest: 0.2,
+            lead_in: 0.3,
+            ..ExerciseSpec::default()
+        };
+        let out = run_exercise(
+            dev,
+            &mut MonotonicClock,
+            &spec,
+            &opts(),
+            Arc::new(AtomicBool::new(false)),
+            &mut |_| {},
+        );
+        let _ = rt.stop();
+        ends.push(out.map(|o| (o.summary.end, o.summary.answers.worst_state_age)));
+    }
+    stop.store(true, Ordering::Relaxed);
+    for h in hogs {
+        let _ = h.join();
+    }
+    eprintln!("{ends:?}");
+    let completed = ends
+        .iter()
+        .filter(|e| matches!(e, Ok((SessionEnd::Completed, _))))
+        .count();
+    assert_eq!(completed, runs as usize, "{ends:?}");
+}

@@ -23,6 +23,19 @@
 //!   [`Firmware::tick`] — command watchdog, homing, position servo, switch and following checks,
 //!   fault latching, the state stream.
 //!
+//! # Set-point mode (protocol v3)
+//! A `SETPOINT` (mode, x_ref, x_anchor, k_d, corridor, admittance τ_a and b_min) puts the device in
+//! set-point mode: every [`FirmwareParams::control_period_us`] (1 ms) the tick runs the device loop —
+//! the set-point interpolated from the previous one, [`control::Controller::update`] (force estimate
+//! from (d_q, l_q), stiffness split, the series virtual spring of Malosio et al. eq 7, the modes),
+//! [`control::Safety::step`] (the host's limits), then carriage targets for the position servo. The
+//! set-point watchdog (`HELLO.setpoint_watchdog_ms`, default 500 ms) ramps the rendered stiffness to
+//! 0 over [`FirmwareParams::passive_ramp_s`] and leaves the device passive and enabled until the next
+//! `ENABLE`, reporting it (status `SETPOINT_STALE`, a `FAULT` frame with the event bit
+//! `SETPOINT_WATCHDOG`). The state stream carries the loop's force estimate, the rendered stiffness,
+//! the set-point age and the loop overruns. `TARGETS` (the host-closed research mode) ends set-point
+//! mode.
+//!
 //! ```
 //! use linarm_fw::{Board, Encoders, Firmware, FirmwareParams, Motor};
 //! use linarm_proto::{Hello, Message, PacketDecoder, Status, Switches, PROTOCOL_VERSION};
