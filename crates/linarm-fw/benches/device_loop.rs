@@ -21,7 +21,6 @@
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use linarm_fw::{Board, Encoders, Firmware, FirmwareParams, Motor, Plant, PlantParams};
 use linarm_proto::{Hello, Message, MotorTargets, SetpointCmd, Status, Switches, PROTOCOL_VERSION};
-use std::hint::black_box;
 
 #[derive(Clone)]
 struct B {
@@ -81,7 +80,7 @@ fn ready(setpoint: bool) -> (Firmware, B) {
         seq += 1;
         b.rx.extend_from_slice(m.encode(seq, 0).as_bytes());
     };
-    let mut run = |fw: &mut Firmware, b: &mut B, ms: u64| {
+    let run = |fw: &mut Firmware, b: &mut B, ms: u64| {
         for _ in 0..ms * 10 {
             b.t_us += 100;
             while let Some(x) = b.uart_read() {
