@@ -15,6 +15,10 @@ LINARM_BROWSER_TEST=1 cargo test
 # The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
 rustup target list --installed | grep -qx thumbv7m-none-eabi || rustup target add thumbv7m-none-eabi
 cargo build -q -p linarm-proto --no-default-features --target thumbv7m-none-eabi
+# LINarm's springs (vsm-core without `std`) and the firmware core (linarm-fw) are no_std too.
+cargo build -q -p vsm-core --no-default-features --target thumbv7m-none-eabi
+# linarm-fw: no allocation; it must build for the Cortex-M3.
+cargo build -q -p linarm-fw --target thumbv7m-none-eabi
 # The Rust API reference: every public item documented, every intra-doc link resolved (warnings
 # are errors). The Python bindings need Python to build; their reference is scripts/api-docs.sh.
 RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps --workspace --exclude pyvsrehab

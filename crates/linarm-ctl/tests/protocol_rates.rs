@@ -1,4 +1,4 @@
-//! The state rate per baud in `docs/protocol.md` §1: computed from the real v2 state-frame size,
+//! The state rate per baud in `docs/protocol.md` §1: computed from the real v3 state-frame size,
 //! checked against what `Link` asks for at each baud (over a real pty) and against the doc's table.
 
 #![allow(
@@ -14,7 +14,7 @@ use linarm_ctl::{Link, LinkConfig};
 
 /// (baud, requested period µs) — the Link's rule: 1.5 × frame time ≤ 1 ms, else the next whole ms.
 const EXPECTED: [(u32, u16); 5] = [
-    (115_200, 5000),
+    (115_200, 6000),
     (230_400, 3000),
     (460_800, 2000),
     (921_600, 0),
@@ -34,8 +34,8 @@ fn thousands(n: u64) -> String {
 }
 
 #[test]
-fn the_state_frame_is_32_bytes_whatever_its_content() {
-    // COBS adds exactly one byte to a 30-byte block, zeros or not.
+fn the_state_frame_is_40_bytes_whatever_its_content() {
+    // COBS adds exactly one byte to a 38-byte block, zeros or not.
     for fill in [0u8, 0x55, 0xFF] {
         let f = |v: u8| i32::from_le_bytes([v; 4]);
         let s = DeviceState {
@@ -43,6 +43,7 @@ fn the_state_frame_is_32_bytes_whatever_its_content() {
             motor1: f(fill),
             motor2: f(fill),
             challenge: u32::from_le_bytes([fill; 4]),
+            overruns: u16::from_le_bytes([fill; 2]),
             ..DeviceState::default()
         };
         assert_eq!(
@@ -50,7 +51,7 @@ fn the_state_frame_is_32_bytes_whatever_its_content() {
             STATE_FRAME_BYTES
         );
     }
-    assert_eq!(STATE_FRAME_BYTES, 32);
+    assert_eq!(STATE_FRAME_BYTES, 40);
 }
 
 #[test]

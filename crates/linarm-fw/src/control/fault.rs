@@ -1,7 +1,7 @@
 //! The fault list: why a session stopped, with the offending value and the limit. Shared by the
 //! safety stage, the session, the log and the errors (it imports none of them).
 
-use crate::protocol::{Faults, NackReason};
+use linarm_proto::{Faults, NackReason};
 
 /// The quantity a limit applies to, for fault reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -103,7 +103,7 @@ pub enum Fault {
         tolerance: f64,
     },
     /// The handle encoder did not change while the spring's force on the handle changed more than
-    /// any plausible hold of the handle allows ([`crate::safety::check_handle_moves`]): a frozen or slipping handle
+    /// any plausible hold of the handle allows ([`crate::control::safety::check_handle_moves`]): a frozen or slipping handle
     /// encoder (or a broken handle belt).
     HandleEncoderFrozen {
         /// Change of the estimated handle force since the handle count last changed. Unit: \[N\].
@@ -156,6 +156,13 @@ pub enum Fault {
         /// The limit.
         max: u32,
     },
+    /// Set-point mode (protocol v3): the device's set-point watchdog expired — no set-point
+    /// reached it for its period, so it ramped to the safe passive state (`SETPOINT_STALE`).
+    SetpointTimeout {
+        /// The longest gap between two set-points the host sent in this run (its stall), on the
+        /// host's clock. Unit: \[s\].
+        gap: f64,
+    },
 }
 
 impl Fault {
@@ -180,6 +187,7 @@ impl Fault {
             Fault::CarriageOrder { .. } => "carriage_order",
             Fault::DeviceTime { .. } => "device_time",
             Fault::SeqGap { .. } => "seq_gap",
+            Fault::SetpointTimeout { .. } => "setpoint_timeout",
         }
     }
     /// Small stable code for logs (0 = no fault).
@@ -201,15 +209,28 @@ impl Fault {
             Fault::CarriageOrder { .. } => 16,
             Fault::DeviceTime { .. } => 17,
             Fault::SeqGap { .. } => 18,
+            Fault::SetpointTimeout { .. } => 19,
             Fault::SwitchInconsistent { .. } => 12,
             Fault::HandleEncoderFrozen { .. } => 13,
         }
     }
 }
 
-impl std::fmt::Display for Fault {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let opt = |v: Option<f64>| v.map_or_else(|| "none".to_owned(), |v| format!("{v}"));
+/// An optional limit as text: the value, or `none`.
+struct Opt(Option<f64>);
+
+impl core::fmt::Display for Opt {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.0 {
+            Some(v) => write!(f, "{v}"),
+            None => f.write_str("none"),
+        }
+    }
+}
+
+impl core::fmt::Display for Fault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let opt = Opt;
         match self {
             Fault::NonFinite { quantity } => write!(f, "{} is not finite", quantity.name()),
             Fault::PositionLimit {
@@ -309,12 +330,19 @@ impl std::fmt::Display for Fault {
                 "{lost} device frames lost at once (limit {max}): the link is dropping data — \
                  check the cable and the baud rate"
             ),
+            Fault::SetpointTimeout { gap } => write!(
+                f,
+                "set-point watchdog: the device went without a set-point for longer than its \
+                 watchdog and ramped to the passive state (zero stiffness); the host's longest \
+                 gap between set-points was {gap} s — the host stalled; check its load, then \
+                 re-enable"
+            ),
         }
     }
 }
 
 /// A device fault word, every set bit by name with what it means and what to do
 /// ([`Faults::describe`], `docs/protocol.md` §5).
-fn write_device_faults(f: &mut std::fmt::Formatter<'_>, code: u16) -> std::fmt::Result {
-    write!(f, "device fault {}", Faults(code).describe())
+fn write_device_faults(f: &mut core::fmt::Formatter<'_>, code: u16) -> core::fmt::Result {
+    write!(f, "device fault {}", Faults(code).description())
 }
