@@ -1,0 +1,108 @@
+//! The LINarm firmware on QEMU's `lm3s6965evb` (Cortex-M3, 12.5 MHz): the `linarm-fw` core on
+//! [`board::QemuBoard`] — UART0 to the host (QEMU's `-serial pty`), the 1 kHz SysTick, and the
+//! simulated plant inside the image, so the whole device runs in the emulated MCU.
+//!
+//! Main loop (one thread plus two interrupts, like the ChibiOS firmware of Malosio et al. §IV):
+//! * UART0 interrupt: received bytes into a ring (`uart.rs`);
+//! * every wake-up, the receive thread: bytes from the ring into the core's bounded receive
+//!   queue, at most a queue's worth at a time, each batch serviced (`Firmware::service_rx`);
+//! * on each SysTick (1 ms): the core's tick (`Firmware::tick`: watchdogs, homing, servo, checks,
+//!   the state stream), the plant advanced to the clock as the core reads its sensors.
+//!
+//! With the `measure` feature the loop also keeps the worst-case core-clock counts of a tick and
+//! of the plant's share and prints them over semihosting (`timing.rs`).
+#![no_std]
+#![no_main]
+
+mod board;
+mod plant;
+#[cfg(feature = "measure")]
+mod timing;
+mod uart;
+
+use board::QemuBoard;
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m_rt::{entry, exception};
+use linarm_fw::{Firmware, FirmwareParams, RX_QUEUE_CAPACITY};
+use linarm_systick::Clock;
+use panic_halt as _;
+
+/// Core clock out of reset (QEMU's model of the LM3S6965). Unit: \[Hz\].
+const SYSCLK_HZ: u32 = 12_500_000;
+/// The host link's nominal baud rate (QEMU ignores it).
+const BAUD: u32 = 1_000_000;
+
+#[entry]
+fn main() -> ! {
+    let Some(cp) = cortex_m::Peripherals::take() else {
+        loop {
+            cortex_m::asm::wfi();
+        }
+    };
+    let uart = uart::Uart::init(SYSCLK_HZ, BAUD);
+    // QEMU 7.2's lm3s6965evb: SysTick on the core clock never counts ("Timer with period zero");
+    // on the external reference it counts 12 500 per millisecond (measured, firmware/README.md).
+    let clock = Clock::start(cp.SYST, SystClkSource::External, SYSCLK_HZ / 1000);
+    let mut board = QemuBoard::new(clock, uart);
+    // l_q,max = 2 √(l_s,max² − b²) with the prototype's springs (Malosio et al. §IV; protocol §4).
+    let l_q_max = vsm_core::QuadSpring::linarm_prototype().l_q_max();
+    let mut params = FirmwareParams::linarm_prototype(l_q_max);
+    // The ring in front of the core stands in for the CDC/DMA buffer; the core's queue is the
+    // ChibiOS-sized one, filled in batches it can hold.
+    params.rx_queue = params.rx_queue.min(RX_QUEUE_CAPACITY);
+    let batch = params.rx_queue;
+    // A boot id and a challenge seed that differ per boot: the SysTick phase at start-up is all
+    // the entropy QEMU offers (no TRNG on the LM3S6965), mixed with the image's build address.
+    let seed = u64::from(Clock::counts()) ^ ((&BAUD as *const u32 as u64) << 17);
+    let boot_id = (seed as u16) ^ 0x5A5A | 1;
+    let mut fw = Firmware::boot(params, boot_id, seed, &mut board);
+    let mut last_tick = Clock::ticks();
+    #[cfg(feature = "measure")]
+    let mut timing = timing::Timing::new();
+    loop {
+        // The receive thread.
+        loop {
+            let mut n = 0;
+            while n < batch {
+                let Some(b) = board.rx_byte() else { break };
+                fw.isr_rx(b);
+                n += 1;
+            }
+            if n == 0 {
+                break;
+            }
+            fw.service_rx(&mut board);
+        }
+        let ticks = Clock::ticks();
+        if ticks != last_tick {
+            last_tick = ticks;
+            #[cfg(feature = "measure")]
+            let t0 = Clock::counts();
+            board.advance_plant();
+            #[cfg(feature = "measure")]
+            let t1 = Clock::counts();
+            fw.tick(&mut board);
+            #[cfg(feature = "measure")]
+            timing.record(t0, t1, Clock::counts(), ticks, &fw);
+        }
+        // Sleep until the next interrupt (UART byte or SysTick); interrupts masked around the
+        // check so that one arriving in between still wakes the WFI.
+        cortex_m::interrupt::free(|_| {
+            if Clock::ticks() == last_tick && !uart::rx_pending() {
+                cortex_m::asm::wfi();
+            }
+        });
+    }
+}
+
+#[exception]
+fn SysTick() {
+    linarm_systick::on_systick();
+}
+
+#[exception]
+unsafe fn DefaultHandler(irqn: i16) {
+    if irqn == uart::UART0_IRQ as i16 {
+        uart::on_interrupt();
+    }
+}

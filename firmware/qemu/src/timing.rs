@@ -1,0 +1,67 @@
+//! Loop timing (the `measure` feature only): worst-case SysTick counts of one tick, split into
+//! the plant's share (the simulated device, which a real board does not run) and the firmware
+//! core's, reported over semihosting every 2 s of device time.
+//!
+//! Under `-icount shift=S` QEMU advances its virtual clock by 2^S ns per instruction and the
+//! SysTick's external reference counts 12.5 per µs of it, so `counts · 80 / 2^S` is the number of
+//! instructions executed (`scripts/firmware.sh measure`, firmware/README.md).
+
+use cortex_m_semihosting::hprintln;
+use linarm_fw::Firmware;
+
+/// Worst cases so far.
+pub struct Timing {
+    worst_plant: u32,
+    worst_core: u32,
+    worst_total: u32,
+    ticks_seen: u32,
+    missed: u32,
+    last_tick: Option<u32>,
+    next_report: u32,
+}
+
+impl Timing {
+    /// Nothing measured yet.
+    pub fn new() -> Self {
+        Self {
+            worst_plant: 0,
+            worst_core: 0,
+            worst_total: 0,
+            ticks_seen: 0,
+            missed: 0,
+            last_tick: None,
+            next_report: 2000,
+        }
+    }
+
+    /// One loop tick: `t0` before the plant, `t1` after it, `t2` after the core's tick (SysTick
+    /// counts), at SysTick tick `tick`.
+    pub fn record(&mut self, t0: u32, t1: u32, t2: u32, tick: u32, fw: &Firmware) {
+        let plant = t1.wrapping_sub(t0);
+        let core = t2.wrapping_sub(t1);
+        self.worst_plant = self.worst_plant.max(plant);
+        self.worst_core = self.worst_core.max(core);
+        self.worst_total = self.worst_total.max(plant + core);
+        self.ticks_seen += 1;
+        if let Some(last) = self.last_tick {
+            self.missed += tick.wrapping_sub(last).saturating_sub(1);
+        }
+        self.last_tick = Some(tick);
+        if tick >= self.next_report {
+            self.next_report = tick + 2000;
+            let s = fw.stats();
+            hprintln!(
+                "timing tick={} loops={} missed={} worst_counts core={} plant={} total={} status=0x{:04x} states={} commands={}",
+                tick,
+                self.ticks_seen,
+                self.missed,
+                self.worst_core,
+                self.worst_plant,
+                self.worst_total,
+                fw.status().0,
+                s.states,
+                s.commands
+            );
+        }
+    }
+}
