@@ -1,11 +1,11 @@
 //! `DueBoard`: the Arduino Due's peripherals behind `linarm_fw::Board`.
 
+use crate::clock::Clock;
 use crate::motors::Motors;
 use crate::uart::Uart;
 use crate::{encoders, switches};
 use linarm_fw::{Board, Encoders, Motor};
 use linarm_proto::Switches;
-use linarm_systick::Clock;
 
 /// The Due board.
 pub struct DueBoard {

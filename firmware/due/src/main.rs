@@ -8,6 +8,7 @@
 #![no_main]
 
 mod board;
+mod clock;
 mod clocks;
 mod encoders;
 mod motors;
@@ -15,10 +16,10 @@ mod switches;
 mod uart;
 
 use board::DueBoard;
+use clock::Clock;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::{entry, exception};
 use linarm_fw::{Firmware, FirmwareParams, RX_QUEUE_CAPACITY};
-use linarm_systick::Clock;
 use panic_halt as _;
 
 /// The link's baud rate (the protocol's default, docs/protocol.md §1).
@@ -84,5 +85,5 @@ fn main() -> ! {
 
 #[exception]
 fn SysTick() {
-    linarm_systick::on_systick();
+    clock::on_systick();
 }

@@ -5,11 +5,11 @@
 //! firmware sees is the plant at the time it asks (a real encoder, not a per-tick snapshot); the
 //! motor drive the firmware sets holds until its next `set_motor`, like a PWM register.
 
+use crate::clock::Clock;
 use crate::plant::Plant;
 use crate::uart::Uart;
 use linarm_fw::{Board, Encoders, Motor};
 use linarm_proto::Switches;
-use linarm_systick::Clock;
 
 /// Longest interval the plant is advanced in one go: a longer gap (the emulator descheduled by
 /// the host) is skipped, not integrated, as the host simulator does after a 50 ms pause.

@@ -15,16 +15,16 @@
 #![no_main]
 
 mod board;
+mod clock;
 mod plant;
 #[cfg(feature = "measure")]
 mod timing;
 mod uart;
 
 use board::QemuBoard;
-use cortex_m::peripheral::syst::SystClkSource;
+use clock::Clock;
 use cortex_m_rt::{entry, exception};
 use linarm_fw::{Firmware, FirmwareParams, RX_QUEUE_CAPACITY};
-use linarm_systick::Clock;
 use panic_halt as _;
 
 /// Core clock out of reset (QEMU's model of the LM3S6965). Unit: \[Hz\].
@@ -40,9 +40,7 @@ fn main() -> ! {
         }
     };
     let uart = uart::Uart::init(SYSCLK_HZ, BAUD);
-    // QEMU 7.2's lm3s6965evb: SysTick on the core clock never counts ("Timer with period zero");
-    // on the external reference it counts 12 500 per millisecond (measured, firmware/README.md).
-    let clock = Clock::start(cp.SYST, SystClkSource::External, SYSCLK_HZ / 1000);
+    let clock = Clock::start(cp.SYST);
     let mut board = QemuBoard::new(clock, uart);
     // l_q,max = 2 √(l_s,max² − b²) with the prototype's springs (Malosio et al. §IV; protocol §4).
     let l_q_max = vsm_core::QuadSpring::linarm_prototype().l_q_max();
@@ -97,12 +95,25 @@ fn main() -> ! {
 
 #[exception]
 fn SysTick() {
-    linarm_systick::on_systick();
+    clock::on_systick();
 }
 
 #[exception]
 unsafe fn DefaultHandler(irqn: i16) {
     if irqn == uart::UART0_IRQ as i16 {
         uart::on_interrupt();
+    } else if irqn == clock::TIMER0A_IRQ as i16 {
+        clock::on_timer0a();
+    }
+}
+
+/// An interrupt number for `NVIC::unmask` (the board has no PAC).
+#[derive(Clone, Copy)]
+pub(crate) struct Irq(pub u16);
+
+// SAFETY: `Irq` is only made with LM3S6965 interrupt numbers (`UART0_IRQ`, `TIMER0A_IRQ`).
+unsafe impl cortex_m::interrupt::InterruptNumber for Irq {
+    fn number(self) -> u16 {
+        self.0
     }
 }

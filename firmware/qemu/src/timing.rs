@@ -3,7 +3,7 @@
 //! core's, reported over semihosting every 2 s of device time.
 //!
 //! Under `-icount shift=S` QEMU advances its virtual clock by 2^S ns per instruction and the
-//! SysTick's external reference counts 12.5 per µs of it, so `counts · 80 / 2^S` is the number of
+//! SysTick's external reference counts 12.5 per µs of it (`clock.rs`), so `counts · 80 / 2^S` is the number of
 //! instructions executed (`scripts/firmware.sh measure`, firmware/README.md).
 
 use cortex_m_semihosting::hprintln;

@@ -92,7 +92,7 @@ impl Uart {
         wr(reg(IM), IM_RXIM | IM_RTIM);
         wr(reg(CTL), CTL_UARTEN | CTL_TXE | CTL_RXE);
         // SAFETY: the handler (`on_interrupt`) only touches the ring through its mutex.
-        unsafe { cortex_m::peripheral::NVIC::unmask(Irq(UART0_IRQ)) };
+        unsafe { cortex_m::peripheral::NVIC::unmask(crate::Irq(UART0_IRQ)) };
         Self { _private: () }
     }
 
@@ -146,15 +146,4 @@ pub fn on_interrupt() {
         }
         wr(reg(ICR), IM_RXIM | IM_RTIM);
     });
-}
-
-/// An interrupt number for `NVIC::unmask` (the board has no PAC).
-#[derive(Clone, Copy)]
-struct Irq(u16);
-
-// SAFETY: `Irq` carries a valid LM3S6965 interrupt number (`UART0_IRQ`).
-unsafe impl cortex_m::interrupt::InterruptNumber for Irq {
-    fn number(self) -> u16 {
-        self.0
-    }
 }

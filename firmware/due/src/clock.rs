@@ -1,9 +1,8 @@
-//! The 1 kHz SysTick of both boards: the firmware's tick and its monotonic microsecond clock.
+//! The 1 kHz SysTick: the firmware's tick and its monotonic microsecond clock.
 //!
-//! SysTick counts down from `counts_per_tick − 1`; each wrap is one millisecond and bumps a tick
-//! counter (the board's `SysTick` handler calls [`on_systick`]). Time is ticks · 1000 µs plus the
-//! fraction of the current period already counted.
-#![no_std]
+//! SysTick counts the 64 MHz core clock down from `counts_per_tick − 1`; each wrap is one
+//! millisecond and bumps a tick counter (the `SysTick` handler calls [`on_systick`]). Time is
+//! ticks · 1000 µs plus the fraction of the current period already counted.
 
 use core::sync::atomic::{AtomicU32, Ordering};
 use cortex_m::peripheral::syst::SystClkSource;
