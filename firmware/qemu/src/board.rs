@@ -1,27 +1,37 @@
-//! `QemuBoard`: the LM3S6965's UART0 and SysTick, and the simulated plant in place of motors,
-//! encoders and switches.
+//! `QemuBoard`: the LM3S6965's UART0 and clock, and the simulated plant in place of motors,
+//! encoders and switches: `linarm_fw::Plant`, the same model (and code) as the host simulator's
+//! board (`docs/protocol.md` §9), with the patient's hand off the handle, integrated in sub-steps
+//! of at most 100 µs as the host simulator does.
 //!
 //! The plant is advanced to the board's clock whenever the firmware reads a sensor, so what the
 //! firmware sees is the plant at the time it asks (a real encoder, not a per-tick snapshot); the
 //! motor drive the firmware sets holds until its next `set_motor`, like a PWM register.
 
 use crate::clock::Clock;
-use crate::plant::Plant;
 use crate::uart::Uart;
-use linarm_fw::{Board, Encoders, Motor};
+use linarm_fw::{Board, Encoders, Motor, PatientModel, Plant, PlantParams};
 use linarm_proto::Switches;
 
 /// Longest interval the plant is advanced in one go: a longer gap (the emulator descheduled by
 /// the host) is skipped, not integrated, as the host simulator does after a 50 ms pause.
 const MAX_CATCH_UP_US: u64 = 50_000;
+/// Longest integration step. Unit: \[µs\].
+const MAX_STEP_US: u64 = 100;
+/// Power-on pose (x1, x2, x_m), the host simulator's default. Unit: \[m\].
+const POWER_ON: (f64, f64, f64) = (0.35, 0.45, 0.40);
 
 /// The QEMU board.
 pub struct QemuBoard {
     clock: Clock,
     uart: Uart,
     plant: Plant,
+    params: PlantParams,
+    /// The motor drives (fractions of full speed) since the last `set_motor`.
+    drive: [f32; 2],
     /// Board time the plant is at. Unit: \[µs\].
     plant_us: u64,
+    /// Simulated time the plant has integrated (the patient model's time). Unit: \[s\].
+    plant_t_s: f64,
     /// Frames dropped because the transmit side was full.
     pub tx_dropped: u32,
 }
@@ -33,8 +43,11 @@ impl QemuBoard {
         Self {
             clock,
             uart,
-            plant: Plant::power_on(),
+            plant: Plant::at_rest(POWER_ON.0, POWER_ON.1, POWER_ON.2),
+            params: PlantParams::linarm_prototype(),
+            drive: [0.0; 2],
             plant_us,
+            plant_t_s: 0.0,
             tx_dropped: 0,
         }
     }
@@ -43,11 +56,23 @@ impl QemuBoard {
     pub fn advance_plant(&mut self) {
         let now = self.clock.now_us();
         let dt_us = now.saturating_sub(self.plant_us);
-        if dt_us > 0 {
-            let dt_us = dt_us.min(MAX_CATCH_UP_US);
-            self.plant.advance(dt_us as f64 * 1e-6);
-            self.plant_us = now;
+        if dt_us == 0 {
+            return;
         }
+        let dt_us = dt_us.min(MAX_CATCH_UP_US);
+        let n = dt_us.div_ceil(MAX_STEP_US);
+        let h = dt_us as f64 * 1e-6 / n as f64;
+        for _ in 0..n {
+            self.plant.step_drive(
+                &self.params,
+                h,
+                self.drive,
+                &PatientModel::Free,
+                self.plant_t_s,
+            );
+            self.plant_t_s += h;
+        }
+        self.plant_us = now;
     }
 
     /// The received byte, if any, without going through the firmware (the main loop feeds the
@@ -64,23 +89,23 @@ impl Board for QemuBoard {
 
     fn encoders(&mut self) -> Encoders {
         self.advance_plant();
-        let (motor1, motor2, handle) = self.plant.encoders();
-        Encoders {
-            motor1,
-            motor2,
-            handle,
-        }
+        self.plant.encoders()
     }
 
     fn switches(&mut self) -> Switches {
         self.advance_plant();
-        self.plant.switches()
+        self.plant.switches(&self.params)
     }
 
     fn set_motor(&mut self, motor: Motor, drive: f32) {
         // The drive so far acted until now; the new one from here on.
         self.advance_plant();
-        self.plant.set_drive(matches!(motor, Motor::V2), drive);
+        let d = if drive.is_finite() {
+            drive.clamp(-1.0, 1.0)
+        } else {
+            0.0
+        };
+        self.drive[motor as usize] = d;
     }
 
     fn uart_read(&mut self) -> Option<u8> {

@@ -16,7 +16,6 @@
 
 mod board;
 mod clock;
-mod plant;
 #[cfg(feature = "measure")]
 mod timing;
 mod uart;
