@@ -17,4 +17,6 @@ cargo build -q -p linarm-proto --no-default-features --target thumbv7m-none-eabi
 cargo build -q -p vsm-core --no-default-features --target thumbv7m-none-eabi
 # linarm-fw: no allocation; it must build for the Cortex-M3.
 cargo build -q -p linarm-fw --target thumbv7m-none-eabi
+# Hardware in the loop: the firmware images (firmware/), then the host against the QEMU image.
+bash scripts/hil-test.sh
 bash scripts/py-test.sh

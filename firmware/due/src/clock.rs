@@ -48,19 +48,6 @@ impl Clock {
         TICKS.load(Ordering::Acquire)
     }
 
-    /// SysTick counts since start-up, modulo 2³²: ticks · counts-per-tick + counts into this
-    /// period. Timing measurements difference two of these.
-    pub fn counts() -> u32 {
-        let (ms, into) = sample();
-        ms.wrapping_mul(PER_TICK.load(Ordering::Relaxed))
-            .wrapping_add(into)
-    }
-
-    /// SysTick counts per millisecond.
-    pub fn counts_per_tick() -> u32 {
-        PER_TICK.load(Ordering::Relaxed)
-    }
-
     /// Microseconds since start-up; never decreases.
     pub fn now_us(&mut self) -> u64 {
         let (ms, into) = sample();

@@ -57,23 +57,24 @@ fn main() -> ! {
     let mut fw = Firmware::boot(params, boot_id, u64::from(seed), &mut board);
     let mut last_tick = Clock::ticks();
     loop {
-        // The receive thread: the ring into the core's bounded queue, a queue's worth at a time.
-        loop {
-            let mut n = 0;
-            while n < batch {
-                let Some(b) = board.uart.read() else { break };
-                fw.isr_rx(b);
-                n += 1;
-            }
-            if n == 0 {
-                break;
-            }
-            fw.service_rx(&mut board);
-        }
+        // The tick first: it has priority over the receive thread (as the control thread over
+        // the serial thread in the ChibiOS firmware), so a burst of commands cannot hold the
+        // servo and the checks back by more than one batch.
         let ticks = Clock::ticks();
         if ticks != last_tick {
             last_tick = ticks;
             fw.tick(&mut board);
+        }
+        // The receive thread: one batch, at most a queue's worth, then back to the tick check.
+        let mut n = 0;
+        while n < batch {
+            let Some(b) = board.uart.read() else { break };
+            fw.isr_rx(b);
+            n += 1;
+        }
+        if n > 0 {
+            fw.service_rx(&mut board);
+            continue;
         }
         cortex_m::interrupt::free(|_| {
             if Clock::ticks() == last_tick {

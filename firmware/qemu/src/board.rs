@@ -12,9 +12,6 @@ use crate::uart::Uart;
 use linarm_fw::{Board, Encoders, Motor, PatientModel, Plant, PlantParams};
 use linarm_proto::Switches;
 
-/// Longest interval the plant is advanced in one go: a longer gap (the emulator descheduled by
-/// the host) is skipped, not integrated, as the host simulator does after a 50 ms pause.
-const MAX_CATCH_UP_US: u64 = 50_000;
 /// Longest integration step. Unit: \[µs\].
 const MAX_STEP_US: u64 = 100;
 /// Power-on pose (x1, x2, x_m), the host simulator's default. Unit: \[m\].
@@ -59,7 +56,8 @@ impl QemuBoard {
         if dt_us == 0 {
             return;
         }
-        let dt_us = dt_us.min(MAX_CATCH_UP_US);
+        // The clock never advances by more than this between readings (`clock.rs`).
+        let dt_us = dt_us.min(crate::clock::MAX_GAP_US);
         let n = dt_us.div_ceil(MAX_STEP_US);
         let h = dt_us as f64 * 1e-6 / n as f64;
         for _ in 0..n {
@@ -79,6 +77,14 @@ impl QemuBoard {
     /// firmware's bounded queue itself, in chunks the receive thread keeps up with).
     pub fn rx_byte(&mut self) -> Option<u8> {
         self.uart.read()
+    }
+}
+
+impl QemuBoard {
+    /// Emulated time the clock skipped because QEMU stalled. Unit: \[µs\].
+    #[cfg_attr(not(feature = "measure"), allow(dead_code))]
+    pub fn skipped_us(&self) -> u64 {
+        self.clock.skipped_us()
     }
 }
 

@@ -9,6 +9,15 @@
 //! 1.34 s loses time; Timer 0A only wakes the loop once per millisecond, and a coalesced tick
 //! just means the next tick sees more time elapsed.
 //!
+//! **Stalls of the emulator are skipped, not caught up.** On real silicon the loop reads the clock
+//! at least once a millisecond. Under QEMU the whole emulated CPU can be descheduled by the host
+//! (a loaded machine; a `SCHED_FIFO` host process on the same cores) for tens or hundreds of
+//! milliseconds: the firmware would then see time jump past its 100 ms following check between a
+//! command and the next tick, though nothing on the device ran. So a gap of more than
+//! [`MAX_GAP_US`] between two readings advances the device's time by [`MAX_GAP_US`] only, the rest
+//! is counted in [`Clock::skipped_us`] — as the host simulator does after a 50 ms pause
+//! (`docs/protocol.md` §9). Device time then lags the host's clock by the skipped time.
+//!
 //! QEMU 7.2's `lm3s6965evb` SysTick never counts on the core clock ("Timer with period zero");
 //! on its external reference it counts 12.5 per µs (measured against the host clock,
 //! firmware/README.md). Timer registers: LM3S6965 data sheet §9 (GPTM).
@@ -23,6 +32,8 @@ const COUNTS_PER_US_NUM: u64 = 25;
 const COUNTS_PER_US_DEN: u64 = 2;
 /// Counts per millisecond (12 500).
 pub const COUNTS_PER_MS: u32 = 12_500;
+/// Longest advance of the device's time between two readings of the clock. Unit: \[µs\].
+pub const MAX_GAP_US: u64 = 50_000;
 /// SysTick's full 24-bit range.
 const SYST_SPAN: u32 = 1 << 24;
 
@@ -68,6 +79,10 @@ pub fn on_timer0a() {
 pub struct Clock {
     high: u64,
     last_wraps: u32,
+    /// The previous reading of the emulated clock. Unit: \[µs\].
+    last_raw_us: u64,
+    /// Emulated time skipped so far (stalls beyond [`MAX_GAP_US`]). Unit: \[µs\].
+    skipped_us: u64,
 }
 
 impl Clock {
@@ -91,6 +106,8 @@ impl Clock {
         Self {
             high: 0,
             last_wraps: 0,
+            last_raw_us: 0,
+            skipped_us: 0,
         }
     }
 
@@ -105,7 +122,8 @@ impl Clock {
         w.wrapping_mul(SYST_SPAN).wrapping_add(into)
     }
 
-    /// Microseconds since start-up; never decreases.
+    /// The device's microseconds since start-up (emulated time less the skipped stalls); never
+    /// decreases.
     pub fn now_us(&mut self) -> u64 {
         let (w, into) = sample();
         if w < self.last_wraps {
@@ -113,7 +131,19 @@ impl Clock {
         }
         self.last_wraps = w;
         let counts = (self.high + u64::from(w)) * u64::from(SYST_SPAN) + u64::from(into);
-        counts * COUNTS_PER_US_DEN / COUNTS_PER_US_NUM
+        let raw = counts * COUNTS_PER_US_DEN / COUNTS_PER_US_NUM;
+        let gap = raw.saturating_sub(self.last_raw_us);
+        if gap > MAX_GAP_US {
+            self.skipped_us += gap - MAX_GAP_US;
+        }
+        self.last_raw_us = raw.max(self.last_raw_us);
+        self.last_raw_us - self.skipped_us
+    }
+
+    /// Emulated time skipped so far because the emulator stalled. Unit: \[µs\].
+    #[cfg_attr(not(feature = "measure"), allow(dead_code))]
+    pub fn skipped_us(&self) -> u64 {
+        self.skipped_us
     }
 }
 

@@ -6,7 +6,7 @@
 //! * UART0 interrupt: received bytes into a ring (`uart.rs`);
 //! * every wake-up, the receive thread: bytes from the ring into the core's bounded receive
 //!   queue, at most a queue's worth at a time, each batch serviced (`Firmware::service_rx`);
-//! * on each SysTick (1 ms): the core's tick (`Firmware::tick`: watchdogs, homing, servo, checks,
+//! * on each Timer 0A tick (1 ms, `clock.rs`): the core's tick (`Firmware::tick`: watchdogs, homing, servo, checks,
 //!   the state stream), the plant advanced to the clock as the core reads its sensors.
 //!
 //! With the `measure` feature the loop also keeps the worst-case core-clock counts of a tick and
@@ -33,7 +33,8 @@ const BAUD: u32 = 1_000_000;
 
 #[entry]
 fn main() -> ! {
-    let Some(cp) = cortex_m::Peripherals::take() else {
+    #[cfg_attr(not(feature = "measure"), allow(unused_mut))]
+    let Some(mut cp) = cortex_m::Peripherals::take() else {
         loop {
             cortex_m::asm::wfi();
         }
@@ -55,21 +56,13 @@ fn main() -> ! {
     let mut fw = Firmware::boot(params, boot_id, seed, &mut board);
     let mut last_tick = Clock::ticks();
     #[cfg(feature = "measure")]
+    timing::probe_dwt(&mut cp.DCB, &mut cp.DWT);
+    #[cfg(feature = "measure")]
     let mut timing = timing::Timing::new();
     loop {
-        // The receive thread.
-        loop {
-            let mut n = 0;
-            while n < batch {
-                let Some(b) = board.rx_byte() else { break };
-                fw.isr_rx(b);
-                n += 1;
-            }
-            if n == 0 {
-                break;
-            }
-            fw.service_rx(&mut board);
-        }
+        // The tick first: it has priority over the receive thread (as the control thread over
+        // the serial thread in the ChibiOS firmware), so a burst of commands cannot hold the
+        // servo and the checks back by more than one batch.
         let ticks = Clock::ticks();
         if ticks != last_tick {
             last_tick = ticks;
@@ -80,9 +73,20 @@ fn main() -> ! {
             let t1 = Clock::counts();
             fw.tick(&mut board);
             #[cfg(feature = "measure")]
-            timing.record(t0, t1, Clock::counts(), ticks, &fw);
+            timing.record(t0, t1, Clock::counts(), ticks, &fw, board.skipped_us());
         }
-        // Sleep until the next interrupt (UART byte or SysTick); interrupts masked around the
+        // The receive thread: one batch, at most a queue's worth, then back to the tick check.
+        let mut n = 0;
+        while n < batch {
+            let Some(b) = board.rx_byte() else { break };
+            fw.isr_rx(b);
+            n += 1;
+        }
+        if n > 0 {
+            fw.service_rx(&mut board);
+            continue;
+        }
+        // Sleep until the next interrupt (a UART byte, the Timer 0A tick); interrupts masked around the
         // check so that one arriving in between still wakes the WFI.
         cortex_m::interrupt::free(|_| {
             if Clock::ticks() == last_tick && !uart::rx_pending() {

@@ -6,8 +6,29 @@
 //! SysTick's external reference counts 12.5 per µs of it (`clock.rs`), so `counts · 80 / 2^S` is the number of
 //! instructions executed (`scripts/firmware.sh measure`, firmware/README.md).
 
+use cortex_m::peripheral::{DCB, DWT};
 use cortex_m_semihosting::hprintln;
 use linarm_fw::Firmware;
+
+/// Whether QEMU emulates the DWT cycle counter: enables it, reads it around some work, prints
+/// both readings (it does not on QEMU 7.2's `lm3s6965evb`: firmware/README.md).
+pub fn probe_dwt(dcb: &mut DCB, dwt: &mut DWT) {
+    dcb.enable_trace();
+    dwt.enable_cycle_counter();
+    let a = DWT::cycle_count();
+    let mut x = 0u32;
+    for i in 0..1000u32 {
+        x = core::hint::black_box(x.wrapping_mul(31).wrapping_add(i));
+    }
+    let b = DWT::cycle_count();
+    hprintln!(
+        "dwt: CYCCNT {} then {} around 1000 loop iterations (has_cycle_counter {})",
+        a,
+        b,
+        DWT::has_cycle_counter()
+    );
+    let _ = x;
+}
 
 /// Worst cases so far.
 pub struct Timing {
@@ -36,7 +57,7 @@ impl Timing {
 
     /// One loop tick: `t0` before the plant, `t1` after it, `t2` after the core's tick (SysTick
     /// counts), at SysTick tick `tick`.
-    pub fn record(&mut self, t0: u32, t1: u32, t2: u32, tick: u32, fw: &Firmware) {
+    pub fn record(&mut self, t0: u32, t1: u32, t2: u32, tick: u32, fw: &Firmware, skipped_us: u64) {
         let plant = t1.wrapping_sub(t0);
         let core = t2.wrapping_sub(t1);
         self.worst_plant = self.worst_plant.max(plant);
@@ -51,10 +72,11 @@ impl Timing {
             self.next_report = tick + 2000;
             let s = fw.stats();
             hprintln!(
-                "timing tick={} loops={} missed={} worst_counts core={} plant={} total={} status=0x{:04x} states={} commands={}",
+                "timing tick={} loops={} missed={} skipped_us={} worst_counts core={} plant={} total={} status=0x{:04x} states={} commands={}",
                 tick,
                 self.ticks_seen,
                 self.missed,
+                skipped_us,
                 self.worst_core,
                 self.worst_plant,
                 self.worst_total,
