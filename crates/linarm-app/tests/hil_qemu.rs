@@ -79,23 +79,59 @@ impl Drop for Qemu {
     }
 }
 
-/// `linarm run --port PTY` with a short reaching exercise: 3 reps of 0.8 s movements.
-fn linarm_run(pty: &Path, extra: &[&str]) -> Command {
+/// `linarm run --port PTY` with a short reaching exercise (3 reps of 0.8 s movements) and its
+/// session log's path.
+fn linarm_run(pty: &Path, extra: &[&str]) -> (Command, PathBuf) {
+    let log = std::env::temp_dir().join(format!(
+        "linarm-hil-{}-{}.csv",
+        std::process::id(),
+        LOG_N.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ));
+    let _ = std::fs::remove_file(&log);
     let mut c = Command::new(env!("CARGO_BIN_EXE_linarm"));
     c.arg("run")
         .arg("--port")
         .arg(pty)
         .args(["--reps", "3", "--t-move", "0.8", "--mode", "assistive"])
-        .args(["--log"])
-        .arg(std::env::temp_dir().join(format!(
-            "linarm-hil-{}-{}.csv",
-            std::process::id(),
-            LOG_N.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-        )))
+        .arg("--log")
+        .arg(&log)
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
-    c
+    (c, log)
+}
+
+/// Waits until the session log holds `rows` tick records (the exercise is running, homing is
+/// over); panics if the run ends first or after 120 s.
+fn wait_exercising(child: &mut Child, log: &Path, rows: usize) {
+    let t0 = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            let mut out = String::new();
+            if let Some(mut o) = child.stdout.take() {
+                let _ = std::io::Read::read_to_string(&mut o, &mut out);
+            }
+            if let Some(mut e) = child.stderr.take() {
+                let _ = std::io::Read::read_to_string(&mut e, &mut out);
+            }
+            panic!("linarm run ended before its exercise ran: {st}\n{out}");
+        }
+        let n = std::fs::read_to_string(log)
+            .map(|s| {
+                s.lines()
+                    .filter(|l| l.starts_with(|c: char| c.is_ascii_digit()))
+                    .count()
+            })
+            .unwrap_or(0);
+        if n >= rows {
+            return;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no exercise after 120 s"
+        );
+        sleep(Duration::from_millis(20));
+    }
 }
 
 static LOG_N: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
@@ -123,26 +159,14 @@ fn text(o: &Output) -> (String, String) {
     )
 }
 
-/// Waits for the run's first `duration` of real time, then returns.
-fn wait_running(child: &mut Child, duration: Duration) {
-    let t0 = Instant::now();
-    while t0.elapsed() < duration {
-        if let Some(st) = child.try_wait().unwrap() {
-            panic!("linarm run ended early: {st}");
-        }
-        sleep(Duration::from_millis(20));
-    }
-}
-
 #[test]
 fn a_three_rep_exercise_completes_against_the_qemu_firmware() {
     if !enabled("a_three_rep_exercise_completes_against_the_qemu_firmware") {
         return;
     }
     let qemu = Qemu::start();
-    let out = linarm_run(&qemu.pty, &["--watchdog-ms", "500"])
-        .output()
-        .unwrap();
+    let (mut cmd, _log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
+    let out = cmd.output().unwrap();
     let (stdout, stderr) = text(&out);
     assert!(out.status.success(), "{stdout}\n{stderr}");
     assert!(stdout.contains("end: completed"), "{stdout}");
@@ -161,10 +185,9 @@ fn killing_qemu_mid_run_ends_the_host_safely_with_the_link_fault_named() {
         return;
     }
     let mut qemu = Qemu::start();
-    let mut host = linarm_run(&qemu.pty, &["--watchdog-ms", "500"])
-        .spawn()
-        .unwrap();
-    wait_running(&mut host, Duration::from_secs(3));
+    let (mut cmd, log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
+    let mut host = cmd.spawn().unwrap();
+    wait_exercising(&mut host, &log, 500);
     qemu.kill();
     let out = host.wait_with_output().unwrap();
     let (stdout, stderr) = text(&out);
