@@ -64,7 +64,15 @@ run_qemu() {
     [ -f "$elf" ] || { echo "no $elf: run 'bash scripts/firmware.sh build' first" >&2; exit 1; }
     local log
     log=$(mktemp)
-    qemu-system-arm -machine lm3s6965evb -cpu cortex-m3 -nographic -monitor none \
+    # The emulated MCU is a separate processor on real hardware: never descheduled by the host
+    # program. Where allowed (root, or CAP_SYS_NICE), QEMU runs SCHED_FIFO at priority 90, above
+    # `linarm run`'s 80; it sleeps in the guest's WFI between ticks, so it takes little CPU.
+    # LINARM_QEMU_RT=0 runs it at normal priority.
+    local rt=()
+    if [ "${LINARM_QEMU_RT:-1}" = 1 ] && chrt -f 90 true 2>/dev/null; then
+        rt=(chrt -f 90)
+    fi
+    "${rt[@]}" qemu-system-arm -machine lm3s6965evb -cpu cortex-m3 -nographic -monitor none \
         -serial pty "$@" -kernel "$elf" >"$log" 2>&1 &
     local pid=$!
     trap 'kill "$pid" 2>/dev/null; wait "$pid" 2>/dev/null; rm -f "$log"; exit 0' TERM INT

@@ -197,3 +197,33 @@ fn killing_qemu_mid_run_ends_the_host_safely_with_the_link_fault_named() {
     assert!(stdout.contains("fault: link"), "{stdout}\n{stderr}");
     assert!(stdout.contains("link error:"), "{stdout}\n{stderr}");
 }
+
+/// SIGSTOP, `ms` milliseconds, SIGCONT to the host process.
+fn stop_host(host: &Child, ms: u64) {
+    let pid = host.id() as libc::pid_t;
+    // SAFETY: signals a child this test spawned.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    sleep(Duration::from_millis(ms));
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGCONT) }, 0);
+}
+
+#[test]
+fn in_targets_mode_a_300_ms_host_stop_trips_the_device_command_watchdog() {
+    // The host closes the loop over the link (protocol §4 TARGETS, the research mode): a host that
+    // stops for longer than the device's 50 ms command watchdog loses the session, named.
+    if !enabled("in_targets_mode_a_300_ms_host_stop_trips_the_device_command_watchdog") {
+        return;
+    }
+    let qemu = Qemu::start();
+    let (mut cmd, log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
+    let mut host = cmd.spawn().unwrap();
+    wait_exercising(&mut host, &log, 500);
+    stop_host(&host, 300);
+    let out = host.wait_with_output().unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(!out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("end: fault"), "{stdout}\n{stderr}");
+    assert!(stdout.contains("fault: device_fault"), "{stdout}\n{stderr}");
+    assert!(stdout.contains("WATCHDOG"), "{stdout}\n{stderr}");
+}
