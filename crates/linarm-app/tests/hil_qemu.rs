@@ -227,3 +227,263 @@ fn in_targets_mode_a_300_ms_host_stop_trips_the_device_command_watchdog() {
     assert!(stdout.contains("fault: device_fault"), "{stdout}\n{stderr}");
     assert!(stdout.contains("WATCHDOG"), "{stdout}\n{stderr}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Set-point mode (protocol v3), driven through the host's own `linarm_ctl::Link` in this process:
+// the device's loop renders the set-points; "the host stopped" is this process sending nothing
+// (it keeps reading, to watch the device). (`linarm run` drives TARGETS mode above.)
+
+use linarm_ctl::protocol::{DeviceState, Faults, SetpointCmd, Status};
+use linarm_ctl::{connect_realtime, Link, LinkConfig, LinkEvent};
+
+/// What the set-point session saw.
+#[derive(Debug, Default)]
+struct SpReport {
+    /// States received (newest per poll).
+    states: u64,
+    /// Sequence gaps the link counted, and device faults reported (FAULT frames).
+    seq_gaps: u64,
+    fault_events: Vec<Faults>,
+    nacks: u64,
+    /// Largest set-point age seen and whether SETPOINT_STALE was seen, per pause.
+    pauses: Vec<(u16, bool)>,
+    /// A latched fault or the loss of ENABLED/SETPOINT_MODE while set-points flowed.
+    trouble: Vec<String>,
+    /// The last state.
+    last: Option<DeviceState>,
+}
+
+struct SpHost {
+    link: Link,
+    t0: Instant,
+    rep: SpReport,
+}
+
+impl SpHost {
+    fn now(&self) -> Duration {
+        self.t0.elapsed()
+    }
+
+    /// Reads everything available; returns the newest new state.
+    fn pump(&mut self) -> Option<DeviceState> {
+        let now = self.now();
+        // A stale link (no state for a few periods: QEMU descheduled) is not an error here; the
+        // assertions are on the states and counters.
+        let st = match self.link.latest_state(now) {
+            Ok(s) => s,
+            Err(linarm_ctl::LinarmError::Stale { .. }) => None,
+            Err(e) => panic!("link: {e}"),
+        };
+        for e in self.link.take_events() {
+            match e {
+                LinkEvent::SeqGap { .. } => self.rep.seq_gaps += 1,
+                LinkEvent::Fault(f) => self.rep.fault_events.push(f.faults),
+                LinkEvent::Nack(..) => self.rep.nacks += 1,
+                _ => {}
+            }
+        }
+        if let Some(s) = st {
+            self.rep.states += 1;
+            self.rep.last = Some(s);
+        }
+        st
+    }
+
+    /// Polls for `d`, sending `tick` every `every` (or nothing), calling `watch` on each state.
+    fn run_for(
+        &mut self,
+        d: Duration,
+        every: Option<Duration>,
+        mut tick: impl FnMut(&mut Link, f64),
+        mut watch: impl FnMut(&DeviceState),
+    ) {
+        let end = Instant::now() + d;
+        let mut next = Instant::now();
+        while Instant::now() < end {
+            if let Some(s) = self.pump() {
+                watch(&s);
+            }
+            if let Some(every) = every {
+                if Instant::now() >= next {
+                    next += every;
+                    let t = self.now().as_secs_f64();
+                    tick(&mut self.link, t);
+                }
+            }
+            sleep(Duration::from_millis(1));
+        }
+    }
+
+    /// Waits (heartbeats every 10 ms) until a state satisfies `ok`, at most `limit`.
+    fn wait_for(&mut self, limit: Duration, what: &str, ok: impl Fn(&DeviceState) -> bool) {
+        let end = Instant::now() + limit;
+        while Instant::now() < end {
+            if let Some(s) = self.pump() {
+                if ok(&s) {
+                    return;
+                }
+                assert!(
+                    s.faults.is_empty(),
+                    "fault while waiting for {what}: {}",
+                    s.faults.describe()
+                );
+            }
+            self.link.heartbeat().unwrap();
+            sleep(Duration::from_millis(10));
+        }
+        panic!("no {what} within {limit:?}; last state {:?}", self.rep.last);
+    }
+}
+
+/// The exercise's set-point at host time `t`: assistive, k_d 200 N/m, the reference a
+/// minimum-jerk reach 0.33 → 0.48 m and back in 0.8 s each, rests 0.3 s.
+fn exercise_setpoint(t: f64) -> SetpointCmd {
+    let (a, b, d, r) = (0.33, 0.48, 0.8, 0.3);
+    let tau = t % (2.0 * (d + r));
+    let mj = |s: f64| {
+        let s = s.clamp(0.0, 1.0);
+        s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    };
+    let x = if tau < d {
+        a + (b - a) * mj(tau / d)
+    } else if tau < d + r {
+        b
+    } else if tau < 2.0 * d + r {
+        b + (a - b) * mj((tau - d - r) / d)
+    } else {
+        a
+    };
+    SetpointCmd::from_si(1, x, a, 200.0, 0.02, 0.0, 0.0).unwrap()
+}
+
+/// A set-point session on the device at `pty`: home, enable, 50 Hz set-points; after 1.5 s two
+/// 300 ms pauses (1.5 s apart), then a 1 s pause, then 1 s more set-points.
+fn setpoint_session(pty: &Path) -> SpReport {
+    let link = connect_realtime(LinkConfig {
+        // The command watchdog still guards the link, longer than any pause here; the set-point
+        // watchdog is the device's default (500 ms).
+        watchdog_ms: 2000,
+        setpoint_watchdog_ms: 0,
+        liveness_periods: 1000,
+        ..LinkConfig::new(pty)
+    })
+    .unwrap();
+    let ack = link.hello_ack().unwrap();
+    assert_eq!(ack.setpoint_watchdog_ms, 500, "{ack:?}");
+    let mut h = SpHost {
+        link,
+        t0: Instant::now(),
+        rep: SpReport::default(),
+    };
+    h.link.home().unwrap();
+    h.wait_for(Duration::from_secs(90), "HOMED", |s| {
+        s.status.contains(Status::HOMED) && !s.status.contains(Status::HOMING)
+    });
+    h.link.enable().unwrap();
+    h.wait_for(Duration::from_secs(10), "ENABLED", |s| {
+        s.status.contains(Status::ENABLED)
+    });
+    let send = |l: &mut Link, t: f64| {
+        l.send_setpoint(exercise_setpoint(t)).unwrap();
+    };
+    let every = Some(Duration::from_millis(20));
+    let mut trouble = Vec::new();
+    let flowing = |s: &DeviceState, trouble: &mut Vec<String>| {
+        if !s.faults.is_empty() {
+            trouble.push(format!("fault {}", s.faults.describe()));
+        }
+        if !s.status.contains(Status::ENABLED) {
+            trouble.push(format!("not enabled: status {:#06x}", s.status.0));
+        }
+    };
+    h.run_for(Duration::from_millis(1500), every, send, |s| {
+        flowing(s, &mut trouble)
+    });
+    let in_mode = h
+        .rep
+        .last
+        .is_some_and(|s| s.status.contains(Status::SETPOINT_MODE));
+    assert!(in_mode, "not in set-point mode: {:?}", h.rep.last);
+    for pause_ms in [300, 300, 1000] {
+        let mut age = 0u16;
+        let mut stale = false;
+        h.run_for(
+            Duration::from_millis(pause_ms),
+            None,
+            |_, _| {},
+            |s| {
+                if s.setpoint_age_ms != u16::MAX {
+                    age = age.max(s.setpoint_age_ms);
+                }
+                stale |= s.status.contains(Status::SETPOINT_STALE);
+                if !s.faults.is_empty() {
+                    trouble.push(format!("fault in a pause {}", s.faults.describe()));
+                }
+            },
+        );
+        h.rep.pauses.push((age, stale));
+        h.run_for(Duration::from_millis(1500), every, send, |s| {
+            flowing(s, &mut trouble)
+        });
+    }
+    h.rep.trouble = trouble;
+    h.link.disable().unwrap();
+    h.rep
+}
+
+/// The device: `LINARM_HIL_PORT` if set (e.g. the timing image of `scripts/firmware.sh measure`),
+/// else a fresh QEMU.
+fn device() -> (Option<Qemu>, PathBuf) {
+    match std::env::var_os("LINARM_HIL_PORT") {
+        Some(p) => (None, PathBuf::from(p)),
+        None => {
+            let q = Qemu::start();
+            let p = q.pty.clone();
+            (Some(q), p)
+        }
+    }
+}
+
+#[test]
+fn set_point_mode_rides_out_two_300_ms_host_stops_and_ramps_to_passive_after_1_s() {
+    if !enabled("set_point_mode_rides_out_two_300_ms_host_stops_and_ramps_to_passive_after_1_s") {
+        return;
+    }
+    let (_qemu, pty) = device();
+    let r = setpoint_session(&pty);
+    eprintln!(
+        "set-point session: {} states, {} seq gaps, {} NACKs, pauses (max set-point age ms, stale) {:?}, fault events {:?}, last overruns {:?}",
+        r.states,
+        r.seq_gaps,
+        r.nacks,
+        r.pauses,
+        r.fault_events,
+        r.last.map(|s| s.overruns)
+    );
+    // The device kept rendering through both 300 ms stops: no fault, enabled, in set-point mode,
+    // never stale; its set-point age shows each stop (≥ 250 ms, on device time).
+    assert!(r.trouble.is_empty(), "{:?}", r.trouble);
+    assert_eq!(r.nacks, 0, "{r:?}");
+    for (i, (age, stale)) in r.pauses[..2].iter().enumerate() {
+        assert!(!stale, "stop {i}: went stale: {r:?}");
+        assert!(*age >= 250, "stop {i}: set-point age only {age} ms: {r:?}");
+    }
+    // Stopped 1 s: past the 500 ms set-point watchdog the device ramps to passive and says so
+    // (SETPOINT_STALE, and the SETPOINT_WATCHDOG event in a FAULT frame), without latching a
+    // fault; fresh set-points after it resume set-point mode.
+    let (age, stale) = r.pauses[2];
+    assert!(stale, "1 s stop: no SETPOINT_STALE (age {age} ms): {r:?}");
+    assert!(age >= 500, "{r:?}");
+    assert!(
+        r.fault_events
+            .iter()
+            .any(|f| f.contains(Faults::SETPOINT_WATCHDOG)),
+        "{r:?}"
+    );
+    let last = r.last.unwrap();
+    assert!(last.faults.is_empty(), "{last:?}");
+    assert!(last.status.contains(Status::SETPOINT_MODE), "{last:?}");
+    assert!(!last.status.contains(Status::SETPOINT_STALE), "{last:?}");
+    assert_eq!(r.seq_gaps, 0, "{r:?}");
+    assert!(r.states > 3000, "{r:?}");
+}

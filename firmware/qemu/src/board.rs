@@ -81,6 +81,15 @@ impl QemuBoard {
 }
 
 impl QemuBoard {
+    /// The plant to now before the core reads a sensor or sets a drive — except in the timing
+    /// build, where the main loop advances it once per tick outside the core's measured time, so
+    /// the core's figure is the firmware's own work (a real board has no plant to integrate).
+    fn advance_on_access(&mut self) {
+        if !cfg!(feature = "measure") {
+            self.advance_plant();
+        }
+    }
+
     /// Emulated time the clock skipped because QEMU stalled. Unit: \[µs\].
     #[cfg_attr(not(feature = "measure"), allow(dead_code))]
     pub fn skipped_us(&self) -> u64 {
@@ -94,18 +103,18 @@ impl Board for QemuBoard {
     }
 
     fn encoders(&mut self) -> Encoders {
-        self.advance_plant();
+        self.advance_on_access();
         self.plant.encoders()
     }
 
     fn switches(&mut self) -> Switches {
-        self.advance_plant();
+        self.advance_on_access();
         self.plant.switches(&self.params)
     }
 
     fn set_motor(&mut self, motor: Motor, drive: f32) {
         // The drive so far acted until now; the new one from here on.
-        self.advance_plant();
+        self.advance_on_access();
         let d = if drive.is_finite() {
             drive.clamp(-1.0, 1.0)
         } else {

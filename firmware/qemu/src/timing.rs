@@ -3,8 +3,9 @@
 //! core's, reported over semihosting every 2 s of device time.
 //!
 //! Under `-icount shift=S` QEMU advances its virtual clock by 2^S ns per instruction and the
-//! SysTick's external reference counts 12.5 per µs of it (`clock.rs`), so `counts · 80 / 2^S` is the number of
-//! instructions executed (`scripts/firmware.sh measure`, firmware/README.md).
+//! SysTick's external reference counts 12.5 per µs of it (`clock.rs`), so `counts · 80 / 2^S` is
+//! the number of instructions executed (`scripts/firmware.sh measure`, firmware/README.md). In
+//! this build the plant is advanced only at the start of each tick (`QemuBoard::advance_on_access`).
 
 use cortex_m::peripheral::{DCB, DWT};
 use cortex_m_semihosting::hprintln;
