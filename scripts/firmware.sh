@@ -108,7 +108,7 @@ case "${1:-}" in
         cp "$BUILD/linarm-qemu" "$OUT/linarm-qemu-measure.elf"
         # -icount only for this measurement (it makes the real-time behaviour worse): every
         # instruction advances the virtual clock by 2^shift ns, so SysTick counts are instructions.
-        run_qemu "$OUT/linarm-qemu-measure.elf" -icount "shift=${ICOUNT_SHIFT:-4},align=off,sleep=on" \
+        run_qemu "$OUT/linarm-qemu-measure.elf" -icount "shift=${ICOUNT_SHIFT:-1},align=off,sleep=on" \
             -semihosting-config enable=on,target=native
         ;;
     *)

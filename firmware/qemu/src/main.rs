@@ -58,6 +58,8 @@ fn main() -> ! {
     #[cfg(feature = "measure")]
     timing::probe_dwt(&mut cp.DCB, &mut cp.DWT);
     #[cfg(feature = "measure")]
+    timing::calibrate();
+    #[cfg(feature = "measure")]
     let mut timing = timing::Timing::new();
     loop {
         // The tick first: it has priority over the receive thread (as the control thread over
@@ -83,7 +85,11 @@ fn main() -> ! {
             n += 1;
         }
         if n > 0 {
+            #[cfg(feature = "measure")]
+            let r0 = Clock::counts();
             fw.service_rx(&mut board);
+            #[cfg(feature = "measure")]
+            timing.record_rx(Clock::counts().wrapping_sub(r0));
             continue;
         }
         // Sleep until the next interrupt (a UART byte, the Timer 0A tick); interrupts masked around the

@@ -31,8 +31,31 @@ pub fn probe_dwt(dcb: &mut DCB, dwt: &mut DWT) {
     let _ = x;
 }
 
+/// Calibration of counts against instructions: a loop of exactly two instructions per iteration
+/// (`subs`, `bne`), 100 000 iterations, timed in SysTick counts (expected under `-icount shift=S`:
+/// 200 000 · 2^S / 80 counts).
+pub fn calibrate() {
+    let c0 = crate::clock::Clock::counts();
+    // SAFETY: a register-only countdown loop.
+    unsafe {
+        core::arch::asm!(
+            "2:",
+            "subs {n}, {n}, #1",
+            "bne 2b",
+            n = inout(reg) 100_000u32 => _,
+            options(nomem, nostack),
+        );
+    }
+    let c1 = crate::clock::Clock::counts();
+    hprintln!(
+        "calibration: 200000 instructions took {} SysTick counts",
+        c1.wrapping_sub(c0)
+    );
+}
+
 /// Worst cases so far.
 pub struct Timing {
+    worst_rx: u32,
     worst_plant: u32,
     worst_core: u32,
     worst_total: u32,
@@ -46,6 +69,7 @@ impl Timing {
     /// Nothing measured yet.
     pub fn new() -> Self {
         Self {
+            worst_rx: 0,
             worst_plant: 0,
             worst_core: 0,
             worst_total: 0,
@@ -54,6 +78,12 @@ impl Timing {
             last_tick: None,
             next_report: 2000,
         }
+    }
+
+    /// One receive-thread batch (at most a queue's worth of bytes decoded and executed) took
+    /// `counts`.
+    pub fn record_rx(&mut self, counts: u32) {
+        self.worst_rx = self.worst_rx.max(counts);
     }
 
     /// One loop tick: `t0` before the plant, `t1` after it, `t2` after the core's tick (SysTick
@@ -73,12 +103,13 @@ impl Timing {
             self.next_report = tick + 2000;
             let s = fw.stats();
             hprintln!(
-                "timing tick={} loops={} missed={} skipped_us={} worst_counts core={} plant={} total={} status=0x{:04x} states={} commands={}",
+                "timing tick={} loops={} missed={} skipped_us={} worst_counts core={} rx_batch={} plant={} total={} status=0x{:04x} states={} commands={}",
                 tick,
                 self.ticks_seen,
                 self.missed,
                 skipped_us,
                 self.worst_core,
+                self.worst_rx,
                 self.worst_plant,
                 self.worst_total,
                 fw.status().0,
