@@ -60,6 +60,12 @@ fn main() -> ! {
     #[cfg(feature = "measure")]
     timing::calibrate();
     #[cfg(feature = "measure")]
+    cortex_m_semihosting::hprintln!(
+        "sizes: Firmware {} B, QemuBoard {} B (on main's stack)",
+        core::mem::size_of::<Firmware>(),
+        core::mem::size_of::<QemuBoard>()
+    );
+    #[cfg(feature = "measure")]
     let mut timing = timing::Timing::new();
     loop {
         // The tick first: it has priority over the receive thread (as the control thread over
