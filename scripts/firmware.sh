@@ -72,8 +72,12 @@ run_qemu() {
     if [ "${LINARM_QEMU_RT:-1}" = 1 ] && chrt -f 90 true 2>/dev/null; then
         rt=(chrt -f 90)
     fi
+    # A per-boot random seed (boot id, e-stop challenges) at the SRAM words qemu/memory.x reserves.
+    local seed
+    seed=$(od -An -N8 -tx8 /dev/urandom | tr -d ' ')
     "${rt[@]}" qemu-system-arm -machine lm3s6965evb -cpu cortex-m3 -nographic -monitor none \
-        -serial pty "$@" -kernel "$elf" >"$log" 2>&1 &
+        -serial pty -device "loader,addr=0x2000FFF0,data=0x$seed,data-len=8" "$@" \
+        -kernel "$elf" >"$log" 2>&1 &
     local pid=$!
     trap 'kill "$pid" 2>/dev/null; wait "$pid" 2>/dev/null; rm -f "$log"; exit 0' TERM INT
     local pty="" i

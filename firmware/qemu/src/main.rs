@@ -28,6 +28,8 @@ use panic_halt as _;
 
 /// Core clock out of reset (QEMU's model of the LM3S6965). Unit: \[Hz\].
 const SYSCLK_HZ: u32 = 12_500_000;
+/// The per-boot seed `scripts/firmware.sh` loads (the last 16 bytes of SRAM, outside `RAM`).
+const SEED_ADDR: usize = 0x2000_FFF0;
 /// The host link's nominal baud rate (QEMU ignores it).
 const BAUD: u32 = 1_000_000;
 
@@ -49,10 +51,20 @@ fn main() -> ! {
     // ChibiOS-sized one, filled in batches it can hold.
     params.rx_queue = params.rx_queue.min(RX_QUEUE_CAPACITY);
     let batch = params.rx_queue;
-    // A boot id and a challenge seed that differ per boot: the SysTick phase at start-up is all
-    // the entropy QEMU offers (no TRNG on the LM3S6965), mixed with the image's build address.
-    let seed = u64::from(Clock::counts()) ^ ((&BAUD as *const u32 as u64) << 17);
-    let boot_id = (seed as u16) ^ 0x5A5A | 1;
+    // A boot id and a challenge seed that differ per boot: QEMU's LM3S6965 has no TRNG, so
+    // `scripts/firmware.sh` loads 8 random bytes at SEED_ADDR (outside the linker's RAM); without
+    // them (QEMU started by hand) the SysTick phase at start-up.
+    // SAFETY: SEED_ADDR is the SRAM word pair `memory.x` keeps out of RAM; nothing else uses it.
+    let loaded = unsafe {
+        u64::from(core::ptr::read_volatile(SEED_ADDR as *const u32))
+            | u64::from(core::ptr::read_volatile((SEED_ADDR + 4) as *const u32)) << 32
+    };
+    let seed = if loaded != 0 {
+        loaded
+    } else {
+        u64::from(Clock::counts())
+    };
+    let boot_id = ((seed >> 16) as u16) | 1;
     let mut fw = Firmware::boot(params, boot_id, seed, &mut board);
     let mut last_tick = Clock::ticks();
     #[cfg(feature = "measure")]
