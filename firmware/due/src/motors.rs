@@ -34,11 +34,13 @@ const PD8: u32 = 1 << 8;
 const PA28: u32 = 1 << 28;
 const PA29: u32 = 1 << 29;
 
-/// TC7 mode: TIMER_CLOCK1, waveform, UP_RC, EEVT = XC0 (TIOB is an output), RC compare sets TIOB,
-/// RB compare clears it (`BCPB` = clear); with 0 duty the RC compare clears it too.
-const TC_CMR_BASE: u32 = (1 << 15) | (2 << 13) | (1 << 10) | (2 << 26);
-const TC_CMR_BCPC_SET: u32 = 1 << 28;
-const TC_CMR_BCPC_CLEAR: u32 = 2 << 28;
+/// TC7 mode (TC_CMR in waveform mode, data sheet §36.7.11): TCCLKS = TIMER_CLOCK1 (bits 2:0 = 0),
+/// EEVT = XC0 (bits 11:10 = 1, so TIOB is an output), WAVSEL = UP_RC (bits 14:13 = 2), WAVE
+/// (bit 15); BCPB (bits 25:24) = clear: the RB compare clears TIOB; BCPC (bits 27:26) = set: the RC
+/// compare (period start) sets it — or clears it too for 0 duty.
+const TC_CMR_BASE: u32 = (1 << 15) | (2 << 13) | (1 << 10) | (2 << 24);
+const TC_CMR_BCPC_SET: u32 = 1 << 26;
+const TC_CMR_BCPC_CLEAR: u32 = 2 << 26;
 
 /// The motor outputs (made by [`Motors::init`], braked and disabled until [`Motors::enable`]).
 pub struct Motors {
