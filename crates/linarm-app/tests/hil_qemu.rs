@@ -249,6 +249,8 @@ struct SpReport {
     pauses: Vec<(u16, bool)>,
     /// A latched fault or the loss of ENABLED/SETPOINT_MODE while set-points flowed.
     trouble: Vec<String>,
+    /// The last state before the re-enable after the 1 s stop (set-points flowing again).
+    before_reenable: Option<DeviceState>,
     /// The last state.
     last: Option<DeviceState>,
 }
@@ -357,7 +359,7 @@ fn exercise_setpoint(t: f64) -> SetpointCmd {
 }
 
 /// A set-point session on the device at `pty`: home, enable, 50 Hz set-points; after 1.5 s two
-/// 300 ms pauses (1.5 s apart), then a 1 s pause, then 1 s more set-points.
+/// 300 ms pauses (1.5 s apart), then a 1 s pause, 1.5 s more set-points, ENABLE, 1 s more.
 fn setpoint_session(pty: &Path) -> SpReport {
     let link = connect_realtime(LinkConfig {
         // The command watchdog still guards the link, longer than any pause here; the set-point
@@ -426,6 +428,13 @@ fn setpoint_session(pty: &Path) -> SpReport {
             flowing(s, &mut trouble)
         });
     }
+    // After the 1 s stop the device stays passive until the operator's ENABLE (protocol §4
+    // SETPOINT): set-points are accepted meanwhile but not rendered.
+    h.rep.before_reenable = h.rep.last;
+    h.link.enable().unwrap();
+    h.run_for(Duration::from_millis(1000), every, send, |s| {
+        flowing(s, &mut trouble)
+    });
     h.rep.trouble = trouble;
     h.link.disable().unwrap();
     h.rep
@@ -470,7 +479,8 @@ fn set_point_mode_rides_out_two_300_ms_host_stops_and_ramps_to_passive_after_1_s
     }
     // Stopped 1 s: past the 500 ms set-point watchdog the device ramps to passive and says so
     // (SETPOINT_STALE, and the SETPOINT_WATCHDOG event in a FAULT frame), without latching a
-    // fault; fresh set-points after it resume set-point mode.
+    // fault; it stays passive while set-points flow again, until the operator's ENABLE, after
+    // which set-points are rendered again.
     let (age, stale) = r.pauses[2];
     assert!(stale, "1 s stop: no SETPOINT_STALE (age {age} ms): {r:?}");
     assert!(age >= 500, "{r:?}");
@@ -480,6 +490,10 @@ fn set_point_mode_rides_out_two_300_ms_host_stops_and_ramps_to_passive_after_1_s
             .any(|f| f.contains(Faults::SETPOINT_WATCHDOG)),
         "{r:?}"
     );
+    let before = r.before_reenable.unwrap();
+    assert!(before.faults.is_empty(), "{before:?}");
+    assert!(before.status.contains(Status::ENABLED), "{before:?}");
+    assert!(before.status.contains(Status::SETPOINT_STALE), "{before:?}");
     let last = r.last.unwrap();
     assert!(last.faults.is_empty(), "{last:?}");
     assert!(last.status.contains(Status::SETPOINT_MODE), "{last:?}");
