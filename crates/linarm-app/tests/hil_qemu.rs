@@ -7,6 +7,10 @@
 //! stopped (SIGSTOP) like a descheduled program; QEMU is `scripts/firmware.sh qemu` in its own
 //! process group, killed whole. Assertions are on the session summary's counters, the states and
 //! the named faults, never on wall-clock tolerances.
+//!
+//! `linarm run` runs set-point mode by default (100 Hz set-points, the device closes the loop) and
+//! the host-closed TARGETS mode with `--targets`; both are tested. A set-point-mode test through the
+//! host's `Link` in this process watches the device's own state words during the host's stops.
 
 // Tests: a failed unwrap is a failed test (clippy.toml allows it inside #[test] fns only).
 #![allow(
@@ -159,24 +163,85 @@ fn text(o: &Output) -> (String, String) {
     )
 }
 
+/// A whole 3-rep session's summary: completed, 3 reps, no fault, no NACK, no fault report.
+fn assert_completed(out: &Output, min_states: u64) {
+    let (stdout, stderr) = text(out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("end: completed"), "{stdout}");
+    assert_eq!(field(&stdout, "reps"), Some(3), "{stdout}");
+    assert!(!stdout.contains("fault:"), "{stdout}");
+    let states = field(&stdout, "states").unwrap();
+    assert!(states >= min_states, "states {states}\n{stdout}");
+    assert_eq!(count_before(&stdout, "NACKs"), Some(0), "{stdout}");
+    assert_eq!(count_before(&stdout, "fault reports"), Some(0), "{stdout}");
+}
+
 #[test]
-fn a_three_rep_exercise_completes_against_the_qemu_firmware() {
-    if !enabled("a_three_rep_exercise_completes_against_the_qemu_firmware") {
+fn a_three_rep_exercise_completes_in_set_point_mode_against_the_qemu_firmware() {
+    if !enabled("a_three_rep_exercise_completes_in_set_point_mode_against_the_qemu_firmware") {
         return;
     }
     let qemu = Qemu::start();
     let (mut cmd, _log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
     let out = cmd.output().unwrap();
+    // 3 × (2 × 0.8 s + rests) ≈ 7.6 s at the host's 100 Hz.
+    assert_completed(&out, 500);
+}
+
+#[test]
+fn a_three_rep_exercise_completes_in_targets_mode_against_the_qemu_firmware() {
+    if !enabled("a_three_rep_exercise_completes_in_targets_mode_against_the_qemu_firmware") {
+        return;
+    }
+    let qemu = Qemu::start();
+    let (mut cmd, _log) = linarm_run(&qemu.pty, &["--targets", "--watchdog-ms", "500"]);
+    let out = cmd.output().unwrap();
+    // ≈ 7.6 s of states at up to 1 kHz, whatever the host's scheduling lets through.
+    assert_completed(&out, 2000);
+}
+
+#[test]
+fn stopping_the_host_twice_for_300_ms_in_set_point_mode_still_completes_with_zero_faults() {
+    if !enabled(
+        "stopping_the_host_twice_for_300_ms_in_set_point_mode_still_completes_with_zero_faults",
+    ) {
+        return;
+    }
+    let qemu = Qemu::start();
+    let (mut cmd, log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
+    let mut host = cmd.spawn().unwrap();
+    // Log rows come at the host's 100 Hz: stop 1.5 s and 4 s into the exercise.
+    wait_exercising(&mut host, &log, 150);
+    stop_host(&host, 300);
+    wait_exercising(&mut host, &log, 400);
+    stop_host(&host, 300);
+    let out = host.wait_with_output().unwrap();
+    // The device kept rendering: the session completes with no fault of either side.
+    assert_completed(&out, 300);
+}
+
+#[test]
+fn stopping_the_host_for_1_s_in_set_point_mode_ramps_the_device_to_passive_and_is_reported() {
+    if !enabled(
+        "stopping_the_host_for_1_s_in_set_point_mode_ramps_the_device_to_passive_and_is_reported",
+    ) {
+        return;
+    }
+    let qemu = Qemu::start();
+    let (mut cmd, log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
+    let mut host = cmd.spawn().unwrap();
+    wait_exercising(&mut host, &log, 150);
+    stop_host(&host, 1000);
+    let out = host.wait_with_output().unwrap();
     let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stdout}\n{stderr}");
-    assert!(stdout.contains("end: completed"), "{stdout}");
-    assert_eq!(field(&stdout, "reps"), Some(3), "{stdout}");
-    assert!(!stdout.contains("fault:"), "{stdout}");
-    // 3 × (2 × 0.8 s + rests) of 1 kHz states at the least a few thousand states arrived.
-    let states = field(&stdout, "states").unwrap();
-    assert!(states > 2000, "states {states}\n{stdout}");
-    assert_eq!(count_before(&stdout, "NACKs"), Some(0), "{stdout}");
-    assert_eq!(count_before(&stdout, "fault reports"), Some(0), "{stdout}");
+    // Past the device's 500 ms set-point watchdog: the device went passive (not a latched device
+    // fault), the host names the set-point watchdog and ends the session safely.
+    assert!(!out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("end: fault"), "{stdout}\n{stderr}");
+    assert!(
+        stdout.contains("fault: setpoint_timeout"),
+        "{stdout}\n{stderr}"
+    );
 }
 
 #[test]
@@ -187,7 +252,7 @@ fn killing_qemu_mid_run_ends_the_host_safely_with_the_link_fault_named() {
     let mut qemu = Qemu::start();
     let (mut cmd, log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
     let mut host = cmd.spawn().unwrap();
-    wait_exercising(&mut host, &log, 500);
+    wait_exercising(&mut host, &log, 200);
     qemu.kill();
     let out = host.wait_with_output().unwrap();
     let (stdout, stderr) = text(&out);
@@ -216,7 +281,7 @@ fn in_targets_mode_a_300_ms_host_stop_trips_the_device_command_watchdog() {
         return;
     }
     let qemu = Qemu::start();
-    let (mut cmd, log) = linarm_run(&qemu.pty, &["--watchdog-ms", "500"]);
+    let (mut cmd, log) = linarm_run(&qemu.pty, &["--targets", "--watchdog-ms", "500"]);
     let mut host = cmd.spawn().unwrap();
     wait_exercising(&mut host, &log, 500);
     stop_host(&host, 300);
