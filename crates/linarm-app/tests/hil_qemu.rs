@@ -426,6 +426,9 @@ fn exercise_setpoint(t: f64) -> SetpointCmd {
 /// A set-point session on the device at `pty`: home, enable, 50 Hz set-points; after 1.5 s two
 /// 300 ms pauses (1.5 s apart), then a 1 s pause, 1.5 s more set-points, ENABLE, 1 s more.
 fn setpoint_session(pty: &Path) -> SpReport {
+    // This thread is the host: real-time where allowed, as `linarm run` asks (best effort), so its
+    // own scheduling on a loaded machine is not what the test measures.
+    let _ = linarm_ctl::rt_loop::setup_realtime(linarm_ctl::rt_loop::RtPolicy::BestEffort, 80);
     let link = connect_realtime(LinkConfig {
         // The command watchdog still guards the link, longer than any pause here; the set-point
         // watchdog is the device's default (500 ms).
@@ -455,23 +458,30 @@ fn setpoint_session(pty: &Path) -> SpReport {
     };
     let every = Some(Duration::from_millis(20));
     let mut trouble = Vec::new();
-    let flowing = |s: &DeviceState, trouble: &mut Vec<String>| {
+    // `fresh`: no set-point watchdog expected so far (before the 1 s stop).
+    let flowing = |s: &DeviceState, trouble: &mut Vec<String>, fresh: bool| {
         if !s.faults.is_empty() {
             trouble.push(format!("fault {}", s.faults.describe()));
         }
         if !s.status.contains(Status::ENABLED) {
             trouble.push(format!("not enabled: status {:#06x}", s.status.0));
         }
+        if fresh && s.status.contains(Status::SETPOINT_STALE) {
+            trouble.push(format!(
+                "stale while set-points flowed: age {} ms",
+                s.setpoint_age_ms
+            ));
+        }
     };
     h.run_for(Duration::from_millis(1500), every, send, |s| {
-        flowing(s, &mut trouble)
+        flowing(s, &mut trouble, true)
     });
     let in_mode = h
         .rep
         .last
         .is_some_and(|s| s.status.contains(Status::SETPOINT_MODE));
     assert!(in_mode, "not in set-point mode: {:?}", h.rep.last);
-    for pause_ms in [300, 300, 1000] {
+    for (i, pause_ms) in [300, 300, 1000].into_iter().enumerate() {
         let mut age = 0u16;
         let mut stale = false;
         h.run_for(
@@ -490,7 +500,7 @@ fn setpoint_session(pty: &Path) -> SpReport {
         );
         h.rep.pauses.push((age, stale));
         h.run_for(Duration::from_millis(1500), every, send, |s| {
-            flowing(s, &mut trouble)
+            flowing(s, &mut trouble, i < 2)
         });
     }
     // After the 1 s stop the device stays passive until the operator's ENABLE (protocol §4
@@ -498,7 +508,7 @@ fn setpoint_session(pty: &Path) -> SpReport {
     h.rep.before_reenable = h.rep.last;
     h.link.enable().unwrap();
     h.run_for(Duration::from_millis(1000), every, send, |s| {
-        flowing(s, &mut trouble)
+        flowing(s, &mut trouble, false)
     });
     h.rep.trouble = trouble;
     h.link.disable().unwrap();
