@@ -22,6 +22,8 @@ cargo build -q -p linarm-fw --target thumbv7m-none-eabi
 # The Rust API reference: every public item documented, every intra-doc link resolved (warnings
 # are errors). The Python bindings need Python to build; their reference is scripts/api-docs.sh.
 RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps --workspace --exclude pyvsrehab
+# Hardware in the loop: the firmware images (firmware/), then the host against the QEMU image.
+bash scripts/hil-test.sh
 bash scripts/py-test.sh
 # The Python API reference (pdoc over the module and its stubs), warnings are errors.
 bash scripts/api-docs.sh
