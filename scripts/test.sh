@@ -10,6 +10,8 @@ bash scripts/setup.sh
 bash scripts/browser-setup.sh
 # Every dependency's licence is one deny.toml allows (offline; advisories: docs/build.md).
 bash scripts/licenses.sh
+# Every Markdown link resolves inside the repository; nothing refers to a path outside it.
+bash scripts/check-links.sh
 # The browser test must run here (a missing chromedriver fails it instead of skipping it).
 LINARM_BROWSER_TEST=1 cargo test
 # The wire crate is no_std for the firmware: it must build for the Cortex-M3 without std.
