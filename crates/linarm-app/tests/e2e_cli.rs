@@ -303,7 +303,10 @@ fn status_and_run_print_json_with_the_documented_fields() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["hello"]["protocol_version"], 2);
+    assert_eq!(
+        v["hello"]["protocol_version"],
+        linarm_ctl::protocol::PROTOCOL_VERSION
+    );
     assert!(v["state"]["x1_m"].is_number());
     assert!(v["state"]["enabled"].is_boolean());
     assert!(v["link"]["states_received"].as_u64().unwrap() >= 1);

@@ -20,18 +20,7 @@ use linarm_ctl::{Command, DeviceStatus, Fault, Limits, Measured, Safety, Telemet
 const EPS: f64 = 1e-9;
 
 fn homed(x1: f64, x2: f64, x_m: f64) -> Measured {
-    Measured {
-        t: 1.0,
-        x1,
-        x2,
-        x_m,
-        status: DeviceStatus {
-            homed: true,
-            enabled: true,
-            ..Default::default()
-        },
-        ..Default::default()
-    }
+    Measured::homed(1.0, x1, x2, x_m)
 }
 
 #[test]
@@ -526,11 +515,11 @@ proptest::proptest! {
     #[test]
     fn any_state_and_proposal_give_a_safe_or_limited_command(
         x1 in any_f64(), x2 in any_f64(), xm in any_f64(), c1 in any_f64(), c2 in any_f64(),
-        f in any_f64(), v in any_f64(), dt in any_f64(), homed in proptest::bool::ANY,
+        f in any_f64(), v in any_f64(), dt in any_f64(), is_homed in proptest::bool::ANY,
     ) {
         let mut s = Safety::new(Limits::linarm_prototype());
         s.enable().unwrap();
-        let m = Measured { status: DeviceStatus { homed, ..Default::default() }, ..homed_at(x1, x2, xm) };
+        let m = Measured { status: DeviceStatus { homed: is_homed, ..Default::default() }, ..homed(x1, x2, xm) };
         let tel = Telemetry { force: f, velocity: v, ..Default::default() };
         for _ in 0..3 {
             let out = s.step(&m, &tel, &Command { x1: c1, x2: c2, enable: true }, dt);
@@ -539,10 +528,6 @@ proptest::proptest! {
             }
         }
     }
-}
-
-fn homed_at(x1: f64, x2: f64, x_m: f64) -> Measured {
-    homed(x1, x2, x_m)
 }
 
 /// Binary-exact frozen-handle limits: 2⁻¹⁰ m × 4096 N/m + 0.5 N = 4.5 N, judged after 0.125 s.

@@ -756,17 +756,7 @@ mod tests {
     use super::*;
 
     fn homed(x1: f64, x2: f64, x_m: f64) -> Measured {
-        Measured {
-            x1,
-            x2,
-            x_m,
-            status: DeviceStatus {
-                homed: true,
-                enabled: true,
-                ..Default::default()
-            },
-            ..Default::default()
-        }
+        Measured::homed(0.0, x1, x2, x_m)
     }
 
     #[test]

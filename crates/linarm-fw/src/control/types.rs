@@ -39,6 +39,24 @@ pub struct Measured {
 }
 
 impl Measured {
+    /// A reading of a homed, enabled device at time `t` \[s\] with carriages at `x1`, `x2` and the
+    /// handle at `x_m` \[m\], everything else at its default (no switch, no fault): the fixture of
+    /// the safety stage's tests and of integrators' own.
+    pub fn homed(t: f64, x1: f64, x2: f64, x_m: f64) -> Self {
+        Measured {
+            t,
+            x1,
+            x2,
+            x_m,
+            status: DeviceStatus {
+                homed: true,
+                enabled: true,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
     /// Whether every numeric field is finite.
     pub fn is_finite(&self) -> bool {
         self.t.is_finite() && self.x1.is_finite() && self.x2.is_finite() && self.x_m.is_finite()
