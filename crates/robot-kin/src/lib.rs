@@ -38,6 +38,7 @@ pub use nalgebra;
 // Clarabel's PSD cones need BLAS/LAPACK: link the system OpenBLAS (ARCHITECTURE.md §8).
 extern crate openblas_src;
 
+pub mod atlas;
 pub mod shaping;
 
 mod compliance;
