@@ -5,8 +5,8 @@
 
 use crate::errors::input;
 use nalgebra::{Matrix3x4, Vector3, Vector4};
-use numpy::ndarray::{Array1, Array2, Array3};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods};
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBool, PyFloat, PyInt, PyString};
@@ -20,11 +20,55 @@ fn type_name(obj: &Bound<'_, PyAny>) -> String {
         .unwrap_or_else(|_| "?".to_owned())
 }
 
+/// The most elements an array argument may have: 5·10⁷ float64 values (400 MB). Checked from the
+/// argument's shape *before* anything is copied or allocated, so a broadcast view of 10⁹ rows is an
+/// `InputError` naming its size, not an aborted interpreter.
+pub const MAX_ELEMENTS: usize = 50_000_000;
+
+/// The most rows of a batch argument (configurations, points, Jacobians, dl values) and of a
+/// generated path (`line`, `helix`): 10⁷.
+pub const MAX_ROWS: usize = 10_000_000;
+
+/// Refuses a shape whose element count overflows or exceeds [`MAX_ELEMENTS`].
+pub fn check_size(what: &str, shape: &[usize]) -> PyResult<usize> {
+    let n = shape
+        .iter()
+        .try_fold(1usize, |acc, &d| acc.checked_mul(d))
+        .filter(|&n| n <= MAX_ELEMENTS);
+    n.ok_or_else(|| {
+        let total: f64 = shape.iter().map(|&d| d as f64).product();
+        input(format!(
+            "{what}: an array of shape {} has {total:.3e} elements, more than the limit of \
+             {MAX_ELEMENTS} elements per array argument (pyvsrehab.MAX_ELEMENTS); split the batch",
+            shape_str(shape)
+        ))
+    })
+}
+
+/// Refuses a batch of more than [`MAX_ROWS`] rows.
+pub fn check_rows(what: &str, n: usize) -> PyResult<()> {
+    if n > MAX_ROWS {
+        return Err(input(format!(
+            "{what}: {n} rows, more than the limit of {MAX_ROWS} rows per call \
+             (pyvsrehab.MAX_ROWS); split the batch"
+        )));
+    }
+    Ok(())
+}
+
+/// The shape an object announces (`.shape` of a numpy array or any array-like), if any.
+fn announced_shape(obj: &Bound<'_, PyAny>) -> Option<Vec<usize>> {
+    obj.getattr("shape").ok()?.extract::<Vec<usize>>().ok()
+}
+
 /// A float64 C-contiguous array from any array-like, with its shape and data.
-fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
+pub fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<f64>)> {
     let py = obj.py();
     if obj.is_instance_of::<PyString>() {
         return Err(input(format!("{what}: expected numbers, got a str")));
+    }
+    if let Some(shape) = announced_shape(obj) {
+        check_size(what, &shape)?;
     }
     let complex = obj.is_instance_of::<pyo3::types::PyComplex>()
         || obj
@@ -63,6 +107,7 @@ fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, Vec<
         .map_err(|e| input(format!("{what}: array is not readable ({e})")))?;
     let view = ro.as_array();
     let shape = view.shape().to_vec();
+    check_size(what, &shape)?;
     let data: Vec<f64> = view.iter().copied().collect();
     Ok((shape, data))
 }
@@ -152,7 +197,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Name {
             .map_err(|_| input(format!("expected a str, got {}", type_name(&obj))))
             .and_then(|s| {
                 Ok(Name(
-                    s.to_str().map_err(|_| input("invalid str"))?.to_owned(),
+                    s.to_cow().map_err(|_| input("invalid str"))?.into_owned(),
                 ))
             })
     }
@@ -218,6 +263,7 @@ macro_rules! batch {
                 if shape.len() != k.len() + 1 || &shape[1..] != k {
                     return Err(expect_shape($what, $shape, &shape));
                 }
+                check_rows($what, shape[0])?;
                 let stride: usize = k.iter().product();
                 #[allow(clippy::redundant_closure_call)]
                 Ok($name(
@@ -236,14 +282,6 @@ batch!(
     "N points",
     |d: &[f64]| Vector3::from_column_slice(d)
 );
-batch!(
-    N4,
-    Vector4<f64>,
-    [4],
-    "(N, 4)",
-    "N configurations",
-    |d: &[f64]| Vector4::from_column_slice(d)
-);
 
 /// A 1-D float array of any length.
 #[derive(Debug, Clone, PartialEq)]
@@ -253,6 +291,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Floats {
     type Error = PyErr;
     fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
         let (shape, data) = float_array(&obj, "a 1-D array")?;
+        check_rows("a 1-D array", data.len())?;
         match shape.len() {
             0 | 1 => Ok(Floats(data)),
             _ => Err(expect_shape("a 1-D array", "(N,)", &shape)),
@@ -261,13 +300,15 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Floats {
 }
 
 /// (3,) numpy array.
-pub fn v3<'py>(py: Python<'py>, v: &Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
-    PyArray1::from_slice(py, v.as_slice())
+pub fn v3<'py>(py: Python<'py>, v: &Vector3<f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    finite_out("a 3-vector", v.as_slice())?;
+    Ok(PyArray1::from_slice(py, v.as_slice()))
 }
 
 /// (4,) numpy array.
-pub fn v4<'py>(py: Python<'py>, v: &Vector4<f64>) -> Bound<'py, PyArray1<f64>> {
-    PyArray1::from_slice(py, v.as_slice())
+pub fn v4<'py>(py: Python<'py>, v: &Vector4<f64>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    finite_out("a 4-vector", v.as_slice())?;
+    Ok(PyArray1::from_slice(py, v.as_slice()))
 }
 
 /// 1-D numpy array.
@@ -279,24 +320,20 @@ pub fn arr1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
 pub fn mat<'py, const R: usize, const C: usize>(
     py: Python<'py>,
     m: &nalgebra::SMatrix<f64, R, C>,
-) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py)
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    finite_out("a matrix", m.as_slice())?;
+    Ok(Array2::from_shape_fn((R, C), |(i, j)| m[(i, j)]).into_pyarray(py))
 }
 
 /// (N, K) numpy array from N K-vectors.
 pub fn rows<'py, const K: usize>(
     py: Python<'py>,
     v: &[nalgebra::SVector<f64, K>],
-) -> Bound<'py, PyArray2<f64>> {
-    Array2::from_shape_fn((v.len(), K), |(i, j)| v[i][j]).into_pyarray(py)
-}
-
-/// (N, R, C) numpy array from N matrices.
-pub fn stack<'py, const R: usize, const C: usize>(
-    py: Python<'py>,
-    v: &[nalgebra::SMatrix<f64, R, C>],
-) -> Bound<'py, PyArray3<f64>> {
-    Array3::from_shape_fn((v.len(), R, C), |(n, i, j)| v[n][(i, j)]).into_pyarray(py)
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    for r in v {
+        finite_out("an (N, K) array", r.as_slice())?;
+    }
+    Ok(Array2::from_shape_fn((v.len(), K), |(i, j)| v[i][j]).into_pyarray(py))
 }
 
 /// Broadcasts array-likes against each other (numpy's rules): the common shape and each one's
@@ -325,7 +362,7 @@ pub fn broadcast(
             }
         }
     }
-    let total: usize = shape.iter().product();
+    let total = check_size("broadcast arguments", &shape)?;
     let mut out = Vec::with_capacity(arrays.len());
     for (s, data) in &arrays {
         // Row-major strides of `s` aligned right, 0 where broadcast.
@@ -376,4 +413,81 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Flag {
             .map(Flag)
             .map_err(|_| input(format!("expected a bool, got {}", type_name(&obj))))
     }
+}
+
+/// Refuses a result with a NaN or an infinity in it: finite inputs at the edge of f64's range
+/// (1e308 lengths, 1e-300 compliance bounds) can overflow inside a model, and a silent NaN is a
+/// wrong answer. Results that can legitimately hold NaN carry a status instead and skip this.
+pub fn finite_out(what: &str, values: &[f64]) -> PyResult<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(input(format!(
+            "{what}: the result is not finite ({} at index {i}): the inputs are outside the range \
+             where the model can be evaluated in float64 (too large or too small)",
+            values[i]
+        ))),
+    }
+}
+
+/// [`finite_out`] for one value, passed through.
+pub fn finite_f(what: &str, x: f64) -> PyResult<f64> {
+    finite_out(what, &[x])?;
+    Ok(x)
+}
+
+/// An (N, k) float array as (N, its row-major data), N capped by [`MAX_ROWS`].
+pub fn flat_rows(obj: &Bound<'_, PyAny>, k: usize, what: &str) -> PyResult<(usize, Vec<f64>)> {
+    let (shape, data) = float_array(obj, what)?;
+    if shape.len() != 2 || shape[1] != k {
+        return Err(expect_shape(what, &format!("(N, {k})"), &shape));
+    }
+    check_rows(what, shape[0])?;
+    Ok((shape[0], data))
+}
+
+/// An (N, r, c) float array as (N, its row-major data), N capped by [`MAX_ROWS`].
+pub fn flat_stack(
+    obj: &Bound<'_, PyAny>,
+    r: usize,
+    c: usize,
+    what: &str,
+) -> PyResult<(usize, Vec<f64>)> {
+    let (shape, data) = float_array(obj, what)?;
+    if shape.len() != 3 || shape[1] != r || shape[2] != c {
+        return Err(expect_shape(what, &format!("(N, {r}, {c})"), &shape));
+    }
+    check_rows(what, shape[0])?;
+    Ok((shape[0], data))
+}
+
+/// A float or an (n,) array: one value for every row, or one per row.
+pub fn per_row(obj: &Bound<'_, PyAny>, n: usize, what: &str) -> PyResult<Vec<f64>> {
+    let (shape, data) = float_array(obj, what)?;
+    match shape.as_slice() {
+        [] | [1] => Ok(data),
+        [m] if *m == n => Ok(data),
+        _ => Err(expect_shape(what, &format!("() or ({n},)"), &shape)),
+    }
+}
+
+/// An `out=` array: float64, writable, C-contiguous, of exactly `shape`.
+pub fn out_array<'py, D: numpy::ndarray::Dimension>(
+    obj: &Bound<'py, PyAny>,
+    shape: &[usize],
+    what: &str,
+) -> PyResult<Bound<'py, numpy::PyArray<f64, D>>> {
+    let a = obj.cast::<numpy::PyArray<f64, D>>().map_err(|_| {
+        input(format!(
+            "{what}: expected a float64 numpy array of shape {}, got {}",
+            shape_str(shape),
+            type_name(obj)
+        ))
+    })?;
+    if a.shape() != shape {
+        return Err(expect_shape(what, &shape_str(shape), a.shape()));
+    }
+    if !a.is_c_contiguous() {
+        return Err(input(format!("{what}: the array must be C-contiguous")));
+    }
+    Ok(a.clone())
 }

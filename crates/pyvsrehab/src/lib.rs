@@ -5,6 +5,10 @@
 //! objects in [`record`]. Long calls (batches, solves, sweeps, control runs) release the GIL.
 //! The public Python names are those of `python-api.md`.
 
+mod atlas;
+mod batch;
+#[cfg(feature = "scipy-openblas")]
+mod blas;
 mod conv;
 mod errors;
 mod linarm;
@@ -18,8 +22,12 @@ use pyo3::prelude::*;
 /// The compiled part of pyvsrehab; import `pyvsrehab` instead.
 #[pymodule]
 fn _pyvsrehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    #[cfg(feature = "scipy-openblas")]
+    blas::single_thread();
     errors::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("MAX_ELEMENTS", conv::MAX_ELEMENTS)?;
+    m.add("MAX_ROWS", conv::MAX_ROWS)?;
     m.add_class::<robot::PyRobot>()?;
     m.add_function(wrap_pyfunction!(robot::joints_to_inputs, m)?)?;
     m.add_function(wrap_pyfunction!(robot::inputs_to_joints, m)?)?;
@@ -34,6 +42,8 @@ fn _pyvsrehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(shaping::shape_alignment, m)?)?;
     m.add_function(wrap_pyfunction!(shaping::shape_mode, m)?)?;
     m.add_function(wrap_pyfunction!(shaping::shape_path, m)?)?;
+    m.add_function(wrap_pyfunction!(shaping::shape_isotropy_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(atlas::workspace_atlas, m)?)?;
     m.add_class::<vsm::PyBeltIdlerVsm>()?;
     m.add_class::<vsm::PyAntagonisticVsm>()?;
     m.add_class::<vsm::PyVsmState>()?;

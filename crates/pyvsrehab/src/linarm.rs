@@ -361,7 +361,7 @@ impl Columns {
 
 /// The device a run uses, taken out of its Python object for the run.
 enum RunDevice<'a> {
-    Lockstep(SimDevice),
+    Lockstep(Box<SimDevice>),
     Realtime(&'a RealtimeSim, PathBuf, u32),
     Port(PathBuf, u32),
 }
@@ -379,7 +379,7 @@ fn run_on(
         RunDevice::Lockstep(d) => {
             let mut clock = SimClock::new();
             clock.advance_to(u64::try_from(d.now().as_nanos()).unwrap_or(0));
-            linarm_ctl::run_exercise(d, &mut clock, spec, opts, stop, &mut rec)?
+            linarm_ctl::run_exercise(*d, &mut clock, spec, opts, stop, &mut rec)?
         }
         RunDevice::Realtime(rt, port, baud) => {
             let link = connect(port, baud)?;
@@ -539,7 +539,7 @@ pub fn run_exercise(
             SimInner::Closed => Err(input("the Simulator is closed")),
             SimInner::Lockstep(dev) => {
                 let r = run_interruptible(py, &stop, || {
-                    run_on(RunDevice::Lockstep(*dev), &spec, &o, Arc::clone(&stop))
+                    run_on(RunDevice::Lockstep(dev), &spec, &o, Arc::clone(&stop))
                 });
                 // The session consumed the device: a fresh one (new pty) takes its place.
                 if !sim.closed.load(Ordering::SeqCst) {

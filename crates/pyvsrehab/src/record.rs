@@ -1,12 +1,15 @@
 //! Result objects: named values with numpy arrays, a `__repr__` and `to_dict()`.
 //!
 //! Each Python result class is a thin `#[pyclass]` over a [`Record`] (the values in order), with
-//! one getter per listed attribute, made by [`record_class!`].
+//! one getter per listed attribute, made by [`record_class!`]. Every result pickles: `__reduce__`
+//! gives `(Class._from_items, ([(name, value), ...],))`, and `_from_items` rebuilds the record from
+//! those plain values (so `multiprocessing` and Dask can ship results between processes).
 
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::IntoPyArray;
+use numpy::{IntoPyArray, PyArrayMethods};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use std::borrow::Cow;
 
 /// One value of a result.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,6 +51,36 @@ impl Val {
             }
         }
         Val::A(vec![R, C], d)
+    }
+
+    /// From a Python value as [`Val::to_py`] makes it (the inverse, for unpickling).
+    pub fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Self> {
+        if let Ok(b) = obj.cast::<PyBool>() {
+            return Ok(Val::B(b.is_true()));
+        }
+        if obj.is_instance_of::<PyInt>() {
+            return Ok(Val::I(obj.extract()?));
+        }
+        if let Ok(f) = obj.cast::<PyFloat>() {
+            return Ok(Val::F(f.value()));
+        }
+        if let Ok(s) = obj.cast::<PyString>() {
+            return Ok(Val::S(s.to_cow()?.into_owned()));
+        }
+        if let Ok(st) = obj.cast::<crate::vsm::PyVsmState>() {
+            return Ok(Val::State(Box::new(st.get().rec.clone())));
+        }
+        if let Ok(a) = obj.cast::<numpy::PyArrayDyn<f64>>() {
+            let ro = a
+                .try_readonly()
+                .map_err(|e| crate::errors::err(crate::errors::Kind::Input, e.to_string()))?;
+            let v = ro.as_array();
+            return Ok(Val::A(v.shape().to_vec(), v.iter().copied().collect()));
+        }
+        Err(crate::errors::input(format!(
+            "cannot restore a result value from {}",
+            obj.get_type().name()?
+        )))
     }
 
     /// To a Python object (arrays as fresh numpy arrays).
@@ -105,19 +138,19 @@ impl Val {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Record {
     /// (name, value) pairs.
-    pub items: Vec<(&'static str, Val)>,
+    pub items: Vec<(Cow<'static, str>, Val)>,
 }
 
 impl Record {
     /// Adds a value.
     pub fn with(mut self, name: &'static str, v: Val) -> Self {
-        self.items.push((name, v));
+        self.items.push((Cow::Borrowed(name), v));
         self
     }
 
     /// The value of `name` as a Python object.
     pub fn get(&self, py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
-        match self.items.iter().find(|(n, _)| *n == name) {
+        match self.items.iter().find(|(n, _)| n == name) {
             Some((_, v)) => v.to_py(py),
             None => Ok(py.None()),
         }
@@ -127,9 +160,27 @@ impl Record {
     pub fn dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         for (n, v) in &self.items {
-            d.set_item(*n, v.to_py(py)?)?;
+            d.set_item(n.as_ref(), v.to_py(py)?)?;
         }
         Ok(d)
+    }
+
+    /// `[(name, value), ...]` as plain Python values (what `__reduce__` pickles).
+    pub fn items_py(&self, py: Python<'_>) -> PyResult<Vec<(String, Py<PyAny>)>> {
+        self.items
+            .iter()
+            .map(|(n, v)| Ok((n.to_string(), v.to_py(py)?)))
+            .collect()
+    }
+
+    /// The inverse of [`Record::items_py`].
+    pub fn from_items(items: &[(String, Bound<'_, PyAny>)]) -> PyResult<Self> {
+        Ok(Record {
+            items: items
+                .iter()
+                .map(|(n, v)| Ok((Cow::Owned(n.clone()), Val::from_py(v)?)))
+                .collect::<PyResult<_>>()?,
+        })
     }
 
     /// `Class(a=…, b=…)` with the first `max` values.
@@ -176,6 +227,24 @@ macro_rules! record_class {
 
             fn __repr__(&self) -> String {
                 self.rec.repr($py, 8)
+            }
+
+            /// Pickling: `(Class._from_items, (items,))`.
+            fn __reduce__<'py>(
+                slf: &pyo3::Bound<'py, Self>,
+            ) -> pyo3::PyResult<(pyo3::Bound<'py, pyo3::PyAny>, (Vec<(String, pyo3::Py<pyo3::PyAny>)>,))> {
+                let py = slf.py();
+                let f = slf.get_type().getattr("_from_items")?;
+                Ok((f, (slf.get().rec.items_py(py)?,)))
+            }
+
+            /// Rebuilds a result from `[(name, value), ...]` (the unpickler's call).
+            #[classmethod]
+            fn _from_items(
+                _cls: &pyo3::Bound<'_, pyo3::types::PyType>,
+                items: Vec<(String, pyo3::Bound<'_, pyo3::PyAny>)>,
+            ) -> pyo3::PyResult<Self> {
+                Ok(Self { rec: $crate::record::Record::from_items(&items)? })
             }
         }
     };

@@ -1,8 +1,9 @@
 //! `Robot`, the differential maps and the task paths (Nelson et al. 2020, §4–5).
 
-use crate::conv::{self, Count, Name, Real, N3, N4, V3, V4};
+use crate::batch;
+use crate::conv::{self, Count, Name, Real, N3, V3, V4};
 use crate::errors::{detached, guarded, input};
-use numpy::{PyArray1, PyArray2, PyArray3};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use robot_kin::{IkBranch, KinError, PinvOptions, Space};
@@ -100,7 +101,7 @@ impl PyRobot {
     ///     InputError: wrong shape or type.
     ///     KinematicsError: a non-finite angle.
     fn fk<'py>(&self, py: Python<'py>, theta: V4) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        guarded(|| self.inner.fk(&theta.0)).map(|p| conv::v3(py, &p))
+        guarded(|| self.inner.fk(&theta.0)).and_then(|p| conv::v3(py, &p))
     }
 
     /// End-effector positions of N configurations (GIL released).
@@ -114,9 +115,22 @@ impl PyRobot {
     /// Raises:
     ///     InputError: wrong shape or type.
     ///     KinematicsError: a non-finite angle.
-    fn fk_batch<'py>(&self, py: Python<'py>, thetas: N4) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let r = self.inner;
-        detached(py, move || r.fk_batch(&thetas.0)).map(|p| conv::rows(py, &p))
+    fn fk_batch<'py>(
+        &self,
+        py: Python<'py>,
+        thetas: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (n, th) = conv::flat_rows(thetas, 4, "thetas")?;
+        let pa = PyArray2::<f64>::zeros(py, [n, 3], false);
+        {
+            let mut pw = pa.try_readwrite().map_err(|e| input(e.to_string()))?;
+            let ps = pw.as_slice_mut().map_err(|e| input(e.to_string()))?;
+            let r = self.inner;
+            detached(py, move || {
+                batch::fk_jacobian_into(&r, &th, Space::Input, Some(ps), None)
+            })?;
+        }
+        Ok(pa)
     }
 
     /// The 4×4 homogeneous end-effector transform T of eq 2.
@@ -131,7 +145,7 @@ impl PyRobot {
     ///     InputError: wrong shape or type.
     ///     KinematicsError: a non-finite angle.
     fn transform<'py>(&self, py: Python<'py>, theta: V4) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        guarded(|| self.inner.transform(&theta.0)).map(|t| conv::mat(py, &t))
+        guarded(|| self.inner.transform(&theta.0)).and_then(|t| conv::mat(py, &t))
     }
 
     /// Elbow position P1 = (−L1 s1 c2, L1 c1 c2, L1 s2) (eq 12).
@@ -146,7 +160,7 @@ impl PyRobot {
     ///     InputError: wrong shape or type.
     ///     KinematicsError: a non-finite angle.
     fn elbow<'py>(&self, py: Python<'py>, theta: V4) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        guarded(|| self.inner.elbow(&theta.0)).map(|p| conv::v3(py, &p))
+        guarded(|| self.inner.elbow(&theta.0)).and_then(|p| conv::v3(py, &p))
     }
 
     /// Position Jacobian (eq 19 in actuator inputs ϕ, eq 18 in joint angles θ).
@@ -169,7 +183,7 @@ impl PyRobot {
         space: Name,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let s = self::space(&space.0)?;
-        guarded(|| self.inner.jacobian(&theta.0, s)).map(|j| conv::mat(py, &j))
+        guarded(|| self.inner.jacobian(&theta.0, s)).and_then(|j| conv::mat(py, &j))
     }
 
     /// Jacobians of N configurations (GIL released).
@@ -188,12 +202,126 @@ impl PyRobot {
     fn jacobian_batch<'py>(
         &self,
         py: Python<'py>,
-        thetas: N4,
+        thetas: &Bound<'py, PyAny>,
         space: Name,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let s = self::space(&space.0)?;
-        let r = self.inner;
-        detached(py, move || r.jacobian_batch(&thetas.0, s)).map(|j| conv::stack(py, &j))
+        let (n, th) = conv::flat_rows(thetas, 4, "thetas")?;
+        let ja = PyArray3::<f64>::zeros(py, [n, 3, 4], false);
+        {
+            let mut jw = ja.try_readwrite().map_err(|e| input(e.to_string()))?;
+            let js = jw.as_slice_mut().map_err(|e| input(e.to_string()))?;
+            let r = self.inner;
+            detached(py, move || {
+                batch::fk_jacobian_into(&r, &th, s, None, Some(js))
+            })?;
+        }
+        Ok(ja)
+    }
+
+    /// End-effector positions and Jacobians of N configurations in one pass (the trigonometry of
+    /// each row shared by eq 2 and eqs 18–19; GIL released).
+    ///
+    /// Args:
+    ///     thetas: joint angles, shape (N, 4) [rad]; N ≤ MAX_ROWS.
+    ///     space: "input" (ϕ, eq 19) or "joint" (θ, eq 18).
+    ///     out: optional (positions, jacobians): float64 C-contiguous writable arrays of shapes
+    ///         (N, 3) and (N, 3, 4), filled in place and returned (no allocation).
+    ///
+    /// Returns:
+    ///     tuple[numpy.ndarray, numpy.ndarray]: positions (N, 3) [m], Jacobians (N, 3, 4) [m/rad].
+    ///
+    /// Raises:
+    ///     InputError: wrong shape or type, N too large, bad `out`, a non-finite result.
+    ///     KinematicsError: a non-finite angle (the message names the row).
+    #[pyo3(signature = (thetas, space = Name("input".into()), out = None), text_signature = "(self, thetas, space='input', out=None)")]
+    fn fk_jacobian_batch<'py>(
+        &self,
+        py: Python<'py>,
+        thetas: &Bound<'py, PyAny>,
+        space: Name,
+        out: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        let s = self::space(&space.0)?;
+        let (n, th) = conv::flat_rows(thetas, 4, "thetas")?;
+        let (pa, ja) = match out {
+            None => (
+                PyArray2::<f64>::zeros(py, [n, 3], false),
+                PyArray3::<f64>::zeros(py, [n, 3, 4], false),
+            ),
+            Some(o) => {
+                let t = o.cast::<PyTuple>().map_err(|_| {
+                    input("out: expected a tuple (positions (N, 3), jacobians (N, 3, 4))")
+                })?;
+                if t.len() != 2 {
+                    return Err(input(format!(
+                        "out: expected a tuple of 2 arrays, got {} items",
+                        t.len()
+                    )));
+                }
+                (
+                    conv::out_array::<numpy::Ix2>(&t.get_item(0)?, &[n, 3], "out[0] (positions)")?,
+                    conv::out_array::<numpy::Ix3>(
+                        &t.get_item(1)?,
+                        &[n, 3, 4],
+                        "out[1] (jacobians)",
+                    )?,
+                )
+            }
+        };
+        {
+            let mut pw = pa
+                .try_readwrite()
+                .map_err(|e| input(format!("out[0] (positions): {e}")))?;
+            let mut jw = ja
+                .try_readwrite()
+                .map_err(|e| input(format!("out[1] (jacobians): {e}")))?;
+            let ps = pw.as_slice_mut().map_err(|e| input(e.to_string()))?;
+            let js = jw.as_slice_mut().map_err(|e| input(e.to_string()))?;
+            let r = self.inner;
+            detached(py, move || {
+                batch::fk_jacobian_into(&r, &th, s, Some(ps), Some(js))
+            })?;
+        }
+        PyTuple::new(py, [pa.into_any(), ja.into_any()])
+    }
+
+    /// Closed-form inverse kinematics of N points (eqs 5–16; GIL released).
+    ///
+    /// Args:
+    ///     points: targets, shape (N, 3) [m]; N ≤ MAX_ROWS.
+    ///     psi: elbow angle on the circle [rad], one float for all or shape (N,).
+    ///     branch: 0, 1, 2 or 3.
+    ///
+    /// Returns:
+    ///     numpy.ndarray: θ, shape (N, 4) [rad].
+    ///
+    /// Raises:
+    ///     InputError: wrong shape or type, N too large, bad branch.
+    ///     KinematicsError: a point out of reach, at the origin, or non-finite (the message names
+    ///         the row).
+    #[pyo3(signature = (points, psi = None, branch = Count(0)), text_signature = "(self, points, psi=0.0, branch=0)")]
+    fn ik_batch<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        psi: Option<&Bound<'py, PyAny>>,
+        branch: Count,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let b = self::branch(branch.0)?;
+        let (n, pts) = conv::flat_rows(points, 3, "points")?;
+        let psi = match psi {
+            None => vec![0.0],
+            Some(p) => conv::per_row(p, n, "psi")?,
+        };
+        let ta = PyArray2::<f64>::zeros(py, [n, 4], false);
+        {
+            let mut tw = ta.try_readwrite().map_err(|e| input(e.to_string()))?;
+            let ts = tw.as_slice_mut().map_err(|e| input(e.to_string()))?;
+            let r = self.inner;
+            detached(py, move || batch::ik_into(&r, &pts, &psi, b, ts))?;
+        }
+        Ok(ta)
     }
 
     /// The elbow circle of target p (eqs 5–10): every elbow P1 with |OP1| = L1, |P1P| = L2.
@@ -212,9 +340,9 @@ impl PyRobot {
         PyTuple::new(
             py,
             [
-                conv::v3(py, &c.center).into_any(),
+                conv::v3(py, &c.center)?.into_any(),
                 c.radius.into_pyobject(py)?.into_any(),
-                conv::v3(py, &c.axis).into_any(),
+                conv::v3(py, &c.axis)?.into_any(),
             ],
         )
     }
@@ -241,7 +369,7 @@ impl PyRobot {
         branch: Count,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let b = self::branch(branch.0)?;
-        guarded(|| self.inner.ik(&p.0, psi.0, b)).map(|t| conv::v4(py, &t))
+        guarded(|| self.inner.ik(&p.0, psi.0, b)).and_then(|t| conv::v4(py, &t))
     }
 
     /// Closed-form IK for a given elbow point (eqs 13–16).
@@ -266,7 +394,7 @@ impl PyRobot {
         branch: Count,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let b = self::branch(branch.0)?;
-        guarded(|| self.inner.ik_elbow(&p.0, &elbow.0, b)).map(|t| conv::v4(py, &t))
+        guarded(|| self.inner.ik_elbow(&p.0, &elbow.0, b)).and_then(|t| conv::v4(py, &t))
     }
 
     /// Tracks a path by the Jacobian pseudoinverse (eq 4), Newton-corrected at every waypoint so
@@ -292,7 +420,7 @@ impl PyRobot {
         detached(py, move || {
             r.ik_pinv_path(&points.0, &theta0.0, &PinvOptions::default())
         })
-        .map(|path| conv::rows(py, &path.theta))
+        .and_then(|path| conv::rows(py, &path.theta))
     }
 
     /// Cartesian compliance C_g = J diag(c) Jᵀ (eq 23).
@@ -317,7 +445,7 @@ impl PyRobot {
         space: Name,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let s = self::space(&space.0)?;
-        guarded(|| self.inner.compliance(&theta.0, &c.0, s)).map(|m| conv::mat(py, &m))
+        guarded(|| self.inner.compliance(&theta.0, &c.0, s)).and_then(|m| conv::mat(py, &m))
     }
 
     /// Elbow angle ψ of configuration θ on the elbow circle of its own end effector.
@@ -390,7 +518,7 @@ impl PyRobot {
 /// Raises:
 ///     InputError: wrong shape or type.
 #[pyfunction]
-pub fn joints_to_inputs<'py>(py: Python<'py>, theta: V4) -> Bound<'py, PyArray1<f64>> {
+pub fn joints_to_inputs<'py>(py: Python<'py>, theta: V4) -> PyResult<Bound<'py, PyArray1<f64>>> {
     conv::v4(py, &robot_kin::joints_to_inputs(&theta.0))
 }
 
@@ -405,7 +533,7 @@ pub fn joints_to_inputs<'py>(py: Python<'py>, theta: V4) -> Bound<'py, PyArray1<
 /// Raises:
 ///     InputError: wrong shape or type.
 #[pyfunction]
-pub fn inputs_to_joints<'py>(py: Python<'py>, phi: V4) -> Bound<'py, PyArray1<f64>> {
+pub fn inputs_to_joints<'py>(py: Python<'py>, phi: V4) -> PyResult<Bound<'py, PyArray1<f64>>> {
     conv::v4(py, &robot_kin::inputs_to_joints(&phi.0))
 }
 
@@ -424,7 +552,8 @@ pub fn inputs_to_joints<'py>(py: Python<'py>, phi: V4) -> Bound<'py, PyArray1<f6
 ///     KinematicsError: non-finite, p0 = p1 or n < 2.
 #[pyfunction]
 pub fn line<'py>(py: Python<'py>, p0: V3, p1: V3, n: Count) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    guarded(|| robot_kin::line(&p0.0, &p1.0, n.0)).map(|p| conv::rows(py, &p.points))
+    conv::check_rows("line: n", n.0)?;
+    guarded(|| robot_kin::line(&p0.0, &p1.0, n.0)).and_then(|p| conv::rows(py, &p.points))
 }
 
 /// A helix about the vertical through `center`: p(s) = center + (r cos 2πks, r sin 2πks, h k s),
@@ -452,8 +581,9 @@ pub fn helix<'py>(
     turns: Real,
     n: Count,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    conv::check_rows("helix: n", n.0)?;
     guarded(|| robot_kin::helix(&center.0, radius.0, pitch.0, turns.0, n.0))
-        .map(|p| conv::rows(py, &p.points))
+        .and_then(|p| conv::rows(py, &p.points))
 }
 
 /// A synthetic human arm (shoulder, elbow, wrist) with the wrist at `hand` and the elbow hanging
@@ -480,7 +610,7 @@ pub fn arm_with_lowest_elbow<'py>(
     hand: V3,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     guarded(|| robot_kin::arm_with_lowest_elbow(&shoulder.0, upper_arm.0, forearm.0, &hand.0))
-        .map(|a| conv::rows(py, &a))
+        .and_then(|a| conv::rows(py, &a))
 }
 
 /// Unit tangents of a polyline of waypoints by central differences (one-sided at the ends).

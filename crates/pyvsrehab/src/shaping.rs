@@ -1,6 +1,6 @@
 //! Stiffness shaping: `shape_isotropy`, `shape_alignment`, `shape_mode`, `shape_path`.
 
-use crate::conv::{Name, Real, M34, N3, V3};
+use crate::conv::{self, Name, Real, M34, N3, V3};
 use crate::errors::{detached, ToPyErr};
 use crate::record::{Record, Val};
 use crate::record_class;
@@ -137,6 +137,10 @@ pub fn shape_isotropy(
             prev.as_ref(),
         )
     })?;
+    conv::finite_out(
+        "shape_isotropy",
+        &[r.c[0], r.c[1], r.c[2], r.c[3], r.kappa, r.kappa_star],
+    )?;
     let rec = Record::default()
         .with("c", c4(&r.c))
         .with("kappa", Val::F(r.kappa))
@@ -183,6 +187,10 @@ pub fn shape_alignment(
     let r = detached(py, move || {
         sh::shape_alignment(&jacobian.0, &tangent.0, &bounds(c_min, c_max)?)
     })?;
+    conv::finite_out(
+        "shape_alignment",
+        &[r.c[0], r.c[1], r.c[2], r.c[3], r.misalignment],
+    )?;
     let rec = Record::default()
         .with("c", c4(&r.c))
         .with("misalignment", Val::F(r.misalignment))
@@ -234,6 +242,7 @@ pub fn shape_mode(
     let r = detached(py, move || {
         sh::shape_mode(&jacobian.0, &tangent.0, m, &bounds(c_min, c_max)?)
     })?;
+    conv::finite_out("shape_mode", &[r.c[0], r.c[1], r.c[2], r.c[3], r.ratio])?;
     let rec = Record::default()
         .with("mode", Val::S(mode.0.clone()))
         .with("c", c4(&r.c))
@@ -310,9 +319,12 @@ fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
 ///     clearance: smallest admissible robot–arm clearance [m] (free ψ excludes closer elbows).
 ///     psi_rate: largest ψ step between neighbouring waypoints [rad].
 ///     joint_rate: largest joint-angle step between neighbouring waypoints [rad].
-///     vsm: None, or a preset name ("fig8", "fig9"): the antagonistic VSM joint on every actuator;
-///         the compliance bounds become the pair's reachable range (c_min, c_max are ignored) and
-///         `.dl`, `.carriage_travel` are filled.
+///     vsm: None, a preset name ("fig8", "fig9"), or a mechanism (`BeltIdlerVsm`: the
+///         antagonistic pair of two such spans; `AntagonisticVsm`): the antagonistic VSM joint on
+///         every actuator; the compliance bounds become the pair's reachable range over the
+///         carriage range (c_min, c_max are ignored) and `.dl`, `.carriage_travel` are filled.
+///     carriage: (dl_min, dl_max), the carriage range of `vsm`; default: the preset's range (a
+///         mechanism equal to a preset's takes that preset's range; any other needs it).
 ///
 /// Returns:
 ///     PathShape: `.theta` (N, 4), `.psi` (N,), `.c` (N, 4), `.kappa`, `.kappa_star`,
@@ -327,8 +339,8 @@ fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
 ///     VsmError: a VSM preset without a usable stiffness range.
 #[pyfunction]
 #[pyo3(
-    signature = (robot, points, objective = Name("isotropy".into()), elbow = Name("z0".into()), c_min = Real(0.01), c_max = Real(10.0), tangent = None, epsilon = Real(sh::DEFAULT_EPSILON), arm = None, clearance = Real(sh::DEFAULT_CLEARANCE), psi_rate = Real(sh::DEFAULT_PSI_RATE), joint_rate = Real(sh::DEFAULT_JOINT_RATE), vsm = None),
-    text_signature = "(robot, points, objective='isotropy', elbow='z0', c_min=0.01, c_max=10.0, tangent=None, epsilon=0.01, arm=None, clearance=0.05, psi_rate=0.25, joint_rate=0.35, vsm=None)"
+    signature = (robot, points, objective = Name("isotropy".into()), elbow = Name("z0".into()), c_min = Real(0.01), c_max = Real(10.0), tangent = None, epsilon = Real(sh::DEFAULT_EPSILON), arm = None, clearance = Real(sh::DEFAULT_CLEARANCE), psi_rate = Real(sh::DEFAULT_PSI_RATE), joint_rate = Real(sh::DEFAULT_JOINT_RATE), vsm = None, carriage = None),
+    text_signature = "(robot, points, objective='isotropy', elbow='z0', c_min=0.01, c_max=10.0, tangent=None, epsilon=0.01, arm=None, clearance=0.05, psi_rate=0.25, joint_rate=0.35, vsm=None, carriage=None)"
 )]
 #[allow(clippy::too_many_arguments)]
 pub fn shape_path(
@@ -345,7 +357,8 @@ pub fn shape_path(
     clearance: Real,
     psi_rate: Real,
     joint_rate: Real,
-    vsm: Option<Name>,
+    vsm: Option<&Bound<'_, PyAny>>,
+    carriage: Option<(Real, Real)>,
 ) -> PyResult<PyPathShape> {
     let robot = robot
         .cast::<PyRobot>()
@@ -402,21 +415,12 @@ pub fn shape_path(
             }
         },
     };
-    let map = match &vsm {
+    let map = match vsm_joint(vsm, carriage)? {
         None => None,
-        Some(name) => {
-            let p = vsm_core::VsmPreset::by_name(&name.0).ok_or_else(|| {
-                crate::errors::input(format!(
-                    "vsm: expected None, \"fig8\" or \"fig9\", got {:?}",
-                    name.0
-                ))
-            })?;
-            let pair = vsm_core::AntagonisticVsm::from_span(p.vsm);
-            Some(
-                pair.stiffness_map(p.dl_min, p.dl_max, 81)
-                    .map_err(|e| e.to_py())?,
-            )
-        }
+        Some((pair, dl_min, dl_max)) => Some(
+            pair.stiffness_map(dl_min, dl_max, 81)
+                .map_err(|e| e.to_py())?,
+        ),
     };
     let b = match &map {
         Some(m) => Bounds::new(1.0 / m.k_max(), 1.0 / m.k_min()).map_err(|e| e.to_py())?,
@@ -470,4 +474,127 @@ pub fn shape_path(
         }
     }
     Ok(PyPathShape { rec })
+}
+
+/// [`shape_isotropy`] for N Jacobians in one call (GIL released), each waypoint independent
+/// (no `previous`: the most central ε-optimal c of each).
+///
+/// Args:
+///     jacobians: J, shape (N, 3, 4) [m/rad]; N ≤ MAX_ROWS.
+///     c_min: lower compliance bound [rad/(N·m)], > 0.
+///     c_max: upper compliance bound [rad/(N·m)], ≥ c_min.
+///     epsilon: ε ∈ [0, 10].
+///
+/// Returns:
+///     dict: "c" (N, 4), "kappa" (N,), "kappa_star" (N,), "certified" (N,) bool, "gap" (N,),
+///     "status" (list of N str, the values of `IsotropyResult.status`).
+///
+/// Raises:
+///     InputError: wrong shape or type, N too large, a non-finite result (names the row).
+///     ShapingError: non-finite or rank-deficient J, bad bounds, ε out of range (names the row).
+#[pyfunction]
+#[pyo3(signature = (jacobians, c_min = Real(0.01), c_max = Real(10.0), epsilon = Real(0.01)), text_signature = "(jacobians, c_min=0.01, c_max=10.0, epsilon=0.01)")]
+pub fn shape_isotropy_batch<'py>(
+    py: Python<'py>,
+    jacobians: &Bound<'py, PyAny>,
+    c_min: Real,
+    c_max: Real,
+    epsilon: Real,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    use numpy::PyArray1;
+    let (n, js) = conv::flat_stack(jacobians, 3, 4, "jacobians")?;
+    let b = bounds(c_min, c_max).map_err(|e| e.to_py())?;
+    let eps = epsilon.0;
+    type Row = (nalgebra::Vector4<f64>, f64, f64, bool, f64, String);
+    let rows: Vec<Row> = detached(py, move || -> Result<Vec<Row>, PyErr> {
+        let mut out = Vec::with_capacity(n);
+        for i in 0..n {
+            let j = nalgebra::Matrix3x4::from_row_slice(&js[12 * i..12 * i + 12]);
+            let r = sh::shape_isotropy_practical(&j, &b, eps, None).map_err(|e| {
+                crate::errors::err(crate::errors::Kind::Shaping, format!("row {i}: {e}"))
+            })?;
+            let v = [r.c[0], r.c[1], r.c[2], r.c[3], r.kappa, r.kappa_star];
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(crate::errors::input(format!(
+                    "row {i}: the result is not finite ({} at index {k}): the inputs are outside \
+                     the range where the model can be evaluated in float64",
+                    v[k]
+                )));
+            }
+            out.push((
+                r.c,
+                r.kappa,
+                r.kappa_star,
+                r.certified(),
+                r.gap(),
+                r.status.to_string(),
+            ));
+        }
+        Ok(out)
+    })?;
+    let d = pyo3::types::PyDict::new(py);
+    let c = numpy::ndarray::Array2::from_shape_fn((n, 4), |(i, k)| rows[i].0[k]);
+    d.set_item("c", numpy::IntoPyArray::into_pyarray(c, py))?;
+    d.set_item("kappa", PyArray1::from_iter(py, rows.iter().map(|r| r.1)))?;
+    d.set_item(
+        "kappa_star",
+        PyArray1::from_iter(py, rows.iter().map(|r| r.2)),
+    )?;
+    d.set_item(
+        "certified",
+        PyArray1::from_iter(py, rows.iter().map(|r| r.3)),
+    )?;
+    d.set_item("gap", PyArray1::from_iter(py, rows.iter().map(|r| r.4)))?;
+    d.set_item(
+        "status",
+        rows.iter().map(|r| r.5.clone()).collect::<Vec<_>>(),
+    )?;
+    Ok(d)
+}
+
+/// The antagonistic joint and carriage range that `shape_path(vsm=..., carriage=...)` names.
+#[allow(clippy::type_complexity)]
+fn vsm_joint(
+    vsm: Option<&Bound<'_, PyAny>>,
+    carriage: Option<(Real, Real)>,
+) -> PyResult<Option<(vsm_core::AntagonisticVsm, f64, f64)>> {
+    let Some(v) = vsm else { return Ok(None) };
+    if v.is_none() {
+        return Ok(None);
+    }
+    let (pair, preset) = if let Ok(name) = v.extract::<Name>() {
+        let p = vsm_core::VsmPreset::by_name(&name.0).ok_or_else(|| {
+            crate::errors::input(format!(
+                "vsm: expected None, \"fig8\", \"fig9\", a BeltIdlerVsm or an AntagonisticVsm, got {:?}",
+                name.0
+            ))
+        })?;
+        (vsm_core::AntagonisticVsm::from_span(p.vsm), Some(p))
+    } else {
+        let pair = if let Ok(b) = v.cast::<crate::vsm::PyBeltIdlerVsm>() {
+            vsm_core::AntagonisticVsm::from_span(b.get().inner)
+        } else if let Ok(a) = v.cast::<crate::vsm::PyAntagonisticVsm>() {
+            a.get().inner
+        } else {
+            return Err(crate::errors::input(format!(
+                "vsm: expected None, a preset name, a BeltIdlerVsm or an AntagonisticVsm, got {}",
+                v.get_type().name()?
+            )));
+        };
+        let preset = ["fig8", "fig9"]
+            .iter()
+            .filter_map(|n| vsm_core::VsmPreset::by_name(n))
+            .find(|p| p.vsm == *pair.span());
+        (pair, preset)
+    };
+    let (dl_min, dl_max) = match (carriage, preset) {
+        (Some((a, b)), _) => (a.0, b.0),
+        (None, Some(p)) => (p.dl_min, p.dl_max),
+        (None, None) => {
+            return Err(crate::errors::input(
+                "vsm: a mechanism that is not a preset needs carriage=(dl_min, dl_max)",
+            ))
+        }
+    };
+    Ok(Some((pair, dl_min, dl_max)))
 }

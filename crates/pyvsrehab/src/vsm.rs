@@ -79,6 +79,34 @@ const STATE_KEYS: [&str; 18] = [
     "status",
 ];
 
+/// `f` over the broadcast of `args` (numpy's rules; a float for scalar arguments, else an array of
+/// the broadcast shape), with the GIL released; a non-finite value is an `InputError`.
+fn vectorised<F>(
+    py: Python<'_>,
+    what: &str,
+    args: &[&Bound<'_, PyAny>],
+    f: F,
+) -> PyResult<Py<PyAny>>
+where
+    F: Fn(&[f64]) -> Result<f64, VsmError> + Send,
+{
+    let (shape, cols) = conv::broadcast(py, args)?;
+    let n = cols.first().map_or(0, |c| c.len());
+    let out = detached(py, move || -> Result<Vec<f64>, VsmError> {
+        let mut row = [0.0; 4];
+        (0..n)
+            .map(|i| {
+                for (k, c) in cols.iter().enumerate().take(4) {
+                    row[k] = c[i];
+                }
+                f(&row[..cols.len().min(4)])
+            })
+            .collect()
+    })?;
+    conv::finite_out(what, &out)?;
+    conv::shaped(py, &shape, out)
+}
+
 fn state_rec(s: &vsm_core::VsmState) -> Record {
     Record::default()
         .with("dl", Val::F(s.dl))
@@ -227,7 +255,21 @@ impl PyBeltIdlerVsm {
     ///     InputError: wrong type.
     ///     VsmError: non-finite dl, or the beam tip cannot reach the belt ellipse.
     fn state(&self, dl: Real) -> PyResult<PyVsmState> {
-        guarded(|| self.inner.state(dl.0)).map(|s| PyVsmState { rec: state_rec(&s) })
+        let s = guarded(|| self.inner.state(dl.0))?;
+        conv::finite_out(
+            "state",
+            &[
+                s.theta,
+                s.n,
+                s.gamma,
+                s.k_theta,
+                s.k,
+                s.moment,
+                s.k_app,
+                s.tip_force,
+            ],
+        )?;
+        Ok(PyVsmState { rec: state_rec(&s) })
     }
 
     /// `state` at every carriage position (GIL released); positions without an equilibrium give NaN
@@ -358,8 +400,16 @@ impl PyBeltIdlerVsm {
     /// Raises:
     ///     InputError: wrong type.
     ///     VsmError: non-finite input, Δ too large, no equilibrium.
-    fn joint_torque(&self, dl: Real, delta: Real) -> PyResult<f64> {
-        guarded(|| self.inner.joint_torque(dl.0, delta.0))
+    fn joint_torque(
+        &self,
+        py: Python<'_>,
+        dl: &Bound<'_, PyAny>,
+        delta: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
+        let v = self.inner;
+        vectorised(py, "joint_torque", &[dl, delta], move |a| {
+            v.joint_torque(a[0], a[1])
+        })
     }
 
     /// Joint stiffness dτ/dΔ at Δ = 0 (implicit derivative of the PRBM equilibrium).
@@ -373,8 +423,11 @@ impl PyBeltIdlerVsm {
     /// Raises:
     ///     InputError: wrong type.
     ///     VsmError: non-finite dl, or no equilibrium.
-    fn joint_stiffness(&self, dl: Real) -> PyResult<f64> {
-        guarded(|| self.inner.joint_stiffness(dl.0)).map(|j| j.stiffness)
+    fn joint_stiffness(&self, py: Python<'_>, dl: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        let v = self.inner;
+        vectorised(py, "joint_stiffness", &[dl], move |a| {
+            v.joint_stiffness(a[0]).map(|j| j.stiffness)
+        })
     }
 
     /// The carriage position in [dl_min, dl_max] whose joint stiffness is k (GIL released).
@@ -489,8 +542,16 @@ impl PyAntagonisticVsm {
     /// Raises:
     ///     InputError: wrong type.
     ///     VsmError: non-finite input, Δ too large, no equilibrium.
-    fn joint_torque(&self, dl: Real, delta: Real) -> PyResult<f64> {
-        guarded(|| self.inner.joint_torque(dl.0, delta.0))
+    fn joint_torque(
+        &self,
+        py: Python<'_>,
+        dl: &Bound<'_, PyAny>,
+        delta: &Bound<'_, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
+        let v = self.inner;
+        vectorised(py, "joint_torque", &[dl, delta], move |a| {
+            v.joint_torque(a[0], a[1])
+        })
     }
 
     /// Joint stiffness dτ/dΔ at Δ = 0 with both carriages at dl (twice one span's).
@@ -504,8 +565,11 @@ impl PyAntagonisticVsm {
     /// Raises:
     ///     InputError: wrong type.
     ///     VsmError: non-finite dl, or no equilibrium.
-    fn joint_stiffness(&self, dl: Real) -> PyResult<f64> {
-        guarded(|| self.inner.joint_stiffness(dl.0)).map(|j| j.stiffness)
+    fn joint_stiffness(&self, py: Python<'_>, dl: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
+        let v = self.inner;
+        vectorised(py, "joint_stiffness", &[dl], move |a| {
+            v.joint_stiffness(a[0]).map(|j| j.stiffness)
+        })
     }
 
     /// Joint torque with the agonist at dl_a and the antagonist at dl_b.
@@ -523,6 +587,7 @@ impl PyAntagonisticVsm {
     ///     VsmError: non-finite input, Δ too large, no equilibrium.
     fn joint_torque_pair(&self, dl_a: Real, dl_b: Real, delta: Real) -> PyResult<f64> {
         guarded(|| self.inner.joint_torque_pair(dl_a.0, dl_b.0, delta.0))
+            .and_then(|x| conv::finite_f("joint_torque_pair", x))
     }
 
     /// Belt pretension of each span at the symmetric setting dl.
@@ -537,7 +602,7 @@ impl PyAntagonisticVsm {
     ///     InputError: wrong type.
     ///     VsmError: non-finite dl, or no equilibrium.
     fn pretension(&self, dl: Real) -> PyResult<f64> {
-        guarded(|| self.inner.pretension(dl.0))
+        guarded(|| self.inner.pretension(dl.0)).and_then(|x| conv::finite_f("pretension", x))
     }
 
     /// The carriage position (of both mechanisms) on the monotone branch of [dl_min, dl_max] whose
@@ -606,6 +671,7 @@ impl PyQuadSpring {
                 .map(|(&d, &l)| f(&self.inner, d, l))
                 .collect::<Result<Vec<f64>, VsmError>>()
         })?;
+        conv::finite_out("QuadSpring", &out)?;
         conv::shaped(py, &shape, out)
     }
 }
@@ -857,7 +923,10 @@ impl PyQuadSpring {
     ///     InputError: wrong type.
     ///     VsmError: non-finite input or k_q out of range.
     fn setpoints(&self, x_e: Real, k_q: Real) -> PyResult<(f64, f64)> {
-        guarded(|| self.inner.setpoints(x_e.0, k_q.0))
+        guarded(|| self.inner.setpoints(x_e.0, k_q.0)).and_then(|(a, b)| {
+            conv::finite_out("setpoints", &[a, b])?;
+            Ok((a, b))
+        })
     }
 
     /// Handle position under an external force with the carriages at x1 ≤ x2.
@@ -874,7 +943,10 @@ impl PyQuadSpring {
     ///     InputError: wrong type.
     ///     VsmError: non-finite input, x2 < x1, a force beyond the stroke.
     fn equilibrium(&self, x1: Real, x2: Real, f_ext: Real) -> PyResult<(f64, f64, f64)> {
-        guarded(|| self.inner.equilibrium(x1.0, x2.0, f_ext.0)).map(|e| (e.x_m, e.d_q, e.stiffness))
+        guarded(|| self.inner.equilibrium(x1.0, x2.0, f_ext.0)).and_then(|e| {
+            conv::finite_out("equilibrium", &[e.x_m, e.d_q, e.stiffness])?;
+            Ok((e.x_m, e.d_q, e.stiffness))
+        })
     }
 }
 

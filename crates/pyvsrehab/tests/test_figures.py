@@ -4,7 +4,11 @@ import os
 import subprocess
 import sys
 
-import pyvsrehab.figures as figs
+import pytest
+
+pytest.importorskip("matplotlib")
+
+import pyvsrehab.figures as figs  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

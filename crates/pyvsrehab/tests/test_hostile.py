@@ -47,6 +47,14 @@ hostile = st.one_of(
     st.builds(lambda s: np.full(s, np.inf), st.sampled_from([(3,), (4,), (3, 4), (2, 3), (2, 4)])),
     st.builds(lambda a: np.asarray(a, dtype=np.float32), st.lists(finite, min_size=3, max_size=4)),
     st.builds(lambda a: np.asarray(a)[::2], st.lists(finite, min_size=6, max_size=8)),
+    # Huge broadcast views (no memory behind them): refused from their shape, before any copy.
+    st.sampled_from([
+        np.broadcast_to(np.zeros(4), (10**9, 4)),
+        np.broadcast_to(np.zeros(3), (10**9, 3)),
+        np.broadcast_to(np.zeros((3, 4)), (10**8, 3, 4)),
+        np.broadcast_to(0.0, (10**10,)),
+        np.broadcast_to(1.0, (10**5, 10**5)),
+    ]),
 )
 
 ROBOT = vs.Robot()
@@ -92,6 +100,12 @@ CALLS = {
     "equilibrium": (SPRING.equilibrium, 3),
     "preset": (vs.BeltIdlerVsm.preset, 1),
     "arm_with_lowest_elbow": (vs.arm_with_lowest_elbow, 4),
+    "fk_jacobian_batch": (ROBOT.fk_jacobian_batch, 2),
+    "ik_batch": (ROBOT.ik_batch, 3),
+    "shape_isotropy_batch": (vs.shape_isotropy_batch, 4),
+    "AntagonisticVsm": (vs.AntagonisticVsm, 5),
+    "pair_joint_torque": (vs.AntagonisticVsm().joint_torque, 2),
+    "pair_joint_stiffness": (vs.AntagonisticVsm().joint_stiffness, 1),
 }
 
 # Valid arguments of the right kinds, to put one hostile value among.
@@ -134,6 +148,12 @@ GOOD = {
     "equilibrium": [0.35, 0.45, 1.0],
     "preset": ["fig8"],
     "arm_with_lowest_elbow": [[0.1, 0.8, 0.9], 0.55, 0.5, [0.3, 0.3, 0.3]],
+    "fk_jacobian_batch": [[[0.1, 0.2, 0.3, 0.4]], "input"],
+    "ik_batch": [[[0.3, 0.3, 0.3]], 0.5, 1],
+    "shape_isotropy_batch": [[np.eye(3, 4) + 0.1], 0.01, 10.0, 0.01],
+    "AntagonisticVsm": [10.0, 4.0, 0.5, 3.0, 1.0],
+    "pair_joint_torque": [1.0, 0.01],
+    "pair_joint_stiffness": [1.0],
 }
 
 

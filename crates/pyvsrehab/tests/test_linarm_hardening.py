@@ -83,9 +83,12 @@ def test_ctrl_c_stops_run_exercise_safely_and_raises_keyboard_interrupt(tmp_path
     with vs.Simulator(realtime=False) as sim:
         timer = _interrupt_after(1.0)
         t0 = time.monotonic()
-        with pytest.raises(KeyboardInterrupt):
-            # 200 reps take minutes even in lockstep: only the interrupt ends this early.
-            vs.run_exercise(sim, reps=200, log=str(log))
+        try:
+            with pytest.raises(KeyboardInterrupt):
+                # 200 reps take minutes even in lockstep: only the interrupt ends this early.
+                vs.run_exercise(sim, reps=200, log=str(log))
+        finally:
+            timer.cancel()
         timer.join()
         assert time.monotonic() - t0 < 60.0
         # The device was stopped and the simulator is usable again.
@@ -99,8 +102,13 @@ def test_ctrl_c_during_a_real_time_run_stops_it_too(tmp_path):
     log = tmp_path / "rt.csv"
     with vs.Simulator(realtime=True, patient="free") as sim:
         timer = _interrupt_after(2.0)  # homing takes ~7 s: interrupted while homing or running
-        with pytest.raises(KeyboardInterrupt):
-            vs.run_exercise(sim, reps=50, log=str(log))
+        try:
+            with pytest.raises(KeyboardInterrupt):
+                vs.run_exercise(sim, reps=50, log=str(log))
+        finally:
+            # A run that ends otherwise (a watchdog stop on an overloaded host) must not leave the
+            # timer to interrupt the rest of the test session.
+            timer.cancel()
         timer.join()
     assert log.exists()
     assert log.read_text().rstrip().splitlines()[-1].startswith("# end ")

@@ -2,6 +2,7 @@
 (issue: "shaping a real robot can follow, the VSM joint as built")."""
 
 import inspect
+import sys
 import math
 import pickle
 
@@ -24,8 +25,13 @@ def test_signatures_of_the_new_names():
     p = inspect.signature(vs.shape_path).parameters
     assert p["epsilon"].default == 0.01 and p["arm"].default is None
     assert p["clearance"].default == 0.05 and "psi_rate" in p
-    p = inspect.signature(vs.AntagonisticVsm).parameters
-    assert list(p)[:5] == ["c", "l_b", "phi", "ei", "pulley_radius"]
+    # The keyword names, on every Python (the abi3 wheel on 3.9 has no class __text_signature__
+    # for inspect, so the signature itself is checked from 3.10 on).
+    pair = vs.AntagonisticVsm(c=10.0, l_b=4.0, phi=0.5, ei=3.0, pulley_radius=1.0)
+    assert pair.span.phi == 0.5
+    if sys.version_info >= (3, 10):
+        p = inspect.signature(vs.AntagonisticVsm).parameters
+        assert list(p)[:5] == ["c", "l_b", "phi", "ei", "pulley_radius"]
 
 
 def test_practical_isotropy_stays_within_epsilon_of_the_certified_optimum():

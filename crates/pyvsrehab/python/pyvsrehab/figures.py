@@ -16,6 +16,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from . import _pyvsrehab as vs
+from . import plot
 
 # The paper's line (Fig. 12) and helix (Fig. 17; its parameters are not printed, robot-kin's
 # `paper_helix` choice): one turn of radius 0.2 and pitch 0.3 about (0.4, 0.4, 0.3).
@@ -30,13 +31,30 @@ CONTACT_RADIUS = 0.1
 MARGIN = 0.05  # the documented default clearance margin of shape_path
 
 
+class _Figures:
+    """pyplot's ``figure``/``subplots``/``close`` for files, without pyplot: each Figure is a plain
+    ``matplotlib.figure.Figure`` (saved through its own Agg canvas), so rendering the figures never
+    selects or changes the process's backend (a Jupyter session keeps its inline plots)."""
+
+    @staticmethod
+    def figure(figsize=None):  # type: ignore[no-untyped-def]
+        from matplotlib.figure import Figure
+
+        return Figure(figsize=figsize)
+
+    @staticmethod
+    def subplots(*args, figsize=None, **kw):  # type: ignore[no-untyped-def]
+        fig = _Figures.figure(figsize=figsize)
+        return fig, fig.subplots(*args, **kw)
+
+    @staticmethod
+    def close(fig) -> None:  # type: ignore[no-untyped-def]
+        fig.clear()
+
+
 def _plt():  # type: ignore[no-untyped-def]
-    import matplotlib
-
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+    plot._require()
+    return _Figures
 
 
 def _line(n: int = 11) -> np.ndarray:
@@ -63,11 +81,7 @@ def _save(fig, path: str) -> str:  # type: ignore[no-untyped-def]
 
 
 def _draw_robot(ax, robot: "vs.Robot", thetas: np.ndarray, color: str, label: str) -> None:  # type: ignore[no-untyped-def]
-    for k, th in enumerate(thetas):
-        e = robot.elbow(th)
-        p = robot.fk(th)
-        xs, ys, zs = zip((0.0, 0.0, 0.0), e, p)
-        ax.plot(xs, ys, zs, "-o", color=color, ms=2, lw=1, alpha=0.6, label=label if k == 0 else None)
+    plot.pose(robot, thetas, ax=ax, color=color, label=label)
 
 
 # ---------------------------------------------------------------- Nelson: the VSM (Figs 8, 9)
@@ -508,19 +522,7 @@ def linarm_exercise(path: str) -> str:
     with vs.Simulator(realtime=False, patient="reaching") as sim:
         s = vs.run_exercise(sim, kind="reaching", mode="assistive", stiffness=200.0, reps=2)
     fig, axs = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    axs[0].plot(s.t, s.x_m, label="handle x_m")
-    axs[0].plot(s.t, s.x_ref, "--", label="reference")
-    axs[0].plot(s.t, s.x1, ":", label="carriage 1")
-    axs[0].plot(s.t, s.x2, ":", label="carriage 2")
-    axs[0].set_ylabel("position [m]")
-    axs[0].legend(fontsize=7, ncol=4)
-    axs[1].plot(s.t, s.force)
-    axs[1].set_ylabel("force estimate f_m [N]")
-    axs[2].plot(s.t, s.stiffness, label="rendered k_d")
-    axs[2].plot(s.t, s.k_q, "--", label="spring k_q")
-    axs[2].set_ylabel("stiffness [N/m]")
-    axs[2].set_xlabel("time [s]")
-    axs[2].legend(fontsize=7)
+    plot.session(s, axs)
     fig.suptitle(
         f"New: simulated LINarm exercise (reaching, assistive, 200 N/m, {s.reps} reps; end {s.end}) — "
         "position, force estimate, stiffness",
@@ -566,6 +568,7 @@ def render_all(out: str = "figures", only: Optional[Sequence[str]] = None, verbo
         InputError: an unknown figure name.
         VsRehabError: a figure's computation failed (after drawing the others).
     """
+    plot._require()  # one clear error without matplotlib, not one per figure
     names = list(FIGURES) if not only else list(only)
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
