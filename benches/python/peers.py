@@ -55,26 +55,36 @@ def pinocchio_model():  # type: ignore[no-untyped-def]
     j2 = model.addJoint(j1, pin.JointModelRX(), eye, "theta2")
     j3 = model.addJoint(j2, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([0.0, L1, 0.0])), "theta3")
     j4 = model.addJoint(j3, pin.JointModelRY(), eye, "theta4")
-    return pin, model, model.createData(), j4
+    # The end effector as a frame at Sx(L2) on the last joint: the plain per-configuration loop is
+    # framesForwardKinematics + computeFrameJacobian(LOCAL_WORLD_ALIGNED) on it.
+    tip = model.addFrame(pin.Frame("tip", j4, 0, pin.SE3(np.eye(3), np.array([L2, 0.0, 0.0])), pin.FrameType.OP_FRAME))
+    return pin, model, model.createData(), tip
 
 
 def bench_kinematics(n: int, repeat: int) -> Dict[str, float]:
     rng = np.random.default_rng(1)
     thetas = rng.uniform(-np.pi, np.pi, (n, 4))
     robot = vs.Robot(L1, L2)
+    P_out, J_out = np.empty((n, 3)), np.empty((n, 3, 4))
 
     def ours() -> Tuple[np.ndarray, np.ndarray]:
-        return robot.fk_batch(thetas), robot.jacobian_batch(thetas, space="joint")
+        return robot.fk_jacobian_batch(thetas, space="joint", out=(P_out, J_out))
 
     t_ours = best_time(ours, repeat)
-    P, J = ours()
-    out = {"n": float(n), "ours_per_config_us": t_ours / n * 1e6}
+    t_alloc = best_time(lambda: robot.fk_jacobian_batch(thetas, space="joint"), repeat)
+    t_two = best_time(lambda: (robot.fk_batch(thetas), robot.jacobian_batch(thetas, space="joint")), repeat)
+    P, J = (a.copy() for a in ours())
+    out = {
+        "n": float(n),
+        "ours_per_config_ns": t_ours / n * 1e9,
+        "ours_alloc_per_config_ns": t_alloc / n * 1e9,
+        "ours_fk_plus_jac_batch_ns": t_two / n * 1e9,
+    }
     try:
-        pin, model, data, j4 = pinocchio_model()
+        pin, model, data, tip = pinocchio_model()
     except ImportError:
         print("pinocchio not installed (pip install pin): skipped")
         return out
-    tip = np.array([L2, 0.0, 0.0])
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     def theirs() -> Tuple[np.ndarray, np.ndarray]:
@@ -82,21 +92,15 @@ def bench_kinematics(n: int, repeat: int) -> Dict[str, float]:
         Js = np.empty((n, 3, 4))
         for k in range(n):
             q = thetas[k]
-            pin.forwardKinematics(model, data, q)
-            pin.computeJointJacobians(model, data, q)
-            M = data.oMi[j4]
-            p = M.act(tip)
-            Jj = pin.getJointJacobian(model, data, j4, lwa)
-            r = p - M.translation
-            skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-            Ps[k] = p
-            Js[k] = Jj[:3] - skew @ Jj[3:]
+            pin.framesForwardKinematics(model, data, q)
+            Ps[k] = data.oMf[tip].translation
+            Js[k] = pin.computeFrameJacobian(model, data, q, tip, lwa)[:3]
         return Ps, Js
 
     t_pin = best_time(theirs, max(1, repeat // 2))
     Pp, Jp = theirs()
     out.update(
-        pin_per_config_us=t_pin / n * 1e6,
+        pin_per_config_ns=t_pin / n * 1e9,
         ratio=t_pin / t_ours,
         max_fk_diff=float(np.max(np.abs(P - Pp))),
         max_jac_diff=float(np.max(np.abs(J - Jp))),
@@ -128,26 +132,55 @@ def scipy_isotropy(Jm: np.ndarray) -> np.ndarray:
     return np.exp(res.x)
 
 
-def cvxpy_isotropy(Jm: np.ndarray) -> np.ndarray:
-    import cvxpy as cp
+class CvxpyIsotropy:
+    """The isotropy SDP as one parametrised cvxpy problem (the four rank-one terms J_i J_iᵀ are
+    parameters), built once and re-solved with Clarabel per waypoint: the fair peer setup."""
 
-    x = cp.Variable(4)
-    s = cp.Variable(nonneg=True)
-    t = cp.Variable()
-    A = sum(x[i] * np.outer(Jm[:, i], Jm[:, i]) for i in range(4))
-    eye = np.eye(3)
-    cons = [A >> eye, t * eye - A >> 0, x >= C_MIN * s, x <= C_MAX * s]
-    cp.Problem(cp.Minimize(t), cons).solve(solver=cp.CLARABEL)
-    c = np.asarray(x.value) / float(s.value)
-    return np.clip(c * (C_MAX / c.max()), C_MIN, C_MAX)
+    def __init__(self) -> None:
+        import cvxpy as cp
+
+        self.cp = cp
+        self.x = cp.Variable(4)
+        self.s = cp.Variable(nonneg=True)
+        t = cp.Variable()
+        self.R = [cp.Parameter((3, 3), PSD=True) for _ in range(4)]
+        A = sum(self.x[i] * self.R[i] for i in range(4))
+        eye = np.eye(3)
+        cons = [A >> eye, t * eye - A >> 0, self.x >= C_MIN * self.s, self.x <= C_MAX * self.s]
+        self.problem = cp.Problem(cp.Minimize(t), cons)
+
+    def __call__(self, Jm: np.ndarray) -> np.ndarray:
+        for i in range(4):
+            self.R[i].value = np.outer(Jm[:, i], Jm[:, i])
+        self.problem.solve(solver=self.cp.CLARABEL)
+        c = np.asarray(self.x.value) / float(self.s.value)
+        return np.clip(c * (C_MAX / c.max()), C_MIN, C_MAX)
+
+
+def cvxpy_isotropy(Jm: np.ndarray) -> np.ndarray:
+    global _CVX
+    if _CVX is None:
+        _CVX = CvxpyIsotropy()
+    return _CVX(Jm)
+
+
+_CVX = None
 
 
 def bench_isotropy(repeat: int) -> Dict[str, float]:
     Js = line_jacobians()
     n = len(Js)
-    t_ours = best_time(lambda: [vs.shape_isotropy(J, C_MIN, C_MAX) for J in Js], repeat)
-    k_ours = [vs.shape_isotropy(J, C_MIN, C_MAX).kappa for J in Js]
-    out: Dict[str, float] = {"waypoints": n, "ours_per_waypoint_us": t_ours / n * 1e6, "ours_mean_kappa": float(np.mean(k_ours))}
+    Jstack = np.stack(Js)
+    t_one = best_time(lambda: [vs.shape_isotropy(J, C_MIN, C_MAX) for J in Js], repeat)
+    big = np.ascontiguousarray(np.tile(Jstack, (200, 1, 1)))  # 2200 waypoints in one call
+    t_ours = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX), repeat) / 200
+    k_ours = list(vs.shape_isotropy_batch(Jstack, C_MIN, C_MAX)["kappa"])
+    out: Dict[str, float] = {
+        "waypoints": n,
+        "ours_batch_per_waypoint_us": t_ours / n * 1e6,
+        "ours_single_call_per_waypoint_us": t_one / n * 1e6,
+        "ours_mean_kappa": float(np.mean(k_ours)),
+    }
     for name, fn in (("scipy", scipy_isotropy), ("cvxpy", cvxpy_isotropy)):
         try:
             t = best_time(lambda: [fn(J) for J in Js], max(1, repeat // 2))
@@ -164,14 +197,15 @@ def bench_isotropy(repeat: int) -> Dict[str, float]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--n", type=int, default=10000, help="configurations for the kinematics batch")
+    ap.add_argument("--n", type=int, nargs="+", default=[20000, 200000], help="configurations for the kinematics batch")
     ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args()
     print(f"pyvsrehab {vs.__version__}, python {sys.version.split()[0]}, numpy {np.__version__}")
-    k = bench_kinematics(a.n, a.repeat)
-    print("FK + Jacobian (joint space) per configuration:")
-    for key, v in k.items():
-        print(f"  {key:24s} {v:.4g}")
+    for n in a.n:
+        k = bench_kinematics(n, a.repeat)
+        print(f"FK + Jacobian (joint space) per configuration, N = {n}:")
+        for key, v in k.items():
+            print(f"  {key:28s} {v:.4g}")
     s = bench_isotropy(a.repeat)
     print("isotropy shaping along the paper's line (11 waypoints), per waypoint:")
     for key, v in s.items():
