@@ -459,6 +459,7 @@ pub fn setup_realtime(policy: RtPolicy, priority: i32) -> Result<RtReport> {
 }
 
 /// The libc calls of the real-time loop, each wrapped safely.
+#[cfg(target_os = "linux")]
 pub mod sys {
     fn errno() -> i32 {
         std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
@@ -529,6 +530,46 @@ pub mod sys {
         } else {
             Err(errno())
         }
+    }
+}
+
+/// The same calls off Linux (macOS, Windows: `cargo check` builds): `Instant` for the clock, a
+/// relative sleep to the deadline, and no SCHED_FIFO / mlockall (`Err(ENOSYS)`), so
+/// [`setup_realtime`] reports them as not had (and [`RtPolicy::Enforce`] refuses to run).
+#[cfg(not(target_os = "linux"))]
+pub mod sys {
+    use std::sync::OnceLock;
+    use std::time::{Duration, Instant};
+
+    /// ENOSYS: the call does not exist here.
+    const ENOSYS: i32 = 38;
+
+    fn origin() -> Instant {
+        static T0: OnceLock<Instant> = OnceLock::new();
+        *T0.get_or_init(Instant::now)
+    }
+
+    /// Nanoseconds since the first call (monotonic).
+    pub fn monotonic_now_ns() -> u64 {
+        u64::try_from(origin().elapsed().as_nanos()).unwrap_or(u64::MAX)
+    }
+
+    /// Sleeps until `deadline_ns` on [`monotonic_now_ns`]'s clock.
+    pub fn sleep_until_ns(deadline_ns: u64) {
+        let now = monotonic_now_ns();
+        if deadline_ns > now {
+            std::thread::sleep(Duration::from_nanos(deadline_ns - now));
+        }
+    }
+
+    /// Not available off Linux.
+    pub fn set_fifo(_priority: i32) -> Result<(), i32> {
+        Err(ENOSYS)
+    }
+
+    /// Not available off Linux.
+    pub fn lock_memory() -> Result<(), i32> {
+        Err(ENOSYS)
     }
 }
 
