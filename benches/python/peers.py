@@ -171,13 +171,17 @@ def bench_isotropy(repeat: int) -> Dict[str, float]:
     Js = line_jacobians()
     n = len(Js)
     Jstack = np.stack(Js)
-    t_one = best_time(lambda: [vs.shape_isotropy(J, C_MIN, C_MAX) for J in Js], repeat)
+    t_one = best_time(lambda: [vs.shape_isotropy(J, C_MIN, C_MAX, epsilon=0.0) for J in Js], repeat)
     big = np.ascontiguousarray(np.tile(Jstack, (200, 1, 1)))  # 2200 waypoints in one call
-    t_ours = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX), repeat) / 200
-    k_ours = list(vs.shape_isotropy_batch(Jstack, C_MIN, C_MAX)["kappa"])
+    # epsilon=0: the certified optimum only (what the peers compute); the default epsilon adds the
+    # practical second stage (the smoothest c within 1 % of kappa*), a barrier method.
+    t_ours = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX, epsilon=0.0), repeat) / 200
+    t_prac = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX), max(1, repeat // 2)) / 200
+    k_ours = list(vs.shape_isotropy_batch(Jstack, C_MIN, C_MAX, epsilon=0.0)["kappa"])
     out: Dict[str, float] = {
         "waypoints": n,
         "ours_batch_per_waypoint_us": t_ours / n * 1e6,
+        "ours_batch_practical_eps001_per_waypoint_us": t_prac / n * 1e6,
         "ours_single_call_per_waypoint_us": t_one / n * 1e6,
         "ours_mean_kappa": float(np.mean(k_ours)),
     }

@@ -183,7 +183,9 @@ pub fn atlas_point(
         let Ok(j) = robot.jacobian(&theta, Space::Input) else {
             continue;
         };
-        let r = match shaping::shape_isotropy(&j, &opts.bounds) {
+        // ε = 0: the certified optimum κ* alone (the fast certified route of the practical entry,
+        // ~10× cheaper than the generic SDP path); the practical c is computed once, below.
+        let r = match shaping::shape_isotropy_practical(&j, &opts.bounds, 0.0, None) {
             Ok(r) => r,
             Err(ShapingError::RankDeficient { .. }) => continue,
             Err(e) => return Err(e),
@@ -297,7 +299,7 @@ mod tests {
             let th = robot.ik(&p, psi, IkBranch::PRIMARY).unwrap();
             assert!((robot.elbow(&th).unwrap() - circle.point(psi)).norm() < 1e-9);
             let j = robot.jacobian(&th, Space::Input).unwrap();
-            let r = shaping::shape_isotropy(&j, &opts.bounds).unwrap();
+            let r = shaping::shape_isotropy_practical(&j, &opts.bounds, 0.0, None).unwrap();
             assert!(r.kappa_star >= a[0].kappa_star - 1e-12);
         }
         assert!(a[0].kappa <= (1.0 + opts.epsilon) * a[0].kappa_star * (1.0 + 1e-9));
