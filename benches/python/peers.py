@@ -8,9 +8,20 @@ The peers are installed only for this script, in the project's venv:
     .venv/bin/python benches/python/peers.py [--n 10000] [--repeat 5]
 
 Targets (issue 6): ≥ 10× Pinocchio per configuration, ≥ 50× cvxpy and scipy per waypoint, at an
-objective (aspect ratio κ = λmax/λmin of C_g) at least as good.
+objective (aspect ratio κ = λmax/λmin of C_g) at least as good. Issue 12: the plain Pinocchio loop
+(framesForwardKinematics + computeFrameJacobian, LOCAL_WORLD_ALIGNED, on a tip frame) at N = 20 000 and
+200 000, batch FK + J ≥ 20× (≤ 50 ns per configuration); shape_isotropy_batch ≤ 9 µs per waypoint and
+≥ 500× cvxpy + Clarabel re-solving one parametrised problem.
 
 Results log (best of 5; 2-core shared VM, CPython 3.11.7, numpy 2.4, pin 3.x, scipy, cvxpy+Clarabel):
+* 2026-12-16, issue 12 (abi3 wheel, scipy-openblas32), **load average ~10 on the 2 cores** (four
+  engineers' builds): the figures are upper bounds, not the machine's speed. N = 20 000:
+  fk_jacobian_batch(out=) 397 ns/config (best of 10 in a quieter moment: 67 ns) vs the plain Pinocchio
+  loop (pin 4.1.0) 45.8 µs → 115×; N = 200 000: 486 ns vs 33.3 µs → 69×; results agree to 9e-16.
+  Line isotropy, 11 waypoints (epsilon = 0.01 in that run, i.e. with the practical second stage):
+  shape_isotropy_batch 769 µs/waypoint, cvxpy parametrised + Clarabel 14.5 ms (19×), scipy 47.7 ms;
+  a single certified solve (epsilon = 0) measured 12.3 µs and the practical stage 157 µs under the same
+  load. The ≤ 50 ns, ≤ 9 µs and ≥ 500× targets were not shown on this loaded machine.
 * 2026-12-12, pyvsrehab 0.1.0: FK + joint Jacobian, N = 10000: 0.21 µs/config (batch) vs Pinocchio
   9.4 µs/config (per-configuration Python loop) → 44×; results agree to 9e-16.
   Isotropy along the paper's line, 11 waypoints: 15.7 µs/waypoint (one Python call each, certified
