@@ -1,4 +1,4 @@
-"""Every name of python-api.md exists and agrees with independent computations."""
+"""Every public name (crates/pyvsrehab/README.md) exists and agrees with independent computations."""
 
 import math
 import pickle

@@ -9,8 +9,8 @@ use crate::prbm::{gamma, k_theta, n_in_fit_range, theta_max};
 use crate::roots::brent;
 use core::f64::consts::PI;
 
-/// The PRBM equilibrium at one carriage position ([`BeltIdlerVsm::state`]). Field names follow
-/// `python-api.md`.
+/// The PRBM equilibrium at one carriage position ([`BeltIdlerVsm::state`]). Field names are those of
+/// the Python `VsmState` (`crates/pyvsrehab/README.md`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VsmState {
     /// Carriage position dl. Unit: \[m\].
