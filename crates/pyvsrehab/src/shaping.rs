@@ -33,7 +33,7 @@ record_class!(
     PyAlignmentResult,
     "AlignmentResult",
     "Result of `shape_alignment`: compliances aligning the two most compliant axes with the path tangent (Nelson Fig 14).",
-    [c, misalignment, certified, status, lower_bound, method, eigenvalues, axes, local_c, local_misalignment, principal_axis_c, principal_axis_misalignment, principal_axis_ratio]
+    [c, misalignment, certified, status, lower_bound, method, eigenvalues, axes, local_c, local_misalignment, principal_axis_c, principal_axis_misalignment, principal_axis_ratio, selection, bracket_lower, bracket_upper, bracket_complete]
 );
 record_class!(
     PyModeResult,
@@ -49,7 +49,10 @@ record_class!(
         deflection,
         method,
         eigenvalues,
-        axes
+        axes,
+        ratio_star,
+        epsilon,
+        selection
     ]
 );
 record_class!(
@@ -161,36 +164,54 @@ pub fn shape_isotropy(
 
 /// Compliances minimising the paper's alignment objective: the angle between the path tangent and
 /// the nearer of the two most compliant axes of C_g (Nelson Fig 14; local multistart as fmincon,
-/// plus the convex principal-axis problem solved globally; GIL released).
+/// plus the convex principal-axis problem solved globally; GIL released). Where the convex answer
+/// certifies 0, `practical` picks among the exactly aligned c the one nearest `previous` in log c
+/// (or the most central); `bracket_tolerance` asks for a certified bracket on the optimum where it
+/// is not certified 0 (branch and bound, up to seconds).
 ///
 /// Args:
 ///     jacobian: J, shape (3, 4) [m/rad].
 ///     tangent: path direction, shape (3,), non-zero.
 ///     c_min: lower compliance bound [rad/(N·m)].
 ///     c_max: upper compliance bound [rad/(N·m)].
+///     previous: the previous waypoint's c, shape (4,), or None.
+///     practical: choose among the exactly aligned c (False: the SDP's own point).
+///     bracket_tolerance: width of the certified bracket [rad], > 0, or None.
 ///
 /// Returns:
-///     AlignmentResult: `.c`, `.misalignment` [rad], `.certified`, `.status`, ….
+///     AlignmentResult: `.c`, `.misalignment` [rad], `.certified`, `.lower_bound` [rad],
+///     `.selection`, `.bracket_lower`/`.bracket_upper` [rad], `.bracket_complete`, `.status`, ….
 ///
 /// Raises:
 ///     InputError: wrong shape or type.
-///     ShapingError: non-finite or rank-deficient J, zero tangent, bad bounds.
+///     ShapingError: non-finite or rank-deficient J, zero tangent, bad bounds, bad tolerance.
 #[pyfunction]
-#[pyo3(signature = (jacobian, tangent, c_min = Real(0.01), c_max = Real(10.0)), text_signature = "(jacobian, tangent, c_min=0.01, c_max=10.0)")]
+#[pyo3(signature = (jacobian, tangent, c_min = Real(0.01), c_max = Real(10.0), previous = None, practical = true, bracket_tolerance = None), text_signature = "(jacobian, tangent, c_min=0.01, c_max=10.0, previous=None, practical=True, bracket_tolerance=None)")]
+#[allow(clippy::too_many_arguments)] // the Python signature
 pub fn shape_alignment(
     py: Python<'_>,
     jacobian: M34,
     tangent: V3,
     c_min: Real,
     c_max: Real,
+    previous: Option<crate::conv::V4>,
+    practical: bool,
+    bracket_tolerance: Option<Real>,
 ) -> PyResult<PyAlignmentResult> {
+    let opts = sh::AlignmentOptions {
+        practical,
+        previous: previous.map(|p| p.0),
+        bracket_tolerance: bracket_tolerance.map(|t| t.0),
+        ..sh::AlignmentOptions::default()
+    };
     let r = detached(py, move || {
-        sh::shape_alignment(&jacobian.0, &tangent.0, &bounds(c_min, c_max)?)
+        sh::shape_alignment_with(&jacobian.0, &tangent.0, &bounds(c_min, c_max)?, &opts)
     })?;
     conv::finite_out(
         "shape_alignment",
         &[r.c[0], r.c[1], r.c[2], r.c[3], r.misalignment],
     )?;
+    let nan = f64::NAN;
     let rec = Record::default()
         .with("c", c4(&r.c))
         .with("misalignment", Val::F(r.misalignment))
@@ -205,7 +226,20 @@ pub fn shape_alignment(
             "principal_axis_misalignment",
             Val::F(r.principal_axis.misalignment),
         )
-        .with("principal_axis_ratio", Val::F(r.principal_axis.ratio));
+        .with("principal_axis_ratio", Val::F(r.principal_axis.ratio))
+        .with("selection", Val::S(r.selection.to_string()))
+        .with(
+            "bracket_lower",
+            Val::F(r.bracket.map_or(nan, |b| b.lower)),
+        )
+        .with(
+            "bracket_upper",
+            Val::F(r.bracket.map_or(nan, |b| b.upper)),
+        )
+        .with(
+            "bracket_complete",
+            Val::B(r.bracket.is_some_and(|b| b.complete)),
+        );
     Ok(PyAlignmentResult {
         rec: eigen(rec, &r.eigen),
     })
@@ -221,15 +255,21 @@ pub fn shape_alignment(
 ///     mode: "assistive", "resistive", "corrective" or "passive".
 ///     c_min: lower compliance bound [rad/(N·m)].
 ///     c_max: upper compliance bound [rad/(N·m)].
+///     epsilon: ε ∈ [0, 10] of the practical second stage (among c within (1 + ε) of the certified
+///         optimal ratio, the nearest `previous` in log c, or the most central); 0: the optimiser's
+///         own (extreme) c.
+///     previous: the previous waypoint's c, shape (4,), or None.
 ///
 /// Returns:
-///     ModeResult: `.c`, `.ratio` (tangent to normal compliance), `.certified`, `.status`, ….
+///     ModeResult: `.c`, `.ratio` (tangent to normal compliance at c), `.ratio_star` (the
+///     certified optimum), `.epsilon`, `.selection`, `.certified`, `.status`, ….
 ///
 /// Raises:
 ///     InputError: wrong shape or type.
 ///     ShapingError: unknown mode, non-finite or rank-deficient J, zero tangent, bad bounds.
 #[pyfunction]
-#[pyo3(signature = (jacobian, tangent, mode, c_min = Real(0.01), c_max = Real(10.0)), text_signature = "(jacobian, tangent, mode, c_min=0.01, c_max=10.0)")]
+#[pyo3(signature = (jacobian, tangent, mode, c_min = Real(0.01), c_max = Real(10.0), epsilon = Real(0.01), previous = None), text_signature = "(jacobian, tangent, mode, c_min=0.01, c_max=10.0, epsilon=0.01, previous=None)")]
+#[allow(clippy::too_many_arguments)] // the Python signature
 pub fn shape_mode(
     py: Python<'_>,
     jacobian: M34,
@@ -237,10 +277,20 @@ pub fn shape_mode(
     mode: Name,
     c_min: Real,
     c_max: Real,
+    epsilon: Real,
+    previous: Option<crate::conv::V4>,
 ) -> PyResult<PyModeResult> {
     let m: sh::Mode = mode.0.parse().map_err(|e: ShapingError| e.to_py())?;
+    let prev = previous.map(|p| p.0);
     let r = detached(py, move || {
-        sh::shape_mode(&jacobian.0, &tangent.0, m, &bounds(c_min, c_max)?)
+        sh::shape_mode_practical(
+            &jacobian.0,
+            &tangent.0,
+            m,
+            &bounds(c_min, c_max)?,
+            epsilon.0,
+            prev.as_ref(),
+        )
     })?;
     conv::finite_out("shape_mode", &[r.c[0], r.c[1], r.c[2], r.c[3], r.ratio])?;
     let rec = Record::default()
@@ -251,7 +301,10 @@ pub fn shape_mode(
         .with("gap", Val::F(r.certificate.gap))
         .with("status", Val::S(r.status.to_string()))
         .with("deflection", Val::F(r.deflection))
-        .with("method", Val::S(format!("{:?}", r.method)));
+        .with("method", Val::S(format!("{:?}", r.method)))
+        .with("ratio_star", Val::F(r.ratio_star))
+        .with("epsilon", Val::F(r.epsilon))
+        .with("selection", Val::S(r.selection.to_string()));
     Ok(PyModeResult {
         rec: eigen(rec, &r.eigen),
     })

@@ -133,3 +133,40 @@ def test_exact_estimation_error_bound_covers_a_dense_scan_of_the_cell():
         k = np.asarray(s.stiffness(dq.ravel(), lq.ravel()))
         assert float(e["force_bound_exact"]) >= np.max(np.abs(f - f0)) * (1 - 1e-9)
         assert float(e["stiffness_bound_exact"]) >= np.max(np.abs(k - k0)) * (1 - 1e-9)
+
+
+def test_modes_and_alignment_have_the_practical_second_stage():
+    robot, _pts, js = _line_jacobians()
+    t = np.ones(3) / np.sqrt(3.0)
+    p = inspect.signature(vs.shape_mode).parameters
+    assert p["epsilon"].default == 0.01 and p["previous"].default is None
+    prev = None
+    for j in js:
+        r = vs.shape_mode(j, t, "assistive", 0.01, 10.0, previous=prev)
+        first = vs.shape_mode(j, t, "assistive", 0.01, 10.0, epsilon=0.0)
+        assert first.selection == "any-optimal" and first.epsilon == 0.0
+        assert r.ratio_star == pytest.approx(first.ratio, rel=1e-12)
+        if r.selection in ("nearest-previous", "most-central"):
+            # Never outside the ε-set of the certified optimum (assistive minimises the ratio).
+            assert r.ratio <= (1.0 + r.epsilon) * r.ratio_star * (1.0 + 1e-6)
+        assert np.all((r.c >= 0.01) & (r.c <= 10.0))
+        prev = r.c
+    assert pickle.loads(pickle.dumps(r)).selection == r.selection
+    with pytest.raises(vs.ShapingError):
+        vs.shape_mode(js[0], t, "assistive", epsilon=-1.0)
+
+    # Alignment: a Jacobian whose tangent x is always a principal axis (diagonal C_g): certified 0,
+    # and the practical choice is the most central exactly aligned c.
+    j = np.array([[1.0, 0.0, 0.0, 0.3], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
+    a = vs.shape_alignment(j, [1.0, 0.0, 0.0])
+    assert a.certified and a.misalignment < 1e-6 and a.selection == "most-central"
+    raw = vs.shape_alignment(j, [1.0, 0.0, 0.0], practical=False)
+    assert raw.selection == "any-optimal"
+    assert math.isnan(a.bracket_lower) and not a.bracket_complete
+    # Not certified 0 (the paper's line, waypoint 0): a certified bracket when asked for.
+    b = vs.shape_alignment(js[0], t, bracket_tolerance=math.radians(0.5))
+    assert not b.certified
+    assert 0.0 <= b.bracket_lower <= b.bracket_upper == pytest.approx(b.misalignment)
+    assert b.lower_bound >= b.bracket_lower
+    with pytest.raises(vs.ShapingError):
+        vs.shape_alignment(js[0], t, bracket_tolerance=0.0)
