@@ -13,23 +13,10 @@
 use crate::error::{LinarmError, Result};
 use crate::types::{Measured, Mode, Setpoint};
 
-/// Minimum-jerk position between `x0` and `x1` \[m\] at normalised time `tau` (clamped to [0, 1]).
-pub fn min_jerk(x0: f64, x1: f64, tau: f64) -> f64 {
-    let s = if tau.is_finite() {
-        tau.clamp(0.0, 1.0)
-    } else {
-        1.0
-    };
-    let s3 = s * s * s;
-    x0 + (x1 - x0) * s3 * (10.0 - 15.0 * s + 6.0 * s * s)
-}
-
-/// Minimum-jerk velocity \[m/s\] for a movement of duration `t_move` \[s\].
-pub fn min_jerk_velocity(x0: f64, x1: f64, tau: f64, t_move: f64) -> f64 {
-    if !(tau > 0.0 && tau < 1.0) || t_move <= 0.0 {
-        return 0.0;
-    }
-    (x1 - x0) * 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / t_move
+/// Minimum-jerk position between `x0` and `x1` \[m\] at normalised time `tau` (the profile is
+/// `rehab_core::min_jerk`, shared with the robot's paths).
+fn min_jerk_position(x0: f64, x1: f64, tau: f64) -> f64 {
+    x0 + (x1 - x0) * rehab_core::min_jerk(tau).0
 }
 
 /// One piece of a repetition.
@@ -73,7 +60,9 @@ impl Segment {
     /// segment before.
     fn eval(&self, t: f64, prev_anchor: f64) -> (f64, f64) {
         match *self {
-            Segment::Move { from, to, duration } => (min_jerk(from, to, t / duration), from),
+            Segment::Move { from, to, duration } => {
+                (min_jerk_position(from, to, t / duration), from)
+            }
             Segment::Hold { at, .. } => (at, prev_anchor),
             Segment::Rest { at, .. } => (at, at),
         }
@@ -406,11 +395,9 @@ mod tests {
 
     #[test]
     fn min_jerk_endpoints_and_midpoint() {
-        assert_eq!(min_jerk(0.2, 0.5, 0.0), 0.2);
-        assert_eq!(min_jerk(0.2, 0.5, 1.0), 0.5);
-        assert!((min_jerk(0.2, 0.5, 0.5) - 0.35).abs() < 1e-15);
-        assert_eq!(min_jerk_velocity(0.0, 1.0, 0.0, 1.0), 0.0);
-        assert!((min_jerk_velocity(0.0, 1.0, 0.5, 1.0) - 1.875).abs() < 1e-12);
+        assert_eq!(min_jerk_position(0.2, 0.5, 0.0), 0.2);
+        assert_eq!(min_jerk_position(0.2, 0.5, 1.0), 0.5);
+        assert!((min_jerk_position(0.2, 0.5, 0.5) - 0.35).abs() < 1e-15);
     }
 
     #[test]

@@ -228,14 +228,8 @@ pub fn shape_alignment(
         )
         .with("principal_axis_ratio", Val::F(r.principal_axis.ratio))
         .with("selection", Val::S(r.selection.to_string()))
-        .with(
-            "bracket_lower",
-            Val::F(r.bracket.map_or(nan, |b| b.lower)),
-        )
-        .with(
-            "bracket_upper",
-            Val::F(r.bracket.map_or(nan, |b| b.upper)),
-        )
+        .with("bracket_lower", Val::F(r.bracket.map_or(nan, |b| b.lower)))
+        .with("bracket_upper", Val::F(r.bracket.map_or(nan, |b| b.upper)))
         .with(
             "bracket_complete",
             Val::B(r.bracket.is_some_and(|b| b.complete)),
@@ -280,7 +274,14 @@ pub fn shape_mode(
     epsilon: Real,
     previous: Option<crate::conv::V4>,
 ) -> PyResult<PyModeResult> {
-    let m: sh::Mode = mode.0.parse().map_err(|e: ShapingError| e.to_py())?;
+    let m: sh::Mode = mode.0.parse().map_err(|_| {
+        ShapingError::UnknownName {
+            what: "mode",
+            name: mode.0.clone(),
+            expected: "assistive, resistive, corrective or passive",
+        }
+        .to_py()
+    })?;
     let prev = previous.map(|p| p.0);
     let r = detached(py, move || {
         sh::shape_mode_practical(

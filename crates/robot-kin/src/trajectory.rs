@@ -190,14 +190,21 @@ pub fn polyline(vertices: &[Vector3<f64>], n: usize) -> Result<Path, KinError> {
     Ok(Path { points, tangents })
 }
 
-/// Minimum-jerk timing of a point-to-point motion: the normalised progress s(τ) = 10τ³ − 15τ⁴ + 6τ⁵
-/// and its first two time derivatives for duration `duration` \[s\] at time `t` \[s\] (clamped to the
-/// motion). Returns (s, ds/dt \[1/s\], d²s/dt² \[1/s²\]).
+/// The minimum-jerk profile (`rehab_core::min_jerk`): s(τ) and its derivatives at normalised time τ.
+pub use rehab_core::min_jerk;
+
+/// Positions along `path` at `n_samples` instants of a minimum-jerk traversal of total `duration`,
+/// progress measured in arc length along the waypoints. Returns (time \[s\], position \[m\]) pairs.
 ///
 /// # Errors
-/// [`KinError::NonFinite`]; [`KinError::InvalidArgument`] for duration ≤ 0.
-pub fn min_jerk(t: f64, duration: f64) -> Result<(f64, f64, f64), KinError> {
-    check_finite("t, duration", &[t, duration])?;
+/// As [`polyline`]; [`KinError::NonFinite`] for a non-finite duration,
+/// [`KinError::InvalidArgument`] for duration ≤ 0.
+pub fn min_jerk_samples(
+    path: &Path,
+    duration: f64,
+    n_samples: usize,
+) -> Result<Vec<(f64, Vector3<f64>)>, KinError> {
+    check_finite("duration", &[duration])?;
     if duration <= 0.0 {
         return Err(KinError::InvalidArgument {
             name: "duration",
@@ -205,30 +212,12 @@ pub fn min_jerk(t: f64, duration: f64) -> Result<(f64, f64, f64), KinError> {
             reason: "must be > 0 s",
         });
     }
-    let tau = (t / duration).clamp(0.0, 1.0);
-    let (t2, t3) = (tau * tau, tau * tau * tau);
-    let s = t3 * (10.0 - 15.0 * tau + 6.0 * t2);
-    let ds = 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / duration;
-    let dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (duration * duration);
-    Ok((s, ds, dds))
-}
-
-/// Positions along `path` at `n_samples` instants of a minimum-jerk traversal of total `duration`,
-/// progress measured in arc length along the waypoints. Returns (time \[s\], position \[m\]) pairs.
-///
-/// # Errors
-/// As [`polyline`] and [`min_jerk`].
-pub fn min_jerk_samples(
-    path: &Path,
-    duration: f64,
-    n_samples: usize,
-) -> Result<Vec<(f64, Vector3<f64>)>, KinError> {
     let fine = polyline(&path.points, 2001)?;
     check_count(n_samples, 2)?;
     let mut out = Vec::with_capacity(n_samples);
     for i in 0..n_samples {
         let t = duration * i as f64 / (n_samples - 1) as f64;
-        let (s, _, _) = min_jerk(t, duration)?;
+        let (s, _, _) = min_jerk(t / duration);
         let idx = ((s * 2000.0).round() as usize).min(2000);
         if let Some(p) = fine.points.get(idx) {
             out.push((t, *p));

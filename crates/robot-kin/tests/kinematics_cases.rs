@@ -324,12 +324,14 @@ fn trajectories_have_unit_tangents_and_min_jerk_boundary_conditions() {
     .unwrap();
     assert!((poly.points[2] - Vector3::x()).norm() < 1e-15);
     assert!((poly.tangents[4] - Vector3::y()).norm() < 1e-15);
-    assert_eq!(min_jerk(0.0, 2.0).unwrap(), (0.0, 0.0, 0.0));
-    let (s, v, a) = min_jerk(2.0, 2.0).unwrap();
-    assert!((s - 1.0).abs() < 1e-15 && v.abs() < 1e-15 && a.abs() < 1e-15);
-    let (s, v, _) = min_jerk(1.0, 2.0).unwrap();
-    assert!((s - 0.5).abs() < 1e-15 && (v - 1.875 / 2.0).abs() < 1e-14);
-    assert!(min_jerk(0.5, 0.0).is_err());
+    assert_eq!(min_jerk(0.0), (0.0, 0.0, 0.0));
+    let (s, v, a) = min_jerk(1.0);
+    assert!((s - 1.0).abs() < 1e-15 && v.abs() < 1e-15 && a.abs() < 1e-12);
+    let (s, v, _) = min_jerk(0.5);
+    assert!((s - 0.5).abs() < 1e-15 && (v - 1.875).abs() < 1e-12);
+    let path = robot_kin::paper_line();
+    assert!(robot_kin::min_jerk_samples(&path, 0.0, 5).is_err());
+    assert!(robot_kin::min_jerk_samples(&path, f64::NAN, 5).is_err());
 }
 
 #[test]

@@ -181,7 +181,8 @@ proptest! {
         let _ = robot.clearance(&t, &[p, Vector3::new(d, psi, a)]);
         let _ = line(&p, &Vector3::new(d, psi, a), 3);
         let _ = helix(&p, d, psi, a, 5);
-        let _ = min_jerk(a, b);
+        let (s, _, _) = min_jerk(a / b);
+        prop_assert!((0.0..=1.0).contains(&s));
         if let Ok(e) = ComplianceEllipsoid::new(&robot_kin::nalgebra::Matrix3::new(a, b, c, b, d, psi, c, psi, l1)) {
             let _ = e.aspect_ratio();
             let _ = e.misalignment(&p);

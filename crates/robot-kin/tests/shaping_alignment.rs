@@ -151,8 +151,8 @@ fn bad_tangent_is_a_typed_error() {
         Err(ShapingError::RankDeficient { .. })
     ));
     assert!(matches!(
-        "sideways".parse::<Mode>(),
-        Err(ShapingError::UnknownName { .. })
+        "sideways".parse::<Mode>().map_err(ShapingError::from),
+        Err(ShapingError::UnknownName { what: "mode", .. })
     ));
 }
 

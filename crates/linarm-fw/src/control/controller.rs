@@ -55,13 +55,9 @@ use super::types::{Command, Measured, Mode, Setpoint, Telemetry};
 
 type Result<T> = core::result::Result<T, ControlError>;
 
-impl core::str::FromStr for Mode {
-    type Err = ControlError;
-    fn from_str(s: &str) -> Result<Self> {
-        Mode::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or(ControlError::UnknownMode)
+impl From<rehab_core::UnknownMode> for ControlError {
+    fn from(_: rehab_core::UnknownMode) -> Self {
+        ControlError::UnknownMode
     }
 }
 

@@ -116,54 +116,9 @@ impl Command {
     }
 }
 
-/// Exercise modes (Nelson et al. 2020, §5), interpreted along LINarm's axis (see the module docs).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
-pub enum Mode {
-    /// Zero stiffness: the device yields to the patient.
-    #[default]
-    Passive,
-    /// The spring's anchor follows the reference, pulling the patient along.
-    Assistive,
-    /// The spring's anchor stays at the movement's start; the patient stretches it.
-    Resistive,
-    /// Zero stiffness inside a corridor around the reference, k_d outside.
-    Corrective,
-}
-
-impl Mode {
-    /// All modes, in a fixed order.
-    pub const ALL: [Mode; 4] = [
-        Mode::Passive,
-        Mode::Assistive,
-        Mode::Resistive,
-        Mode::Corrective,
-    ];
-
-    /// Lower-case name, as in logs and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Passive => "passive",
-            Mode::Assistive => "assistive",
-            Mode::Resistive => "resistive",
-            Mode::Corrective => "corrective",
-        }
-    }
-
-    /// Small integer code for logs.
-    pub fn code(self) -> u8 {
-        match self {
-            Mode::Passive => 0,
-            Mode::Assistive => 1,
-            Mode::Resistive => 2,
-            Mode::Corrective => 3,
-        }
-    }
-
-    /// Inverse of [`Mode::code`].
-    pub fn from_code(code: u8) -> Option<Self> {
-        Mode::ALL.into_iter().find(|m| m.code() == code)
-    }
-}
+/// Exercise modes (Nelson et al. 2020, §5), interpreted along LINarm's axis (see the module docs):
+/// the one `Mode` of the project, `rehab_core::Mode`.
+pub use rehab_core::Mode;
 
 /// What the exercise asks of the controller at one tick.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -25,33 +25,16 @@ use super::principal_axis::{normal_basis, solve_axis, Kind};
 use super::result::{Certificate, EigenStructure, Method, Selection, Status};
 use nalgebra::{Matrix2, Matrix3x4, Vector3, Vector4};
 
-/// A rehabilitation mode (§5, Nelson et al. 2020).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[non_exhaustive]
-pub enum Mode {
-    /// Stiff along the tangent; the equilibrium leads the hand.
-    Assistive,
-    /// Stiff along the tangent; the equilibrium lags the hand.
-    Resistive,
-    /// Stiff across the tangent, compliant along it.
-    Corrective,
-    /// As compliant as the bounds allow.
-    Passive,
-}
+/// A rehabilitation mode (§5, Nelson et al. 2020): the one `Mode` of the project
+/// (`rehab_core::Mode`), which LINarm's controller renders too.
+pub use rehab_core::Mode;
 
-impl std::str::FromStr for Mode {
-    type Err = ShapingError;
-    fn from_str(s: &str) -> Result<Self, ShapingError> {
-        match s {
-            "assistive" => Ok(Mode::Assistive),
-            "resistive" => Ok(Mode::Resistive),
-            "corrective" => Ok(Mode::Corrective),
-            "passive" => Ok(Mode::Passive),
-            _ => Err(ShapingError::UnknownName {
-                what: "mode",
-                name: s.to_owned(),
-                expected: "assistive, resistive, corrective or passive",
-            }),
+impl From<rehab_core::UnknownMode> for ShapingError {
+    fn from(_: rehab_core::UnknownMode) -> Self {
+        ShapingError::UnknownName {
+            what: "mode",
+            name: String::new(),
+            expected: "assistive, resistive, corrective or passive",
         }
     }
 }
