@@ -19,7 +19,7 @@ def test_bauds_that_cannot_carry_the_state_stream_are_refused():
         with pytest.raises(vs.InputError) as e:
             vs.Simulator(baud=baud)
         assert str(baud) in str(e.value) or "baud" in str(e.value)
-    with pytest.raises(vs.InputError, match="115"):
+    with pytest.raises(vs.InputError, match="230400"):
         vs.Simulator(baud=9600)  # names a rate that works
     with pytest.raises(vs.InputError):
         vs.Linarm("/dev/null", baud=9600)
