@@ -41,6 +41,7 @@ pub fn run_bilateral<
         let mut sp_a: Option<(Setpoint, Progress)> = None;
         let mut rep_a: Option<TickReport> = None;
         let end_a = ra.tick(
+            clock,
             now,
             dt,
             |t, m| {
@@ -60,7 +61,7 @@ pub fn run_bilateral<
         let leader_x = ra.session().controller().telemetry().position;
         let coupled = sp_a.map(|(sp, p)| (bilateral_setpoints(coupling, &sp, leader_x).1, p));
         let mut rep_b: Option<TickReport> = None;
-        let end_b = rb.tick(now, dt, |_, _| coupled, |r, _| rep_b = Some(*r));
+        let end_b = rb.tick(clock, now, dt, |_, _| coupled, |r, _| rep_b = Some(*r));
         if let Some(r) = rep_a.as_ref() {
             observer(r, rep_b.as_ref());
         }

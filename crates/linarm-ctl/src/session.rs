@@ -111,6 +111,11 @@ pub struct SessionSummary {
     pub states: u64,
     /// Ticks without a new state.
     pub ticks_without_state: u64,
+    /// Set-point mode: set-points written (one per tick, a new state or not).
+    pub setpoints_sent: u64,
+    /// Set-point mode: the longest interval between two set-point writes, measured at the
+    /// writes on the loop clock. Unit: \[s\].
+    pub max_setpoint_gap: f64,
     /// Session time at the end. Unit: \[s\].
     pub duration: f64,
     /// Repetitions reached.
@@ -413,6 +418,8 @@ impl<D: Device, S: SpringModel> Session<D, S> {
                 ticks: 0,
                 states: 0,
                 ticks_without_state: 0,
+                setpoints_sent: 0,
+                max_setpoint_gap: 0.0,
                 duration: 0.0,
                 reps: 0,
                 jitter: JitterSummary::default(),
@@ -458,7 +465,7 @@ impl<D: Device, S: SpringModel> Session<D, S> {
             };
             let setpoint =
                 |t: f64, m: &Measured| exercise.setpoint(t, m).map(|sp| (sp, exercise.progress()));
-            if let Some(end) = run.tick(now, dt, setpoint, &mut observer) {
+            if let Some(end) = run.tick(clock, now, dt, setpoint, &mut observer) {
                 break end;
             }
         };
@@ -549,9 +556,15 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
     /// time t \[s\] for the state (and the progress to report), or `None` when the exercise is over.
     /// The controller and the rate limit get the real time elapsed since the previous update
     /// (whatever `_dt_clock` says: a long tick after a stall is not a licence for a long step).
+    /// `clock` times the set-point writes (set-point mode).
+    ///
+    /// In set-point mode the host streams on its own schedule: a tick without a new state still
+    /// sends the exercise's set-point (for the newest state it has), so a stalled state stream does
+    /// not starve the device of set-points; only the checks of a new state wait for one.
     /// Returns the end, if this tick ended the run.
-    pub fn tick(
+    pub fn tick<C: Clock>(
         &mut self,
+        clock: &mut C,
         now: u64,
         _dt_clock: f64,
         setpoint: impl FnOnce(f64, &Measured) -> Option<(Setpoint, Progress)>,
@@ -575,8 +588,8 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
             }
         });
         let age = now.saturating_sub(run.last_state_ns) as f64 * 1e-9;
-        let m = match polled {
-            Ok(Some(m)) => m,
+        let (m, fresh) = match polled {
+            Ok(Some(m)) => (m, true),
             Ok(None) => {
                 let device_clocked = s.cfg.clocking == Clocking::DeviceClocked;
                 if device_clocked {
@@ -596,31 +609,39 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
                 if device_clocked {
                     return None;
                 }
-                if let Some(log) = s.log.as_mut() {
+                match (s.cfg.setpoint_mode, s.last_state) {
+                    // Set-point mode: stream anyway, for the newest state there is.
+                    (true, Some(m)) => (m, false),
+                    _ => {
+                        if let Some(log) = s.log.as_mut() {
                     log.record(&LogRecord {
                         t: run.t,
                         target1: s.last_command.x1,
                         target2: s.last_command.x2,
                         enable: s.last_command.enable,
-                        flags: 1 << 4,
-                        ..LogRecord::default()
-                    });
+                                flags: 1 << 4,
+                                ..LogRecord::default()
+                            });
+                        }
+                        return None;
+                    }
                 }
-                return None;
             }
             Err(e) => {
                 run.summary.link_error = Some(e.to_string());
                 return Some(SessionEnd::Faulted(Fault::Link));
             }
         };
-        run.summary.states += 1;
-        let state_period = s.device.state_period().as_secs_f64();
-        let checked = run.monitor.on_state(&m, now, age, state_period, &limits);
-        run.summary.answers = run.monitor.stats();
-        run.last_state_ns = now;
-        s.last_state = Some(m);
-        if let Some(f) = answer_fault.or(checked.err()) {
-            return Some(SessionEnd::Faulted(f));
+        if fresh {
+            run.summary.states += 1;
+            let state_period = s.device.state_period().as_secs_f64();
+            let checked = run.monitor.on_state(&m, now, age, state_period, &limits);
+            run.summary.answers = run.monitor.stats();
+            run.last_state_ns = now;
+            s.last_state = Some(m);
+            if let Some(f) = answer_fault.or(checked.err()) {
+                return Some(SessionEnd::Faulted(f));
+            }
         }
         // The real time since the previous update (device time when device-clocked).
         let dt = match s.cfg.clocking {
@@ -666,7 +687,10 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
                 position_clamped: false,
                 rate_limited: false,
             };
-            let check = if lr.setpoint_stale {
+            let check = if !fresh {
+                // Checked when it arrived.
+                Ok(())
+            } else if lr.setpoint_stale {
                 // The gap that is ending now counts too (the stall this tick wakes from).
                 let current = run
                     .last_setpoint_ns
@@ -685,12 +709,17 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
             let cfg = *s.controller.config();
             let written = match setpoint_cmd(&sp, cfg.admittance_tau, cfg.min_damping) {
                 Some(cmd) if out.tripped.is_none() => {
+                    let sent = s.device.send_setpoint(&cmd);
+                    // The gap the device sees: timed at the write, not at the tick's start.
+                    let at = clock.now_ns().max(now);
                     if let Some(prev) = run.last_setpoint_ns {
-                        let gap = now.saturating_sub(prev) as f64 * 1e-9;
+                        let gap = at.saturating_sub(prev) as f64 * 1e-9;
                         run.max_setpoint_gap = run.max_setpoint_gap.max(gap);
                     }
-                    run.last_setpoint_ns = Some(now);
-                    s.device.send_setpoint(&cmd)
+                    run.last_setpoint_ns = Some(at);
+                    run.summary.setpoints_sent += 1;
+                    run.summary.max_setpoint_gap = run.max_setpoint_gap;
+                    sent
                 }
                 Some(_) => Ok(0),
                 None => {
@@ -728,7 +757,8 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
             let flags = u8::from(tel.stiffness_clamped)
                 | (u8::from(tel.reach_clamped) << 1)
                 | (u8::from(out.position_clamped) << 2)
-                | (u8::from(out.rate_limited) << 3);
+                | (u8::from(out.rate_limited) << 3)
+                | (u8::from(!fresh) << 4);
             log.record(&LogRecord {
                 t,
                 x1: m.x1,
@@ -753,7 +783,7 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
         let report = TickReport {
             t,
             now_ns: now,
-            measured: Some(m),
+            measured: fresh.then_some(m),
             command: out.command,
             telemetry: tel,
             progress,

@@ -241,8 +241,24 @@ fn twenty_runs_under_cpu_hog_load_complete() {
             Arc::new(AtomicBool::new(false)),
             &mut |_| {},
         );
+        let rts = rt.stats();
+        let fw = rt.with(|s| s.stats().firmware).unwrap_or_default();
         let _ = rt.stop();
-        ends.push(out.map(|o| (o.summary.end, o.summary.answers.worst_state_age)));
+        let line = match &out {
+            Ok(o) => {
+                let s = &o.summary;
+                format!(
+                    "{:?} host: setpoints {} max gap at write {:.3} s, ticks {} without state {}, worst state age {:.3} s; \
+                     sim thread: max step {:?}, skipped {:?} in {} skips; fw: setpoint timeouts {}, rx overflow {} B, bad frames {}",
+                    s.end, s.setpoints_sent, s.max_setpoint_gap, s.ticks, s.ticks_without_state,
+                    s.answers.worst_state_age, rts.max_step, rts.skipped, rts.skips,
+                    fw.setpoint_timeouts, fw.rx_overflow_bytes, fw.rx_bad_frames
+                )
+            }
+            Err(e) => format!("error {e}"),
+        };
+        eprintln!("run {}: {line}", ends.len() + 1);
+        ends.push(out.map(|o| (o.summary.end, o.summary.max_setpoint_gap)));
     }
     stop.store(true, Ordering::Relaxed);
     for h in hogs {

@@ -23,7 +23,7 @@ mod wire;
 
 pub use fault::{Direction, Encoder, SimFault};
 pub use linarm_fw::{FirmwareParams, FirmwareStats, PatientModel, PlantParams, ReachingProfile};
-pub use realtime::RealtimeSim;
+pub use realtime::{RealtimeSim, RealtimeStats, MAX_CATCH_UP};
 
 use crate::error::{LinarmError, Result};
 use crate::protocol::{Faults, Status, Switches};
