@@ -614,11 +614,11 @@ impl<D: Device, S: SpringModel> ActiveRun<'_, D, S> {
                     (true, Some(m)) => (m, false),
                     _ => {
                         if let Some(log) = s.log.as_mut() {
-                    log.record(&LogRecord {
-                        t: run.t,
-                        target1: s.last_command.x1,
-                        target2: s.last_command.x2,
-                        enable: s.last_command.enable,
+                            log.record(&LogRecord {
+                                t: run.t,
+                                target1: s.last_command.x1,
+                                target2: s.last_command.x2,
+                                enable: s.last_command.enable,
                                 flags: 1 << 4,
                                 ..LogRecord::default()
                             });

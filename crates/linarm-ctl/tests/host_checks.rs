@@ -250,6 +250,7 @@ fn a_100_ms_host_stall_ramps_the_targets_it_never_jumps() {
         let (now, dt) = run.wait(&mut clock).unwrap();
         let mut sent = None;
         let end = run.tick(
+            &mut clock,
             now,
             dt,
             |t, m| ex.setpoint(t, m).map(|sp| (sp, ex.progress())),
@@ -298,6 +299,7 @@ fn a_run_left_without_end_is_stopped_by_its_guard() {
         for _ in 0..500 {
             let (now, dt) = run.wait(clock).map_err(|_| "wait")?;
             let _ = run.tick(
+                clock,
                 now,
                 dt,
                 |t, m| ex.setpoint(t, m).map(|sp| (sp, Progress::default())),
@@ -330,6 +332,7 @@ fn a_panic_mid_run_is_stopped_by_the_guard_too() {
         for i in 0..300 {
             let (now, dt) = run.wait(&mut clock).unwrap();
             let _ = run.tick(
+                &mut clock,
                 now,
                 dt,
                 |t, m| ex.setpoint(t, m).map(|sp| (sp, Progress::default())),

@@ -54,6 +54,8 @@ pub(crate) struct DeviceLoop {
     start_us: u64,
     len_us: u64,
     last_loop_us: Option<u64>,
+    /// When the next loop period is due (an absolute schedule, not "a period after the last run").
+    next_due_us: u64,
     overruns: u16,
     force: f64,
     k_rendered: f64,
@@ -81,6 +83,7 @@ impl DeviceLoop {
             start_us: 0,
             len_us: 0,
             last_loop_us: None,
+            next_due_us: 0,
             overruns: 0,
             force: 0.0,
             k_rendered: 0.0,
@@ -209,6 +212,34 @@ impl DeviceLoop {
         }
     }
 
+    /// Whether a loop period is due at `now`, on the absolute schedule `next_due_us`, `next_due_us
+    /// + period`, …: due from half a period before its time, so a board tick that comes µs early
+    /// (SysTick or a simulated clock's jitter) still runs the period, never a skip and then a
+    /// counted overrun. A period that starts a whole period or more after its due time is late: one
+    /// overrun, and the schedule restarts from `now` (no burst of catch-up periods). Returns the
+    /// time since the previous period \[µs\] (the controller's dt), `None` if not due.
+    fn due(&mut self, now: u64, period: u64) -> Option<u64> {
+        let dt = match self.last_loop_us {
+            Some(last) => {
+                if now.saturating_add(period / 2) < self.next_due_us {
+                    return None;
+                }
+                if now >= self.next_due_us.saturating_add(period) {
+                    self.overruns = self.overruns.saturating_add(1);
+                    self.next_due_us = now;
+                }
+                now.saturating_sub(last)
+            }
+            None => {
+                self.next_due_us = now;
+                period
+            }
+        };
+        self.next_due_us = self.next_due_us.saturating_add(period);
+        self.last_loop_us = Some(now);
+        Some(dt)
+    }
+
     /// One loop period, if due at `now`: set-point watchdog, controller, safety, new targets.
     pub fn run(&mut self, input: LoopInput, p: &FirmwareParams) -> LoopEvent {
         let LoopInput {
@@ -223,20 +254,9 @@ impl DeviceLoop {
             return LoopEvent::None;
         }
         let period = u64::from(p.control_period_us.max(1));
-        let dt_us = match self.last_loop_us {
-            Some(last) => {
-                let dt = now.saturating_sub(last);
-                if dt < period {
-                    return LoopEvent::None;
-                }
-                if dt >= 2 * period {
-                    self.overruns = self.overruns.saturating_add(1);
-                }
-                dt
-            }
-            None => period,
+        let Some(dt_us) = self.due(now, period) else {
+            return LoopEvent::None;
         };
-        self.last_loop_us = Some(now);
         let mut event = LoopEvent::None;
         // Set-point watchdog: ramp the stiffness to 0, then passive.
         let age = self.newest_us.map_or(0, |t| now.saturating_sub(t));

@@ -237,11 +237,19 @@ impl Firmware {
         }
     }
 
-    /// Drains [`Board::uart_read`] into the bounded queue (a polled receive interrupt).
-    pub fn poll_uart<B: Board>(&mut self, board: &mut B) {
-        while let Some(b) = board.uart_read() {
-            self.isr_rx(b);
+    /// Moves bytes from [`Board::uart_read`] into the bounded queue, only as many as fit: the
+    /// rest stays in the board (its receive FIFO or driver buffer) for the next call, after
+    /// [`Firmware::service_rx`] has made room — a board holding several frames loses none. Returns
+    /// the bytes moved. (A board whose bytes arrive by interrupt calls [`Firmware::isr_rx`] per
+    /// byte instead: a byte that finds the queue full is lost, as on the MCU.)
+    pub fn poll_uart<B: Board>(&mut self, board: &mut B) -> usize {
+        let mut moved = 0;
+        while !self.rx_queue.is_full() {
+            let Some(b) = board.uart_read() else { break };
+            let _ = self.rx_queue.push(b);
+            moved += 1;
         }
+        moved
     }
 
     /// The receive thread: drains the queue and executes complete commands.

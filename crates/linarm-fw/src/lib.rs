@@ -15,9 +15,10 @@
 //! # Running the core
 //! [`Firmware`] holds no reference to the board; each call that touches hardware takes `&mut B`:
 //! * power-on: [`Firmware::boot`] (counts are zero at the current encoder readings);
-//! * UART receive interrupt: [`Firmware::isr_rx`] per byte, or [`Firmware::poll_uart`], into the
-//!   bounded receive queue ([`RxQueue`], [`FirmwareParams::rx_queue`] bytes; overflow is counted and
-//!   flagged, never blocks);
+//! * UART receive interrupt: [`Firmware::isr_rx`] per byte into the bounded receive queue
+//!   ([`RxQueue`], [`FirmwareParams::rx_queue`] bytes; overflow is counted and flagged, never
+//!   blocks); or, on a board that buffers received bytes itself, [`Firmware::poll_uart`], which takes
+//!   only what fits in the queue and leaves the rest in the board;
 //! * receive thread: [`Firmware::service_rx`] (frame decode, the commands);
 //! * periodic tick (1 kHz SysTick on the MCU; every physics step in the simulator):
 //!   [`Firmware::tick`] — command watchdog, homing, position servo, switch and following checks,

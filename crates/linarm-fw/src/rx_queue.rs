@@ -60,6 +60,11 @@ impl RxQueue {
         self.len == 0
     }
 
+    /// Whether the next push would be refused.
+    pub fn is_full(&self) -> bool {
+        self.len >= self.size
+    }
+
     /// The usable size. Unit: \[byte\].
     pub fn size(&self) -> usize {
         self.size
@@ -83,6 +88,7 @@ mod tests {
             for k in 0..16u8 {
                 assert!(q.push(round.wrapping_mul(16).wrapping_add(k)));
             }
+            assert!(q.is_full());
             assert!(!q.push(0xFF), "17th byte refused");
             assert_eq!(q.len(), 16);
             for k in 0..16u8 {

@@ -111,6 +111,36 @@ impl Rig {
             }
         }
     }
+    /// Runs the device for `periods` board ticks of 1 ms each plus `jitter_us(i)` (a SysTick's
+    /// jitter, or a gap), the plant stepped in 100 µs substeps in between.
+    fn run_ticks(&mut self, periods: u64, mut jitter_us: impl FnMut(u64) -> i64) {
+        for i in 0..periods {
+            let step = u64::try_from(1000 + jitter_us(i)).unwrap();
+            let t0 = self.b.t_us;
+            let mut done = 0;
+            while done < step {
+                let h = (step - done).min(100);
+                done += h;
+                let t = (t0 + done) as f64 * 1e-6;
+                let (d, pat) = (self.b.drive, self.b.patient);
+                self.b
+                    .plant
+                    .step_drive(&self.b.params, h as f64 * 1e-6, d, &pat, t);
+            }
+            self.b.t_us = t0 + step;
+            while let Some(x) = self.b.uart_read() {
+                self.fw.isr_rx(x);
+                self.fw.service_rx(&mut self.b);
+            }
+            self.fw.tick(&mut self.b);
+        }
+        let bytes = std::mem::take(&mut self.b.tx);
+        for x in bytes {
+            if let Some(p) = self.dec.push(x) {
+                self.got.push(p);
+            }
+        }
+    }
     fn last_state(&self) -> Option<DeviceState> {
         self.got.iter().rev().find_map(|p| match p.msg {
             Message::State(s) => Some(s),
@@ -338,4 +368,113 @@ fn setpoints_are_refused_unless_enabled_and_in_range_and_targets_end_setpoint_mo
     let s = r.last_state().unwrap();
     assert!(!s.status.contains(Status::SETPOINT_MODE) && s.status.contains(Status::ENABLED));
     assert_eq!(s.k_rendered_dnm, 0);
+}
+
+#[test]
+fn tick_jitter_counts_no_overrun_and_a_real_gap_counts_one() {
+    let mut r = Rig::new();
+    r.ready();
+    // A 1 kHz board tick with ±40 µs of jitter (early and late alternately, as QEMU's SysTick
+    // comes): 3 s of set-points at 100 Hz, not one overrun.
+    let jitter = |i: u64| [-40, 35, -25, 40, -10, 0, 20, -35][(i % 8) as usize];
+    for _ in 0..300 {
+        r.setpoint(0.40, 200.0);
+        r.run_ticks(10, jitter);
+    }
+    let s = r.last_state().unwrap();
+    assert!(s.status.contains(Status::SETPOINT_MODE), "{}", s.status);
+    assert_eq!(s.overruns, 0, "jitter is not an overrun");
+    assert!((s.k_rendered() - 200.0).abs() < 0.1);
+    // One board tick 3 periods long (the loop could not run for two periods): one overrun.
+    r.setpoint(0.40, 200.0);
+    r.run_ticks(10, |i| if i == 4 { 2000 } else { 0 });
+    assert_eq!(r.last_state().unwrap().overruns, 1);
+    // And the schedule restarts after it: jitter again, no more overruns.
+    for _ in 0..50 {
+        r.setpoint(0.40, 200.0);
+        r.run_ticks(10, jitter);
+    }
+    let s = r.last_state().unwrap();
+    assert_eq!(s.overruns, 1);
+    assert!(s.faults.is_empty(), "{}", s.faults);
+}
+
+#[test]
+fn a_safety_limit_in_the_device_loop_latches_loop_limit_and_disables() {
+    let mut r = Rig::new();
+    r.ready();
+    for _ in 0..20 {
+        r.setpoint(0.40, 200.0);
+        r.run_ms(10);
+    }
+    assert!(r.last_state().unwrap().faults.is_empty());
+    // A hand pushing far harder than the device's 50 N force limit.
+    r.b.patient = PatientModel::Push { force_n: 90.0 };
+    for _ in 0..100 {
+        r.setpoint(0.40, 200.0);
+        r.run_ms(10);
+        if !r.last_state().unwrap().faults.is_empty() {
+            break;
+        }
+    }
+    let s = r.last_state().unwrap();
+    assert!(s.faults.contains(Faults::LOOP_LIMIT), "{}", s.faults);
+    assert!(!s.status.contains(Status::ENABLED), "{}", s.status);
+    assert!(!s.status.contains(Status::SETPOINT_MODE), "{}", s.status);
+    let f = r
+        .got
+        .iter()
+        .find_map(|p| match p.msg {
+            Message::Fault(f) if f.faults.contains(Faults::LOOP_LIMIT) => Some(f),
+            _ => None,
+        })
+        .expect("a FAULT frame names it");
+    assert!(f.latched.contains(Faults::LOOP_LIMIT));
+    assert!(f.detail > 0, "the host fault code in the detail");
+    // Latched: set-points are refused until the operator's ENABLE.
+    r.b.patient = PatientModel::Free;
+    r.setpoint(0.40, 200.0);
+    r.run_ms(5);
+    assert!(!r.nacks().is_empty());
+}
+
+#[test]
+fn poll_uart_takes_only_what_fits_and_a_board_holding_several_frames_loses_none() {
+    let mut r = Rig::new();
+    r.ready();
+    let before = r.fw.stats();
+    // Eight set-points at once in the board's buffer: far more than the 16-byte queue.
+    for k in 0..8 {
+        r.setpoint(0.40, 100.0 + 10.0 * f64::from(k));
+    }
+    let held = r.b.rx.len();
+    assert!(held > 8 * 16, "{held} bytes waiting");
+    let mut polls = 0;
+    loop {
+        let moved = r.fw.poll_uart(&mut r.b);
+        assert!(moved <= 16, "at most the queue's size: {moved}");
+        if moved == 0 {
+            break;
+        }
+        polls += 1;
+        r.fw.service_rx(&mut r.b);
+    }
+    assert!(r.b.rx.is_empty());
+    assert!(polls >= held / 16, "{polls} polls");
+    let after = r.fw.stats();
+    assert_eq!(
+        after.rx_overflow_bytes, before.rx_overflow_bytes,
+        "none lost"
+    );
+    assert_eq!(after.rx_bad_frames, before.rx_bad_frames);
+    assert_eq!(after.commands - before.commands, 8, "every frame executed");
+    r.run_ms(5);
+    let s = r.last_state().unwrap();
+    assert!(!s.status.contains(Status::RX_OVERFLOW), "{}", s.status);
+    assert!(
+        (s.k_rendered() - 170.0).abs() < 0.1,
+        "the newest: {}",
+        s.k_rendered()
+    );
+    assert!(r.nacks().is_empty(), "{:?}", r.nacks());
 }

@@ -569,9 +569,12 @@ impl Simulator {
                 *f = None;
             }
         }
-        // UART ISR: bytes whose last bit has arrived enter the bounded queue.
+        // UART ISR: each byte whose last bit has arrived enters the bounded queue (or is lost if
+        // the receive thread let it fill: `RX_OVERFLOW`, as on the MCU).
         if self.cfg.emulate_byte_time {
-            self.fw.poll_uart(&mut self.board);
+            while let Some(b) = self.board.uart_read() {
+                self.fw.isr_rx(b);
+            }
             if now >= self.next_rx_service_ns {
                 self.next_rx_service_ns = now + self.rx_service_ns;
                 self.fw.service_rx(&mut self.board);
