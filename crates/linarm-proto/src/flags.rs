@@ -1,34 +1,26 @@
 //! Status, fault and switch words (bit sets on the wire; tables in `docs/protocol.md`).
 
+// A wire word: a `pub` newtype over the integer on the wire (`Status(0x0009)`, `.0`), its flags and
+// set operations from the `bitflags` crate (`contains`, `intersects`, `insert`, `remove`, `set`, `|`,
+// `&`, `iter_names`, …: bitflags' "impl" form over a type defined here), plus `EMPTY`, `names()` and
+// the `A|B` display.
 macro_rules! bitword {
-    ($(#[$m:meta])* $name:ident($t:ty) { $($(#[$fm:meta])* $flag:ident = $v:expr;)* }) => {
+    ($(#[$m:meta])* $name:ident($t:ty) { $($(#[$fa:ident $($fargs:tt)*])* $flag:ident = $v:expr;)* }) => {
         $(#[$m])*
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
         pub struct $name(pub $t);
-        impl $name {
-            $($(#[$fm])* pub const $flag: Self = Self($v);)*
-            /// No bit set.
-            pub const EMPTY: Self = Self(0);
-            /// Whether every bit of `other` is set.
-            pub const fn contains(self, other: Self) -> bool { self.0 & other.0 == other.0 }
-            /// Whether any bit of `other` is set.
-            pub const fn intersects(self, other: Self) -> bool { self.0 & other.0 != 0 }
-            /// Whether no bit is set.
-            pub const fn is_empty(self) -> bool { self.0 == 0 }
-            /// Sets the bits of `other`.
-            pub fn insert(&mut self, other: Self) { self.0 |= other.0; }
-            /// Clears the bits of `other`.
-            pub fn remove(&mut self, other: Self) { self.0 &= !other.0; }
-            /// Sets or clears the bits of `other`.
-            pub fn set(&mut self, other: Self, on: bool) { if on { self.insert(other) } else { self.remove(other) } }
-            /// The names of the set bits (for logs and messages).
-            pub fn names(self) -> impl Iterator<Item = &'static str> {
-                [$((stringify!($flag), $v),)*].into_iter().filter(move |(_, v)| self.0 & v != 0).map(|(n, _)| n)
+        bitflags::bitflags! {
+            impl $name: $t {
+                $($(#[$fa $($fargs)*])* const $flag = $v;)*
             }
         }
-        impl core::ops::BitOr for $name {
-            type Output = Self;
-            fn bitor(self, rhs: Self) -> Self { Self(self.0 | rhs.0) }
+        impl $name {
+            /// No bit set.
+            pub const EMPTY: Self = Self(0);
+            /// The names of the set bits (for logs and messages), in the order of the table.
+            pub fn names(self) -> impl Iterator<Item = &'static str> {
+                self.iter_names().map(|(n, _)| n)
+            }
         }
         impl core::fmt::Display for $name {
             fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
