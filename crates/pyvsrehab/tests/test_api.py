@@ -274,3 +274,14 @@ def test_quad_spring_eqs_5_6():
         assert math.isclose(0.5 * (x1 + x2), 0.4) and math.isclose(s.stiffness(0.0, x2 - x1), k, rel_tol=1e-9)
     e = s.estimate_error(0.0, 0.1)
     assert e["force_bound"] > 0 and e["stiffness_bound"] >= 0
+
+
+def test_method_is_a_name_not_rust_debug_text(robot):
+    # The stub's _Method literal: kebab-case names, like the statuses and selections.
+    names = {"fast-barrier", "clarabel", "local-multistart", "closed-form"}
+    J = robot.jacobian(robot.ik([0.4, 0.2, 0.3], 0.5))
+    t = np.array([1.0, 0.0, 0.0])
+    assert vs.shape_isotropy(J, 0.01, 10.0).method == "fast-barrier"
+    assert vs.shape_mode(J, t, "passive").method == "closed-form"
+    assert vs.shape_mode(J, t, "assistive").method in names
+    assert vs.shape_alignment(J, t).method in names

@@ -65,6 +65,17 @@ pub enum Method {
     ClosedForm,
 }
 
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Method::FastBarrier => "fast-barrier",
+            Method::Clarabel => "clarabel",
+            Method::LocalMultistart => "local-multistart",
+            Method::ClosedForm => "closed-form",
+        })
+    }
+}
+
 /// How the fast isotropy solver was started ([`shape_isotropy_from`](super::shape_isotropy_from)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[non_exhaustive]
