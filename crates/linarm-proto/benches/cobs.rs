@@ -1,5 +1,5 @@
 //! The framing's own COBS against the `cobs` crate (0.5, `default-features = false`), on the frames
-//! the link carries: a v3 state (36-byte body + CRC = 38 bytes, 40 on the wire) and a 12-byte set-point-sized body, each
+//! the link carries: a v3 state (36-byte body + CRC = 38 bytes, 40 on the wire) and a 14-byte set-point-sized body; the state
 //! with and without zero bytes. Both encoders give the same bytes (`tests/cobs_reference.rs`).
 //!
 //! `cargo bench -p linarm-proto --bench cobs -- --warm-up-time 1 --measurement-time 3`. Figures on
@@ -14,6 +14,7 @@
 //! Ours is 1.4–1.9× faster to encode and 1.4–2.3× faster to decode (the crate's decoder is a
 //! general streaming state machine; ours decodes a buffered frame in one pass), and needs no
 //! dependency (`cobs` 0.5 pulls `heapless`): so the framing keeps its own, as `docs/protocol.md` says.
+#![allow(clippy::expect_used, missing_docs)]
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 
