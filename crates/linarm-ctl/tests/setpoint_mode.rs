@@ -249,10 +249,10 @@ fn twenty_runs_under_cpu_hog_load_complete() {
                 let s = &o.summary;
                 format!(
                     "{:?} host: setpoints {} max gap at write {:.3} s, ticks {} without state {}, worst state age {:.3} s; \
-                     sim thread: max step {:?}, skipped {:?} in {} skips; fw: setpoint timeouts {}, rx overflow {} B, bad frames {}",
+                     sim thread: max step {:?}, skipped {:?} in {} skips; fw: setpoint timeouts {}, rx overflow {} B, bad frames {}, commands {}, nacks {} (replayed {}), host nacks {}",
                     s.end, s.setpoints_sent, s.max_setpoint_gap, s.ticks, s.ticks_without_state,
                     s.answers.worst_state_age, rts.max_step, rts.skipped, rts.skips,
-                    fw.setpoint_timeouts, fw.rx_overflow_bytes, fw.rx_bad_frames
+                    fw.setpoint_timeouts, fw.rx_overflow_bytes, fw.rx_bad_frames, fw.commands, fw.nacks, fw.replayed, s.answers.nacks()
                 )
             }
             Err(e) => format!("error {e}"),
