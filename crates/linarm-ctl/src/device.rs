@@ -4,9 +4,9 @@
 
 use crate::error::{LinarmError, Result};
 use crate::link::{Link, LinkEvent};
-use crate::protocol::{DeviceState, MotorTargets, SetpointCmd, Status, Switches};
+use crate::protocol::{DeviceState, MotorTargets, SetpointCmd, Status};
 use crate::sim::Simulator;
-use crate::types::{Command, DeviceStatus, Measured, SWITCH_COUNT};
+use crate::types::{Command, DeviceStatus, Measured};
 use std::time::Duration;
 
 /// The device as the loop sees it. All positions SI; the implementation owns the wire units.
@@ -105,18 +105,7 @@ impl DeviceLoopReport {
 
 /// The protocol's state, in SI: positions from the encoders, switches and status decoded.
 pub fn measured_from_state(s: &DeviceState) -> Measured {
-    let bits = [
-        Switches::V1_HOME,
-        Switches::V2_HOME,
-        Switches::HANDLE_MIN,
-        Switches::HANDLE_MAX,
-        Switches::HANDLE_INDEX,
-        Switches::SPRING_END,
-    ];
-    let mut switches = [false; SWITCH_COUNT];
-    for (out, bit) in switches.iter_mut().zip(bits) {
-        *out = s.switches.contains(bit);
-    }
+    let switches = s.switches.pressed();
     Measured {
         t: s.device_time_s(),
         x1: s.x1_m(),

@@ -12,6 +12,7 @@
 
 use linarm_ctl::protocol::NackReason;
 use linarm_ctl::runner::SETPOINT_COMMAND_WATCHDOG_MS;
+use linarm_ctl::sim::RealtimeSim;
 use linarm_ctl::{
     connect_realtime, run_exercise, ExerciseSpec, Fault, LinkConfig, MonotonicClock,
     RealtimeSimDevice, RunOptions, SessionEnd, SimClock, SimConfig, SimDevice, Simulator,
@@ -151,8 +152,9 @@ fn the_setpoint_rate_is_validated() {
     assert_eq!(NackReason::OutOfRange.name(), "OutOfRange");
 }
 
-#[test]
-fn the_same_exercise_over_a_pty_against_the_realtime_simulator_in_setpoint_mode() {
+/// The 3-rep exercise (t_move 0.8 s) in set-point mode over a pty against a fresh real-time
+/// simulator, on the wall clock; the simulator is handed back (not yet stopped) for its counters.
+fn realtime_exercise() -> (linarm_ctl::Result<linarm_ctl::RunOutcome>, RealtimeSim) {
     let sim = Simulator::new(SimConfig::default()).unwrap();
     let rt = sim.spawn_realtime(Duration::from_micros(250)).unwrap();
     let link = connect_realtime(LinkConfig {
@@ -174,10 +176,15 @@ fn the_same_exercise_over_a_pty_against_the_realtime_simulator_in_setpoint_mode(
         &opts(),
         Arc::new(AtomicBool::new(false)),
         &mut |_| {},
-    )
-    .unwrap();
+    );
+    (out, rt)
+}
+
+#[test]
+fn the_same_exercise_over_a_pty_against_the_realtime_simulator_in_setpoint_mode() {
+    let (out, rt) = realtime_exercise();
     let _ = rt.stop();
-    let s = out.summary;
+    let s = out.unwrap().summary;
     assert_eq!(
         s.end,
         SessionEnd::Completed,
@@ -219,28 +226,7 @@ fn twenty_runs_under_cpu_hog_load_complete() {
         .collect();
     let mut ends = Vec::new();
     for _ in 0..runs {
-        let sim = Simulator::new(SimConfig::default()).unwrap();
-        let rt = sim.spawn_realtime(Duration::from_micros(250)).unwrap();
-        let link = connect_realtime(LinkConfig {
-            watchdog_ms: SETPOINT_COMMAND_WATCHDOG_MS,
-            ..LinkConfig::new(rt.port_path())
-        })
-        .unwrap();
-        let dev = RealtimeSimDevice::new(link, &rt);
-        let spec = ExerciseSpec {
-            t_move: 0.8,
-            rest: 0.2,
-            lead_in: 0.3,
-            ..ExerciseSpec::default()
-        };
-        let out = run_exercise(
-            dev,
-            &mut MonotonicClock,
-            &spec,
-            &opts(),
-            Arc::new(AtomicBool::new(false)),
-            &mut |_| {},
-        );
+        let (out, rt) = realtime_exercise();
         let rts = rt.stats();
         let fw = rt.with(|s| s.stats().firmware).unwrap_or_default();
         let _ = rt.stop();

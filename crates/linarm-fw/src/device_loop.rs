@@ -6,9 +6,7 @@
 //! rendered stiffness to zero and leaves the device passive (still enabled) when set-points stop,
 //! until the next `ENABLE`.
 
-use crate::control::{
-    Command, Controller, DeviceStatus, Fault, Measured, Mode, Safety, Setpoint, SWITCH_COUNT,
-};
+use crate::control::{Command, Controller, DeviceStatus, Fault, Measured, Mode, Safety, Setpoint};
 use crate::params::FirmwareParams;
 use linarm_proto::units::{HANDLE_INDEX_M, HANDLE_M_PER_COUNT, MOTOR_M_PER_COUNT, V2_HOME_COUNTS};
 use linarm_proto::{SetpointCmd, Switches};
@@ -282,18 +280,7 @@ impl DeviceLoop {
             return event;
         };
         let (m1, m2, h) = counts;
-        let bits = [
-            Switches::V1_HOME,
-            Switches::V2_HOME,
-            Switches::HANDLE_MIN,
-            Switches::HANDLE_MAX,
-            Switches::HANDLE_INDEX,
-            Switches::SPRING_END,
-        ];
-        let mut sw = [false; SWITCH_COUNT];
-        for (out, bit) in sw.iter_mut().zip(bits) {
-            *out = switches.contains(bit);
-        }
+        let sw = switches.pressed();
         let m = Measured {
             t: now.saturating_sub(boot_us) as f64 * 1e-6,
             x1: f64::from(m1) * MOTOR_M_PER_COUNT,

@@ -290,6 +290,22 @@ impl Firmware {
         }
     }
 
+    /// Why a motion command (`TARGETS`, `SETPOINT`) is refused now, in the order the host should
+    /// fix it: homing in progress, a latched fault, not homed, not enabled.
+    fn motion_refusal(&self) -> Option<NackReason> {
+        if self.homing.is_some() {
+            Some(NackReason::Busy)
+        } else if !self.faults.is_empty() {
+            Some(NackReason::Faulted)
+        } else if !self.homed {
+            Some(NackReason::NotHomed)
+        } else if !self.enabled {
+            Some(NackReason::NotEnabled)
+        } else {
+            None
+        }
+    }
+
     fn nack<B: Board>(&mut self, rejected_type: u8, reason: NackReason, board: &mut B) {
         self.stats.nacks += 1;
         self.send(
@@ -527,14 +543,8 @@ impl Firmware {
                 self.reset_follow(enc, now);
             }
             Message::Targets(tg) => {
-                if self.homing.is_some() {
-                    self.nack(t, NackReason::Busy, board);
-                } else if !self.faults.is_empty() {
-                    self.nack(t, NackReason::Faulted, board);
-                } else if !self.homed {
-                    self.nack(t, NackReason::NotHomed, board);
-                } else if !self.enabled {
-                    self.nack(t, NackReason::NotEnabled, board);
+                if let Some(why) = self.motion_refusal() {
+                    self.nack(t, why, board);
                 } else {
                     let span_max = i64::from(self.max_span_counts());
                     let span = i64::from(tg.v2) - i64::from(tg.v1);
@@ -553,14 +563,8 @@ impl Firmware {
                 }
             }
             Message::Setpoint(sp) => {
-                if self.homing.is_some() {
-                    self.nack(t, NackReason::Busy, board);
-                } else if !self.faults.is_empty() {
-                    self.nack(t, NackReason::Faulted, board);
-                } else if !self.homed {
-                    self.nack(t, NackReason::NotHomed, board);
-                } else if !self.enabled {
-                    self.nack(t, NackReason::NotEnabled, board);
+                if let Some(why) = self.motion_refusal() {
+                    self.nack(t, why, board);
                 } else if self.lp.accept(sp, now, &self.p).is_err() {
                     self.nack(t, NackReason::OutOfRange, board);
                 }

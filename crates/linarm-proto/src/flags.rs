@@ -112,6 +112,24 @@ bitword! {
     }
 }
 
+impl Switches {
+    /// The six switches in the order of the table (bit 0 first): the index order of
+    /// [`Switches::pressed`].
+    pub const ORDER: [Switches; 6] = [
+        Switches::V1_HOME,
+        Switches::V2_HOME,
+        Switches::HANDLE_MIN,
+        Switches::HANDLE_MAX,
+        Switches::HANDLE_INDEX,
+        Switches::SPRING_END,
+    ];
+
+    /// One `bool` per switch, `true` = pressed, in the order of [`Switches::ORDER`].
+    pub fn pressed(self) -> [bool; 6] {
+        Self::ORDER.map(|bit| self.contains(bit))
+    }
+}
+
 /// What one latched fault bit means and what the operator should do (for error messages and logs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FaultInfo {
