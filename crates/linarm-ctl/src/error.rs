@@ -236,6 +236,14 @@ pub enum LinarmError {
         /// What was interrupted.
         during: &'static str,
     },
+    /// A feature this platform does not have (the pty simulator off Unix).
+    #[error("{what} (this is {os})")]
+    Unsupported {
+        /// What is missing, and where it is available.
+        what: &'static str,
+        /// This platform (`std::env::consts::OS`).
+        os: &'static str,
+    },
     /// Real-time set-up (SCHED_FIFO, mlockall) failed under an enforcing policy.
     #[error("real-time set-up: {what} failed (errno {errno})")]
     Realtime {

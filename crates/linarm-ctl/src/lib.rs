@@ -106,6 +106,7 @@ mod device;
 mod error;
 pub mod exercise;
 pub mod link;
+mod platform;
 pub mod rt_loop;
 pub mod runner;
 mod session;

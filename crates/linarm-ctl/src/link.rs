@@ -7,14 +7,14 @@
 //! operator re-enables.
 
 use crate::error::{LinarmError, Result};
+use crate::platform::serial::{self, NativePort};
 use crate::protocol::{
     DeviceState, FaultReport, Hello, HelloAck, Message, MotorTargets, Nack, NackReason,
     PacketDecoder, DEFAULT_STATE_PERIOD_US, PROTOCOL_VERSION, STATE_FRAME_BYTES,
 };
-use serialport::{SerialPort, TTYPort};
+use serialport::SerialPort;
 use std::collections::VecDeque;
 use std::io::{ErrorKind, Read, Write};
-use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -142,7 +142,7 @@ pub enum LinkPhase {
 /// The host end of the serial link to a LINarm device (real or simulated).
 pub struct Link {
     cfg: LinkConfig,
-    port: Option<TTYPort>,
+    port: Option<NativePort>,
     resolved: Option<PathBuf>,
     decoder: PacketDecoder,
     tx_seq: u16,
@@ -224,10 +224,11 @@ impl Link {
     fn open_port(&mut self) -> Result<()> {
         // Exclusive open: the old handle must be gone first.
         self.port = None;
-        let resolved = std::fs::canonicalize(&self.cfg.path).map_err(|e| LinarmError::Open {
-            path: self.cfg.path.clone(),
-            reason: e.to_string(),
-        })?;
+        let resolved =
+            serial::resolve_port_path(&self.cfg.path).map_err(|e| LinarmError::Open {
+                path: self.cfg.path.clone(),
+                reason: e.to_string(),
+            })?;
         let port = serialport::new(resolved.to_string_lossy(), self.cfg.baud)
             .timeout(Duration::ZERO)
             .open_native()
@@ -682,15 +683,7 @@ impl Link {
                 reason: "port not open".into(),
             });
         };
-        let mut fds = libc::pollfd {
-            fd: port.as_raw_fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        };
-        let ms = i32::try_from(timeout.as_millis()).unwrap_or(i32::MAX);
-        // SAFETY: one valid pollfd for the duration of the call.
-        let r = unsafe { libc::poll(&mut fds, 1, ms) };
-        Ok(r > 0)
+        Ok(serial::wait_readable(port, timeout))
     }
 
     /// Drops the port (e.g. before handing the path to another process).

@@ -14,8 +14,9 @@
 //! * [`Clock`] is injectable: tests use [`SimClock`] and run in lockstep on simulated time; they never
 //!   assert wall-clock timing (`linarm-link.md`). Real timing is a benchmark.
 //!
-//! The `unsafe` blocks of the crate's control side are all here, in [`sys`]: four libc calls, each
-//! documented.
+//! The system calls are in [`sys`] (the crate's `platform` module, which holds all of its `unsafe`
+//! code): four libc calls on Linux, each documented; elsewhere `std`'s clock and sleep, and no
+//! SCHED_FIFO or `mlockall` (reported as not had by [`setup_realtime`]).
 
 use crate::error::{LinarmError, Result};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -458,120 +459,9 @@ pub fn setup_realtime(policy: RtPolicy, priority: i32) -> Result<RtReport> {
     Ok(r)
 }
 
-/// The libc calls of the real-time loop, each wrapped safely.
-#[cfg(target_os = "linux")]
-pub mod sys {
-    fn errno() -> i32 {
-        std::io::Error::last_os_error().raw_os_error().unwrap_or(0)
-    }
-
-    /// `clock_gettime(CLOCK_MONOTONIC)`. Unit: \[ns\].
-    pub fn monotonic_now_ns() -> u64 {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: `ts` is a valid, writable `timespec` for the duration of the call, and
-        // CLOCK_MONOTONIC is always supported on Linux; the call writes only `ts`.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-        if rc != 0 {
-            return 0;
-        }
-        u64::try_from(ts.tv_sec).unwrap_or(0) * super::NS_PER_S
-            + u64::try_from(ts.tv_nsec).unwrap_or(0)
-    }
-
-    /// `clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)` to `deadline_ns`, resumed after signals.
-    pub fn sleep_until_ns(deadline_ns: u64) {
-        let ts = libc::timespec {
-            tv_sec: libc::time_t::try_from(deadline_ns / super::NS_PER_S)
-                .unwrap_or(libc::time_t::MAX),
-            tv_nsec: libc::c_long::try_from(deadline_ns % super::NS_PER_S).unwrap_or(0),
-        };
-        loop {
-            // SAFETY: `ts` is a valid `timespec` with tv_nsec < 1e9; with TIMER_ABSTIME the
-            // `remain` pointer is not used and may be null. The call has no other side effects.
-            let rc = unsafe {
-                libc::clock_nanosleep(
-                    libc::CLOCK_MONOTONIC,
-                    libc::TIMER_ABSTIME,
-                    &ts,
-                    std::ptr::null_mut(),
-                )
-            };
-            // Returns the error number directly; EINTR = interrupted by a signal: sleep again
-            // (the deadline is absolute, so nothing drifts).
-            if rc != libc::EINTR {
-                break;
-            }
-        }
-    }
-
-    /// SCHED_FIFO at `priority` for the calling thread; `Err(errno)` (EPERM when unprivileged).
-    pub fn set_fifo(priority: i32) -> Result<(), i32> {
-        let param = libc::sched_param {
-            sched_priority: priority,
-        };
-        // SAFETY: `param` is a valid `sched_param` read by the call; pid 0 is the calling thread.
-        let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-        if rc == 0 {
-            Ok(())
-        } else {
-            Err(errno())
-        }
-    }
-
-    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`; `Err(errno)` (EPERM/ENOMEM when unprivileged).
-    pub fn lock_memory() -> Result<(), i32> {
-        // SAFETY: mlockall takes only flags and touches no memory of ours.
-        let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-        if rc == 0 {
-            Ok(())
-        } else {
-            Err(errno())
-        }
-    }
-}
-
-/// The same calls off Linux (macOS, Windows: `cargo check` builds): `Instant` for the clock, a
-/// relative sleep to the deadline, and no SCHED_FIFO / mlockall (`Err(ENOSYS)`), so
-/// [`setup_realtime`] reports them as not had (and [`RtPolicy::Enforce`] refuses to run).
-#[cfg(not(target_os = "linux"))]
-pub mod sys {
-    use std::sync::OnceLock;
-    use std::time::{Duration, Instant};
-
-    /// ENOSYS: the call does not exist here.
-    const ENOSYS: i32 = 38;
-
-    fn origin() -> Instant {
-        static T0: OnceLock<Instant> = OnceLock::new();
-        *T0.get_or_init(Instant::now)
-    }
-
-    /// Nanoseconds since the first call (monotonic).
-    pub fn monotonic_now_ns() -> u64 {
-        u64::try_from(origin().elapsed().as_nanos()).unwrap_or(u64::MAX)
-    }
-
-    /// Sleeps until `deadline_ns` on [`monotonic_now_ns`]'s clock.
-    pub fn sleep_until_ns(deadline_ns: u64) {
-        let now = monotonic_now_ns();
-        if deadline_ns > now {
-            std::thread::sleep(Duration::from_nanos(deadline_ns - now));
-        }
-    }
-
-    /// Not available off Linux.
-    pub fn set_fifo(_priority: i32) -> Result<(), i32> {
-        Err(ENOSYS)
-    }
-
-    /// Not available off Linux.
-    pub fn lock_memory() -> Result<(), i32> {
-        Err(ENOSYS)
-    }
-}
+/// The system calls of the real-time loop, each wrapped safely: Linux's, or a portable fallback
+/// elsewhere (the clock and sleep of `std`; no SCHED_FIFO or `mlockall`).
+pub use crate::platform::rt as sys;
 
 #[cfg(test)]
 #[allow(clippy::indexing_slicing)]

@@ -223,6 +223,8 @@ impl Simulator {
             cfg.plant.handle_mass,
             cfg.plant.handle_mass > 0.0,
         )?;
+        // The pty first: where there is none (off Unix) nothing is created on disk.
+        let pty = Pty::open()?;
         let (link_path, tmp_dir) = match &cfg.link_path {
             Some(p) => (p.clone(), None),
             None => {
@@ -230,7 +232,6 @@ impl Simulator {
                 (dir.join("ttyLINARM0"), Some(dir))
             }
         };
-        let pty = Pty::open()?;
         pty::create_symlink(&link_path, pty.slave_path())?;
         let mut rng = cfg.seed ^ 0x9E37_79B9_7F4A_7C15;
         let boot_id = next_rand(&mut rng);

@@ -1,7 +1,8 @@
 //! The simulator's end of the "USB cable": a pty pair and a stable symlink to the slave.
 
 use crate::error::{LinarmError, Result};
-use serialport::{SerialPort, TTYPort};
+use crate::platform::serial::{self, NativePort};
+use serialport::SerialPort;
 use std::io::{ErrorKind, Read, Write};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -10,8 +11,8 @@ use std::time::Duration;
 /// so the master never sees EIO when the host closes; the simulator therefore cannot see the host leave
 /// and relies on its watchdog, like firmware).
 pub(crate) struct Pty {
-    master: TTYPort,
-    _slave: TTYPort,
+    master: NativePort,
+    _slave: NativePort,
     slave_path: PathBuf,
 }
 
@@ -23,7 +24,7 @@ fn pty_err(what: &str, e: impl std::fmt::Display) -> LinarmError {
 
 impl Pty {
     pub fn open() -> Result<Self> {
-        let (mut master, slave) = TTYPort::pair().map_err(|e| pty_err("openpty", e))?;
+        let (mut master, slave) = serial::pty_pair()?;
         master
             .set_timeout(Duration::ZERO)
             .map_err(|e| pty_err("timeout", e))?;
@@ -100,7 +101,7 @@ pub(crate) fn create_symlink(link: &Path, target: &Path) -> Result<()> {
             path: link.to_path_buf(),
         });
     }
-    std::os::unix::fs::symlink(target, link).map_err(|e| pty_err("symlink", e))
+    serial::symlink(target, link).map_err(|e| pty_err("symlink", e))
 }
 
 /// Re-points our symlink `link` at `target` atomically (symlink to a temporary name, then rename
@@ -115,6 +116,6 @@ pub(crate) fn point_symlink(link: &Path, target: &Path) -> Result<()> {
     if std::fs::symlink_metadata(&tmp).is_ok_and(|m| m.file_type().is_symlink()) {
         let _ = std::fs::remove_file(&tmp);
     }
-    std::os::unix::fs::symlink(target, &tmp).map_err(|e| pty_err("symlink", e))?;
+    serial::symlink(target, &tmp).map_err(|e| pty_err("symlink", e))?;
     std::fs::rename(&tmp, link).map_err(|e| pty_err("rename symlink", e))
 }
