@@ -79,6 +79,7 @@ macro_rules! errln {
 mod common;
 mod device_cmds;
 mod json_out;
+mod platform;
 mod ports_cmd;
 mod run_cmd;
 mod serve;

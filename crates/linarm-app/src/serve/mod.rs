@@ -26,7 +26,6 @@ use axum::Router;
 use linarm_ctl::{LinarmError, PatientSpec};
 use state::{DeviceView, Shared};
 use std::net::SocketAddr;
-use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -129,10 +128,7 @@ fn read_token(path: &Path) -> Result<String, ServeError> {
 /// Create `dir` (and parents) mode 0700; an existing folder open to others is warned about.
 fn private_dir(dir: &Path) -> Result<(), ServeError> {
     if !dir.exists() {
-        std::fs::DirBuilder::new()
-            .recursive(true)
-            .mode(0o700)
-            .create(dir)
+        crate::platform::create_private_dir(dir)
             .map_err(|e| ServeError::Other(format!("data folder {}: {e}", dir.display())))?;
     }
     let meta = std::fs::metadata(dir)
@@ -143,12 +139,8 @@ fn private_dir(dir: &Path) -> Result<(), ServeError> {
             dir.display()
         )));
     }
-    if meta.permissions().mode() & 0o077 != 0 {
-        errln!(
-            "warning: {} is readable by other users (mode {:o}); it holds health data: chmod 700 it",
-            dir.display(),
-            meta.permissions().mode() & 0o777
-        );
+    if let Some(w) = crate::platform::private_dir_warning(dir, &meta) {
+        errln!("{w}");
     }
     Ok(())
 }
@@ -227,8 +219,7 @@ fn serve(a: ServeArgs) -> Result<(), ServeError> {
         )));
     }
     // Health data: nothing the app writes is readable by other users.
-    // SAFETY: umask only changes this process's file-creation mask.
-    unsafe { libc::umask(0o077) };
+    crate::platform::private_file_creation();
     private_dir(&a.data)?;
     let log_dir = a.data.join("logs");
     private_dir(&log_dir)?;
@@ -310,17 +301,9 @@ fn serve(a: ServeArgs) -> Result<(), ServeError> {
 }
 
 async fn shutdown_signal() {
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
-            }
-            Err(_) => std::future::pending::<()>().await,
-        }
-    };
     tokio::select! {
         _ = tokio::signal::ctrl_c() => {}
-        () = term => {}
+        () = crate::platform::terminate_requested() => {}
     }
 }
 
