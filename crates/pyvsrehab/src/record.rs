@@ -1,9 +1,10 @@
 //! Result objects: named values with numpy arrays, a `__repr__` and `to_dict()`.
 //!
 //! Each Python result class is a thin `#[pyclass]` over a [`Record`] (the values in order), with
-//! one getter per listed attribute, made by [`record_class!`]. Every result pickles: `__reduce__`
-//! gives `(Class._from_items, ([(name, value), ...],))`, and `_from_items` rebuilds the record from
-//! those plain values (so `multiprocessing` and Dask can ship results between processes).
+//! one documented getter per listed attribute, made by [`record_class!`]. Every result pickles:
+//! `__reduce__` gives `(Class._from_items, ([(name, value), ...],))`, and `_from_items` rebuilds the
+//! record from those plain values (so `multiprocessing` and Dask can ship results between
+//! processes).
 
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArrayMethods};
@@ -196,10 +197,12 @@ impl Record {
     }
 }
 
-/// A `#[pyclass]` result type over a [`Record`] with one getter per name.
+/// A `#[pyclass]` result type over a [`Record`] with one getter per name, each with its docstring:
+/// `record_class!(PyFoo, "Foo", "class doc", [a => "doc of a", b => "doc of b"])` (the getter's
+/// `__doc__`, which pdoc and `help()` show; the stub `_pyvsrehab.pyi` repeats it for IDEs).
 #[macro_export]
 macro_rules! record_class {
-    ($rust:ident, $py:literal, $doc:literal, [$($field:ident),* $(,)?]) => {
+    ($rust:ident, $py:literal, $doc:literal, [$($field:ident => $fdoc:literal),* $(,)?]) => {
         #[doc = $doc]
         #[pyo3::pyclass(name = $py, module = "pyvsrehab", frozen)]
         #[derive(Debug, Clone)]
@@ -211,6 +214,7 @@ macro_rules! record_class {
         #[pyo3::pymethods]
         impl $rust {
             $(
+                #[doc = $fdoc]
                 #[getter]
                 fn $field(&self, py: pyo3::Python<'_>) -> pyo3::PyResult<pyo3::Py<pyo3::PyAny>> {
                     self.rec.get(py, stringify!($field))

@@ -1,7 +1,10 @@
 """Every public name (crates/pyvsrehab/README.md) exists and agrees with independent computations."""
 
+import ast
+import inspect
 import math
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -285,3 +288,67 @@ def test_method_is_a_name_not_rust_debug_text(robot):
     assert vs.shape_mode(J, t, "passive").method == "closed-form"
     assert vs.shape_mode(J, t, "assistive").method in names
     assert vs.shape_alignment(J, t).method in names
+
+
+RESULT_CLASSES = ["IsotropyResult", "AlignmentResult", "ModeResult", "PathShape", "VsmState", "ExactState",
+                  "Session"]
+STUB = Path(__file__).resolve().parents[1] / "python" / "pyvsrehab" / "_pyvsrehab.pyi"
+
+
+def _properties(cls):
+    """The public properties of a compiled result class (pyo3 getters are getset descriptors)."""
+    return {n: v for n, v in inspect.getmembers(cls)
+            if not n.startswith("_") and (inspect.isgetsetdescriptor(v) or isinstance(v, property))}
+
+
+def _result_instances():
+    robot = vs.Robot()
+    j = robot.jacobian(robot.ik([0.4, 0.2, 0.3], 0.5))
+    t = np.array([1.0, 0.0, 0.0])
+    vsm, lo, hi = vs.BeltIdlerVsm.preset("fig9")
+    with vs.Simulator(realtime=False, patient="free") as sim:
+        session = vs.run_exercise(sim, mode="passive", reps=1, t_move=0.5)
+    return {
+        "IsotropyResult": vs.shape_isotropy(j),
+        "AlignmentResult": vs.shape_alignment(j, t),
+        "ModeResult": vs.shape_mode(j, t, "assistive"),
+        "PathShape": vs.shape_path(robot, vs.line([0.3, 0.4, 0.2], [0.4, 0.3, 0.3], 5)),
+        "VsmState": vsm.state(0.5 * (lo + hi)),
+        "ExactState": vsm.state_exact(0.5 * (lo + hi)),
+        "Session": session,
+    }
+
+
+def test_every_result_property_has_a_docstring():
+    instances = _result_instances()
+    assert sorted(instances) == sorted(RESULT_CLASSES)
+    for name in RESULT_CLASSES:
+        cls = getattr(vs, name)
+        props = _properties(cls)
+        obj = instances[name]
+        assert type(obj) is cls
+        # every value of a real result is a documented property, and every property is a value
+        assert set(obj.to_dict()) == set(props), name
+        for attr, desc in props.items():
+            doc = desc.__doc__
+            assert isinstance(doc, str) and doc.strip(), f"{name}.{attr} has no docstring"
+            assert doc == doc.strip() and "\n" not in doc, f"{name}.{attr}: one line"
+            getattr(obj, attr)  # readable on a real instance
+
+
+def test_stub_property_docstrings_match_the_module():
+    if not STUB.exists():
+        pytest.skip("the stub is not next to the tests (installed package only)")
+    tree = ast.parse(STUB.read_text(encoding="utf-8"))
+    classes = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef)}
+    for name in RESULT_CLASSES:
+        stub_docs = {
+            f.name: ast.get_docstring(f)
+            for f in classes[name].body
+            if isinstance(f, ast.FunctionDef) and any(isinstance(d, ast.Name) and d.id == "property"
+                                                      for d in f.decorator_list)
+        }
+        runtime = {n: d.__doc__ for n, d in _properties(getattr(vs, name)).items()}
+        assert set(stub_docs) == set(runtime), name
+        for attr, doc in runtime.items():
+            assert stub_docs[attr] == doc, f"{name}.{attr}: the stub's docstring differs from the module's"

@@ -77,33 +77,47 @@ def helix(center: _ArrayLike, radius: _Real, pitch: _Real, turns: _Real, n: int)
 @final
 class IsotropyResult:
     @property
-    def c(self) -> _F: ...
+    def c(self) -> _F:
+        """Actuator compliances c, shape (4,), each in [c_min, c_max] [rad/(N·m)]."""
     @property
-    def kappa(self) -> float: ...
+    def kappa(self) -> float:
+        """Aspect ratio κ = λmax/λmin of C_g at `c` (1 is a sphere); dimensionless."""
     @property
-    def certified(self) -> bool: ...
+    def certified(self) -> bool:
+        """True when the first stage is certified (convex solve, relative duality gap ≤ 1e-7) and, with ε > 0, κ(c) ≤ (1 + ε)·`bound`."""
     @property
-    def gap(self) -> float: ...
+    def gap(self) -> float:
+        """Relative duality gap |`κ*` − bound| / max(|bound|, 1e-12) of the first stage; NaN without a certificate."""
     @property
-    def status(self) -> _ShapingStatus: ...
+    def status(self) -> _ShapingStatus:
+        """Solver status: "optimal", "reduced-accuracy", "infeasible", "unbounded", "not-converged", "numerical-error" or "relaxed" ("reduced-accuracy" also when the second stage did not converge)."""
     @property
-    def bound(self) -> float: ...
+    def bound(self) -> float:
+        """Proven lower bound β on the optimal κ (from a dual feasible point); NaN without a certificate."""
     @property
-    def method(self) -> _Method: ...
+    def method(self) -> _Method:
+        """Solver of the first stage: "fast-barrier", "clarabel", or "closed-form" (c_min = c_max, c fixed)."""
     @property
-    def iterations(self) -> int: ...
+    def iterations(self) -> int:
+        """Iterations taken: Newton or interior-point steps of the first stage plus the second stage's Newton steps."""
     @property
-    def eigenvalues(self) -> _F: ...
+    def eigenvalues(self) -> _F:
+        """Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N]."""
     @property
-    def axes(self) -> _F: ...
+    def axes(self) -> _F:
+        """Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant)."""
     @property
-    def c_g(self) -> _F: ...
+    def c_g(self) -> _F:
+        """Cartesian compliance matrix C_g = J diag(c) Jᵀ at `c` (its symmetric part), shape (3, 3) [m/N]."""
     @property
-    def kappa_star(self) -> float: ...
+    def kappa_star(self) -> float:
+        """`κ*`, the first stage's certified optimal aspect ratio; dimensionless."""
     @property
-    def epsilon(self) -> float: ...
+    def epsilon(self) -> float:
+        """Tolerance ε of the second stage (`c` has κ(c) ≤ (1 + ε)·`bound`); 0 when `c` is the first stage's own optimum."""
     @property
-    def selection(self) -> _Selection: ...
+    def selection(self) -> _Selection:
+        """How `c` was chosen: "any-optimal" (the first stage's own c, ε = 0), "nearest-previous" (nearest `previous` in log c), "most-central" or "fell-back" (second stage could not run)."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
@@ -112,39 +126,56 @@ class IsotropyResult:
 @final
 class AlignmentResult:
     @property
-    def c(self) -> _F: ...
+    def c(self) -> _F:
+        """Actuator compliances c, shape (4,) [rad/(N·m)]: the answer (local or principal-axis) with the smaller misalignment, or the practical choice."""
     @property
-    def misalignment(self) -> float: ...
+    def misalignment(self) -> float:
+        """Alignment objective at `c` (Nelson Fig 14): angle between the tangent and the nearer of the two most compliant axes of C_g, in [0, π/2] [rad]."""
     @property
-    def certified(self) -> bool: ...
+    def certified(self) -> bool:
+        """True when `misalignment` is proven globally optimal (`c` is the convex principal-axis answer, certified at 0)."""
     @property
-    def status(self) -> _ShapingStatus: ...
+    def status(self) -> _ShapingStatus:
+        """Status of the answer `c` came from: "optimal", "reduced-accuracy", "infeasible", "unbounded", "not-converged", "numerical-error" or "relaxed"."""
     @property
-    def lower_bound(self) -> float: ...
+    def lower_bound(self) -> float:
+        """Proven lower bound on the alignment objective over the box [rad] (0 when certified; raised to `bracket_lower` when a bracket was computed)."""
     @property
-    def method(self) -> _Method: ...
+    def method(self) -> _Method:
+        """Which answer `c` came from: "clarabel" (convex principal-axis problem) or "local-multistart" (local Nelder–Mead)."""
     @property
-    def eigenvalues(self) -> _F: ...
+    def eigenvalues(self) -> _F:
+        """Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N]."""
     @property
-    def axes(self) -> _F: ...
+    def axes(self) -> _F:
+        """Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant)."""
     @property
-    def local_c(self) -> _F: ...
+    def local_c(self) -> _F:
+        """Compliances of the local multistart answer, shape (4,) [rad/(N·m)]."""
     @property
-    def local_misalignment(self) -> float: ...
+    def local_misalignment(self) -> float:
+        """Alignment objective at `local_c` [rad]."""
     @property
-    def principal_axis_c(self) -> _F: ...
+    def principal_axis_c(self) -> _F:
+        """Compliances of the convex answer (tangent made the most compliant principal axis), shape (4,) [rad/(N·m)]; NaN when infeasible."""
     @property
-    def principal_axis_misalignment(self) -> float: ...
+    def principal_axis_misalignment(self) -> float:
+        """Alignment objective at `principal_axis_c` [rad]; NaN when infeasible."""
     @property
-    def principal_axis_ratio(self) -> float: ...
+    def principal_axis_ratio(self) -> float:
+        """Optimal λ_τ/λmax(N) of the convex answer (0 when the tangent cannot be made an eigenvector in the box); dimensionless."""
     @property
-    def selection(self) -> _Selection: ...
+    def selection(self) -> _Selection:
+        """How `c` was chosen: "any-optimal" (the solver's own point), "nearest-previous", "most-central" (among the exactly aligned c) or "fell-back"."""
     @property
-    def bracket_lower(self) -> float: ...
+    def bracket_lower(self) -> float:
+        """Proven lower end of the certified bracket on the optimal misalignment [rad]; NaN without `bracket_tolerance` or when certified 0."""
     @property
-    def bracket_upper(self) -> float: ...
+    def bracket_upper(self) -> float:
+        """Upper end of the bracket: the best misalignment the bracket search reached [rad]; NaN when there is no bracket."""
     @property
-    def bracket_complete(self) -> bool: ...
+    def bracket_complete(self) -> bool:
+        """True when the bracket search reached its tolerance; False when it stopped at its solve budget, or without a bracket."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
@@ -153,31 +184,44 @@ class AlignmentResult:
 @final
 class ModeResult:
     @property
-    def mode(self) -> str: ...
+    def mode(self) -> str:
+        """The mode solved: "assistive", "resistive", "corrective" or "passive"."""
     @property
-    def c(self) -> _F: ...
+    def c(self) -> _F:
+        """Actuator compliances c, shape (4,), each in [c_min, c_max] [rad/(N·m)]."""
     @property
-    def ratio(self) -> float: ...
+    def ratio(self) -> float:
+        """Tangent to normal compliance at `c`: λ_τ/λmin(N) for assistive/resistive, λ_τ/λmax(N) for corrective/passive (λ_τ = τᵀC_gτ, N: C_g across τ); dimensionless."""
     @property
-    def certified(self) -> bool: ...
+    def certified(self) -> bool:
+        """True when the first stage's convex solve is certified (relative duality gap ≤ 1e-7; exact for passive)."""
     @property
-    def gap(self) -> float: ...
+    def gap(self) -> float:
+        """Relative duality gap of the first stage's certificate; NaN when it found no solution."""
     @property
-    def status(self) -> _ShapingStatus: ...
+    def status(self) -> _ShapingStatus:
+        """Solver status: "optimal", "reduced-accuracy", "infeasible", "unbounded", "not-converged", "numerical-error" or "relaxed" ("relaxed": the tangent could not be kept a principal axis)."""
     @property
-    def deflection(self) -> float: ...
+    def deflection(self) -> float:
+        """Angle between the tangent τ and C_g τ at `c` (0 when τ is a principal axis) [rad]."""
     @property
-    def method(self) -> _Method: ...
+    def method(self) -> _Method:
+        """Solver: "clarabel", or "closed-form" (passive: every compliance at c_max)."""
     @property
-    def eigenvalues(self) -> _F: ...
+    def eigenvalues(self) -> _F:
+        """Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N]."""
     @property
-    def axes(self) -> _F: ...
+    def axes(self) -> _F:
+        """Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant)."""
     @property
-    def ratio_star(self) -> float: ...
+    def ratio_star(self) -> float:
+        """The first stage's certified optimal ratio (equal to `ratio` when `c` is its own point); dimensionless."""
     @property
-    def epsilon(self) -> float: ...
+    def epsilon(self) -> float:
+        """Tolerance ε of the second stage: `ratio` ≤ (1 + ε)·bound (assistive, resistive) or ≥ bound/(1 + ε) (corrective); 0 when `c` is the first stage's own point."""
     @property
-    def selection(self) -> _Selection: ...
+    def selection(self) -> _Selection:
+        """How `c` was chosen: "any-optimal" (the first stage's own c), "nearest-previous", "most-central" or "fell-back" (second stage could not run)."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
@@ -186,57 +230,83 @@ class ModeResult:
 @final
 class PathShape:
     @property
-    def theta(self) -> _F: ...
+    def theta(self) -> _F:
+        """Joint angles θ at each waypoint, shape (N, 4) [rad]."""
     @property
-    def psi(self) -> _F: ...
+    def psi(self) -> _F:
+        """Elbow angle ψ on the elbow circle at each waypoint, shape (N,) [rad]."""
     @property
-    def c(self) -> _F: ...
+    def c(self) -> _F:
+        """Actuator compliances at each waypoint, shape (N, 4) [rad/(N·m)]."""
     @property
-    def kappa(self) -> _F: ...
+    def kappa(self) -> _F:
+        """Aspect ratio κ = λmax/λmin of C_g(c) at each waypoint, shape (N,); dimensionless."""
     @property
-    def misalignment(self) -> _F: ...
+    def misalignment(self) -> _F:
+        """Alignment objective (Nelson Fig 14) at each waypoint's c, shape (N,) [rad]."""
     @property
-    def cond_j(self) -> _F: ...
+    def cond_j(self) -> _F:
+        """Condition number of the actuator-input Jacobian J at each waypoint, shape (N,)."""
     @property
-    def ratio(self) -> _F: ...
+    def ratio(self) -> _F:
+        """Mode ratio (tangent to normal compliance) at each waypoint, shape (N,); NaN unless the objective is a mode."""
     @property
-    def cost(self) -> _F: ...
+    def cost(self) -> _F:
+        """Node cost f(ψ) at each waypoint, shape (N,): ln `κ*` (isotropy), the misalignment in rad (alignment), ±ln of the optimal ratio (modes), −ln λmin (passive)."""
     @property
-    def certified(self) -> bool: ...
+    def certified(self) -> bool:
+        """True when every waypoint's shaping is certified."""
     @property
-    def status(self) -> str: ...
+    def status(self) -> str:
+        """The first waypoint status other than "optimal", else "optimal" (the values of `IsotropyResult.status`)."""
     @property
-    def total_cost(self) -> float: ...
+    def total_cost(self) -> float:
+        """Total cost of the path: the node costs `cost` plus the smoothness terms in ψ and ln c."""
     @property
-    def reference_theta(self) -> _F: ...
+    def reference_theta(self) -> _F:
+        """Joint angles θ of the fixed z = 0 elbow reference, shape (N, 4) [rad]."""
     @property
-    def reference_psi(self) -> _F: ...
+    def reference_psi(self) -> _F:
+        """Elbow angle ψ of the reference at each waypoint, shape (N,) [rad]."""
     @property
-    def reference_c(self) -> _F: ...
+    def reference_c(self) -> _F:
+        """Actuator compliances of the reference, shape (N, 4) [rad/(N·m)]."""
     @property
-    def reference_kappa(self) -> _F: ...
+    def reference_kappa(self) -> _F:
+        """Aspect ratio κ of the reference at each waypoint, shape (N,)."""
     @property
-    def reference_misalignment(self) -> _F: ...
+    def reference_misalignment(self) -> _F:
+        """Alignment objective of the reference at each waypoint, shape (N,) [rad]."""
     @property
-    def reference_cond_j(self) -> _F: ...
+    def reference_cond_j(self) -> _F:
+        """Condition number of J for the reference at each waypoint, shape (N,)."""
     @property
-    def reference_cost(self) -> float: ...
+    def reference_cost(self) -> float:
+        """Total cost of the reference path (as `total_cost`)."""
     @property
-    def kappa_star(self) -> _F: ...
+    def kappa_star(self) -> _F:
+        """Certified optimal `κ*` at each waypoint's θ, shape (N,); NaN unless the objective is isotropy."""
     @property
-    def clearance(self) -> _F: ...
+    def clearance(self) -> _F:
+        """Robot–arm clearance beyond the contact ball at each waypoint, shape (N,) [m]; NaN without an arm, +inf when nothing is left to compare."""
     @property
-    def reference_kappa_star(self) -> _F: ...
+    def reference_kappa_star(self) -> _F:
+        """`κ*` of the reference at each waypoint, shape (N,); NaN unless isotropy."""
     @property
-    def reference_clearance(self) -> _F: ...
+    def reference_clearance(self) -> _F:
+        """Robot–arm clearance of the reference at each waypoint, shape (N,) [m]; NaN without an arm."""
     @property
-    def constraints_met(self) -> bool: ...
+    def constraints_met(self) -> bool:
+        """True when the path meets the ψ-rate, joint-rate and clearance constraints; False when none did and the fixed-elbow path was kept, or it breaks them."""
     @property
-    def max_psi_step(self) -> float: ...
+    def max_psi_step(self) -> float:
+        """Largest |wrap(ψ_k − ψ_(k−1))| between neighbouring waypoints [rad]."""
     @property
-    def dl(self) -> _F: ...
+    def dl(self) -> _F:
+        """Carriage position of each joint's antagonistic VSM pair at each waypoint (both carriages of joint i at dl_i), shape (N, 4) [m]; NaN without `vsm`."""
     @property
-    def carriage_travel(self) -> _F: ...
+    def carriage_travel(self) -> _F:
+        """Largest |dl_i,k − dl_i,(k−1)| over the four joints from the previous waypoint, shape (N,) (0 at the first) [m]; NaN without `vsm`."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
@@ -302,41 +372,59 @@ def shape_isotropy_batch(
 @final
 class VsmState:
     @property
-    def dl(self) -> float: ...
+    def dl(self) -> float:
+        """Carriage position dl [m]."""
     @property
-    def theta(self) -> float: ...
+    def theta(self) -> float:
+        """PRB angle Θ (eqs 30–31), negative when the beam is pushed down [rad]."""
     @property
-    def n(self) -> float: ...
+    def n(self) -> float:
+        """Howell's load ratio n (n > 0: compression; eq 35); dimensionless."""
     @property
-    def gamma(self) -> float: ...
+    def gamma(self) -> float:
+        """Characteristic radius factor γ(n) at the fixed point; dimensionless."""
     @property
-    def k_theta(self) -> float: ...
+    def k_theta(self) -> float:
+        """Stiffness coefficient K_Θ(n); dimensionless."""
     @property
-    def k(self) -> float: ...
+    def k(self) -> float:
+        """PRB torsion spring K = γ K_Θ EI / L_b (eq 36) [N·m/rad]."""
     @property
-    def moment(self) -> float: ...
+    def moment(self) -> float:
+        """Beam base moment M = K Θ (eq 37) [N·m]."""
     @property
-    def alpha(self) -> float: ...
+    def alpha(self) -> float:
+        """Transmission ratio α = sin(φ_F − Θ − φ) (eq 38); dimensionless."""
     @property
-    def k_app(self) -> float: ...
+    def k_app(self) -> float:
+        """Apparent stiffness K_app = M/α (eq 39) [N·m]."""
     @property
-    def phi_f(self) -> float: ...
+    def phi_f(self) -> float:
+        """Direction φ_F of the belt force on the idler (eq 34) [rad]."""
     @property
-    def idler(self) -> _F: ...
+    def idler(self) -> _F:
+        """Idler centre P = (x, y) (eqs 28–31), shape (2,) [m]."""
     @property
-    def tip_force(self) -> float: ...
+    def tip_force(self) -> float:
+        """Magnitude of the belt force on the beam tip, |F| = M/(γ L_b α) [N]."""
     @property
-    def belt_tension(self) -> float: ...
+    def belt_tension(self) -> float:
+        """Belt tension T = |F| / (2 cos(half the angle between the belt segments)) [N]."""
     @property
-    def beam_angle_ratio(self) -> float: ...
+    def beam_angle_ratio(self) -> float:
+        """Beam angle ratio |Θ|/Θmax(n) (Nelson Figs 8–9; ≤ 1 inside the PRBM's validity); dimensionless."""
     @property
-    def screw_load_ratio(self) -> float: ...
+    def screw_load_ratio(self) -> float:
+        """Lead-screw load ratio |F_x|/|F| (Nelson Figs 8–9); dimensionless."""
     @property
-    def prbm_valid(self) -> bool: ...
+    def prbm_valid(self) -> bool:
+        """True when n is inside the PRBM fits' range (−5, 10] and |Θ| ≤ Θmax(n)."""
     @property
-    def iterations(self) -> int: ...
+    def iterations(self) -> int:
+        """Fixed-point iterations of γ ↔ n."""
     @property
-    def status(self) -> _SolveStatus: ...
+    def status(self) -> _SolveStatus:
+        """How the γ ↔ n fixed point ended (tolerance |Δγ| < 1e-12): "converged", "max-iterations" or "numerical-failure"."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
@@ -345,39 +433,56 @@ class VsmState:
 @final
 class ExactState:
     @property
-    def dl(self) -> float: ...
+    def dl(self) -> float:
+        """Carriage position dl [m]."""
     @property
-    def theta0(self) -> float: ...
+    def theta0(self) -> float:
+        """Tip slope change θ₀ of the elastica, counter-clockwise positive [rad]."""
     @property
-    def n(self) -> float: ...
+    def n(self) -> float:
+        """Howell's load ratio n of the belt force; dimensionless."""
     @property
-    def phi_f(self) -> float: ...
+    def phi_f(self) -> float:
+        """Direction φ_F of the belt force [rad]."""
     @property
-    def idler(self) -> _F: ...
+    def idler(self) -> _F:
+        """Idler centre P = (x, y) on the belt ellipse, shape (2,) [m]."""
     @property
-    def tip_force(self) -> float: ...
+    def tip_force(self) -> float:
+        """Magnitude of the belt force on the beam tip [N]."""
     @property
-    def moment(self) -> float: ...
+    def moment(self) -> float:
+        """Clamp moment of the beam, counter-clockwise positive [N·m]."""
     @property
-    def belt_tension(self) -> float: ...
+    def belt_tension(self) -> float:
+        """Belt tension [N]."""
     @property
-    def screw_load_ratio(self) -> float: ...
+    def screw_load_ratio(self) -> float:
+        """Lead-screw load ratio |F_x|/|F|; dimensionless."""
     @property
-    def prbm_error(self) -> float: ...
+    def prbm_error(self) -> float:
+        """Relative tip-force error of the PRBM, |F_PRBM − F_exact| / F_exact (0 where both vanish)."""
     @property
-    def prbm_idler_error(self) -> float: ...
+    def prbm_idler_error(self) -> float:
+        """Relative idler error of the PRBM, |P_PRBM − P_exact| / |P_exact − undeflected tip| (0 where both vanish)."""
     @property
-    def prbm_tip_force(self) -> float: ...
+    def prbm_tip_force(self) -> float:
+        """The PRBM's tip force at the same dl (`prbm.tip_force`) [N]."""
     @property
-    def prbm_idler(self) -> _F: ...
+    def prbm_idler(self) -> _F:
+        """The PRBM's idler centre at the same dl (`prbm.idler`), shape (2,) [m]."""
     @property
-    def prbm_moment(self) -> float: ...
+    def prbm_moment(self) -> float:
+        """The PRBM's beam base moment at the same dl (`prbm.moment`) [N·m]."""
     @property
-    def prbm(self) -> VsmState: ...
+    def prbm(self) -> VsmState:
+        """The whole PRBM `VsmState` at the same dl (the exact solve's starting point)."""
     @property
-    def iterations(self) -> int: ...
+    def iterations(self) -> int:
+        """Fixed-point iterations on the force direction φ_F."""
     @property
-    def status(self) -> _SolveStatus: ...
+    def status(self) -> _SolveStatus:
+        """How the φ_F fixed point ended (tolerance |Δφ_F| < 1e-12): "converged", "max-iterations" or "numerical-failure"."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
@@ -505,63 +610,92 @@ class Linarm:
 @final
 class Session:
     @property
-    def t(self) -> _F: ...
+    def t(self) -> _F:
+        """Session time of each tick, shape (N,) [s]."""
     @property
-    def x1(self) -> _F: ...
+    def x1(self) -> _F:
+        """Motor carriage 1 (vertex V1) position at each tick, shape (N,) [m]; NaN on ticks without a state."""
     @property
-    def x2(self) -> _F: ...
+    def x2(self) -> _F:
+        """Motor carriage 2 (vertex V2) position at each tick, shape (N,) [m]; NaN on ticks without a state."""
     @property
-    def x_m(self) -> _F: ...
+    def x_m(self) -> _F:
+        """Handle position x_m at each tick, shape (N,) [m]; NaN on ticks without a state."""
     @property
-    def position(self) -> _F: ...
+    def position(self) -> _F:
+        """The handle position: the same values as `x_m`, shape (N,) [m]."""
     @property
-    def x_ref(self) -> _F: ...
+    def x_ref(self) -> _F:
+        """The exercise's reference position at each tick, shape (N,) [m]."""
     @property
-    def force(self) -> _F: ...
+    def force(self) -> _F:
+        """Estimated external force on the handle f_m at each tick, shape (N,) [N]."""
     @property
-    def stiffness(self) -> _F: ...
+    def stiffness(self) -> _F:
+        """Stiffness rendered (after clamping), k_d of eq 7, at each tick, shape (N,) [N/m]."""
     @property
-    def k_requested(self) -> _F: ...
+    def k_requested(self) -> _F:
+        """Stiffness requested by the exercise at each tick, shape (N,) [N/m]."""
     @property
-    def k_q(self) -> _F: ...
+    def k_q(self) -> _F:
+        """Mechanical stiffness targeted through the pretension, k_q, at each tick, shape (N,) [N/m]."""
     @property
-    def k_c(self) -> _F: ...
+    def k_c(self) -> _F:
+        """Virtual series stiffness k_c (eq 7; 0 = pure damper) at each tick, shape (N,) [N/m]."""
     @property
-    def rep(self) -> _F: ...
+    def rep(self) -> _F:
+        """Current repetition at each tick, 1-based (0 before the start), as float64, shape (N,)."""
     @property
-    def end(self) -> str: ...
+    def end(self) -> str:
+        """How the session ended: "Completed", "TimeLimit", "Stopped" or "Faulted"."""
     @property
-    def fault(self) -> str: ...
+    def fault(self) -> str:
+        """The fault that ended the session, as text; "" unless `end` is "Faulted"."""
     @property
-    def reps(self) -> int: ...
+    def reps(self) -> int:
+        """Repetitions reached."""
     @property
-    def duration(self) -> float: ...
+    def duration(self) -> float:
+        """Session time at the end [s]."""
     @property
-    def ticks(self) -> int: ...
+    def ticks(self) -> int:
+        """Control-loop ticks run."""
     @property
-    def states(self) -> int: ...
+    def states(self) -> int:
+        """Device states received."""
     @property
-    def ticks_without_state(self) -> int: ...
+    def ticks_without_state(self) -> int:
+        """Ticks without a new device state."""
     @property
-    def nacks(self) -> int: ...
+    def nacks(self) -> int:
+        """NACKs (refusals) received from the device, all reasons together."""
     @property
-    def seq_gaps(self) -> int: ...
+    def seq_gaps(self) -> int:
+        """Sequence gaps seen in the device's frames (each one or more frames lost)."""
     @property
-    def frames_lost(self) -> int: ...
+    def frames_lost(self) -> int:
+        """Device frames lost in all sequence gaps."""
     @property
-    def late_states(self) -> int: ...
+    def late_states(self) -> int:
+        """States that arrived more than 1.5 state periods after the previous one."""
     @property
-    def worst_state_age(self) -> float: ...
+    def worst_state_age(self) -> float:
+        """Longest time the host went without a new state [s]."""
     @property
-    def link_error(self) -> str: ...
+    def link_error(self) -> str:
+        """The link error behind a link fault, as the OS or the link said it; "" otherwise."""
     @property
-    def max_force(self) -> float: ...
+    def max_force(self) -> float:
+        """Largest |estimated force| on the handle [N]."""
     @property
-    def log_path(self) -> str: ...
+    def log_path(self) -> str:
+        """Path of the session log file; "" without `log`."""
     @property
-    def kind(self) -> str: ...
+    def kind(self) -> str:
+        """The exercise: "reaching" or "hand_to_mouth"."""
     @property
-    def mode(self) -> str: ...
+    def mode(self) -> str:
+        """The mode: "passive", "assistive", "resistive" or "corrective"."""
     def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
     @classmethod
     def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
