@@ -69,6 +69,26 @@ def _interrupt_after(seconds):
     return t
 
 
+def _when_exercising(log, action, timeout=60.0):
+    """Calls `action` once the session log holds its first record (homing is over and the exercise
+    runs), polling every 10 ms; on a slow or loaded machine lockstep homing can outlast any fixed delay."""
+
+    def wait():
+        t_end = time.monotonic() + timeout
+        while time.monotonic() < t_end:
+            try:
+                if any(line[:1].isdigit() for line in log.read_text().splitlines()):
+                    break
+            except (FileNotFoundError, UnicodeDecodeError):
+                pass
+            time.sleep(0.01)
+        action()
+
+    th = threading.Thread(target=wait, daemon=True)
+    th.start()
+    return th
+
+
 @pytest.fixture(autouse=True)
 def _sigint_raises():
     # A shell that starts a job in the background (CI runners, `cmd &`) gives it SIGINT ignored, and
@@ -81,15 +101,12 @@ def _sigint_raises():
 def test_ctrl_c_stops_run_exercise_safely_and_raises_keyboard_interrupt(tmp_path):
     log = tmp_path / "interrupted.csv"
     with vs.Simulator(realtime=False) as sim:
-        timer = _interrupt_after(1.0)
+        waiter = _when_exercising(log, lambda: os.kill(os.getpid(), signal.SIGINT))
         t0 = time.monotonic()
-        try:
-            with pytest.raises(KeyboardInterrupt):
-                # 200 reps take minutes even in lockstep: only the interrupt ends this early.
-                vs.run_exercise(sim, reps=200, log=str(log))
-        finally:
-            timer.cancel()
-        timer.join()
+        with pytest.raises(KeyboardInterrupt):
+            # 200 reps take minutes even in lockstep: only the interrupt ends this early.
+            vs.run_exercise(sim, reps=200, log=str(log))
+        waiter.join()
         assert time.monotonic() - t0 < 60.0
         # The device was stopped and the simulator is usable again.
         assert vs.run_exercise(sim, reps=1).end == "Completed"
@@ -114,16 +131,17 @@ def test_ctrl_c_during_a_real_time_run_stops_it_too(tmp_path):
     assert log.read_text().rstrip().splitlines()[-1].startswith("# end ")
 
 
-def test_close_during_a_run_stops_it_and_is_not_undone():
+def test_close_during_a_run_stops_it_and_is_not_undone(tmp_path):
     sim = vs.Simulator(realtime=False)
     out = {}
+    log = tmp_path / "closed.csv"
 
     def run():
-        out["s"] = vs.run_exercise(sim, reps=200)
+        out["s"] = vs.run_exercise(sim, reps=200, log=str(log))
 
     th = threading.Thread(target=run)
     th.start()
-    time.sleep(1.0)
+    _when_exercising(log, lambda: None).join()
     sim.close()
     th.join(timeout=120)
     assert not th.is_alive()
