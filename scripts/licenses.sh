@@ -5,8 +5,10 @@
 # `cargo metadata`); cargo-deny, where installed, runs on the same deny.toml as well.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo metadata --format-version 1 --locked --all-features >target/metadata.json
-python3 - target/metadata.json deny.toml <<'PY'
+meta="$(mktemp)"
+trap 'rm -f "$meta"' EXIT
+cargo metadata --format-version 1 --locked --all-features >"$meta"
+python3 - "$meta" deny.toml <<'PY'
 import json, re, sys, tomllib
 
 meta = json.load(open(sys.argv[1]))
