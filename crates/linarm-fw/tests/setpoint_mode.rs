@@ -478,3 +478,48 @@ fn poll_uart_takes_only_what_fits_and_a_board_holding_several_frames_loses_none(
     );
     assert!(r.nacks().is_empty(), "{:?}", r.nacks());
 }
+
+#[test]
+fn device_stalls_as_an_emulator_under_load_has_them_latch_no_fault() {
+    // QEMU on a loaded host runs the emulated MCU in bursts: the board's clock jumps by up to the
+    // 50 ms a QEMU board lets pass between two readings (firmware/qemu/src/clock.rs), the plant
+    // moving on the old drive meanwhile. One 10 ms set-point period in 20 holds such a gap (xorshift
+    // seeded: the same gaps every run), while the set-point sweeps ±50 mm at 2 rad/s.
+    let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        s
+    };
+    let mut gaps = 0;
+    for run in 0..5 {
+        let mut r = Rig::new();
+        r.ready();
+        let overruns0 = r.last_state().unwrap().overruns;
+        for k in 0..800 {
+            let t = f64::from(k) * 0.01;
+            r.setpoint(0.40 + 0.05 * (t * 2.0).sin(), 200.0);
+            let g = rnd();
+            let gap_at = g % 10;
+            let gap = if (g >> 8) % 20 == 0 {
+                gaps += 1;
+                i64::try_from((g >> 16) % 49_000).unwrap()
+            } else {
+                0
+            };
+            r.run_ticks(10, |i| if i == gap_at { gap } else { 0 });
+            let st = r.last_state().unwrap();
+            assert!(
+                st.faults.is_empty(),
+                "run {run}, set-point {k}: faults {}, status {}",
+                st.faults,
+                st.status
+            );
+        }
+        let st = r.last_state().unwrap();
+        assert!(st.status.contains(Status::SETPOINT_MODE), "{}", st.status);
+        assert!(st.overruns > overruns0, "the gaps were overruns");
+    }
+    assert!(gaps > 100, "{gaps} gaps");
+}
