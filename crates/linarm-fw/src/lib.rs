@@ -102,6 +102,7 @@ mod params;
 pub mod patient;
 pub mod plant;
 mod rx_queue;
+mod stall_skip;
 
 pub use board::{Board, Encoders, Motor};
 pub use firmware::{Firmware, FirmwareStats};
@@ -109,3 +110,4 @@ pub use params::FirmwareParams;
 pub use patient::{PatientModel, ReachingProfile};
 pub use plant::{Plant, PlantParams};
 pub use rx_queue::{RxQueue, RX_QUEUE_CAPACITY};
+pub use stall_skip::StallSkip;

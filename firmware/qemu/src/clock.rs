@@ -9,14 +9,13 @@
 //! 1.34 s loses time; Timer 0A only wakes the loop once per millisecond, and a coalesced tick
 //! just means the next tick sees more time elapsed.
 //!
-//! **Stalls of the emulator are skipped, not caught up.** On real silicon the loop reads the clock
-//! at least once a millisecond. Under QEMU the whole emulated CPU can be descheduled by the host
-//! (a loaded machine; a `SCHED_FIFO` host process on the same cores) for tens or hundreds of
-//! milliseconds: the firmware would then see time jump past its 100 ms following check between a
-//! command and the next tick, though nothing on the device ran. So a gap of more than
-//! [`MAX_GAP_US`] between two readings advances the device's time by [`MAX_GAP_US`] only, the rest
-//! is counted in [`Clock::skipped_us`] — as the host simulator does after a 50 ms pause
-//! (`docs/protocol.md` §9). Device time then lags the host's clock by the skipped time.
+//! **Stalls of the emulator are skipped, not caught up** (`linarm_fw::StallSkip`). On real silicon
+//! the loop reads the clock at least once a millisecond. Under QEMU the whole emulated CPU can be
+//! descheduled by the host (a loaded machine) for tens or hundreds of milliseconds: the firmware
+//! would see time jump between two readings though nothing on the device ran, and the plant would
+//! move that long on the old drive unobserved. So a gap of more than [`MAX_GAP_US`] (two control
+//! periods) between two readings advances the device's time by [`MAX_GAP_US`] only; the rest is
+//! counted in [`Clock::skipped_us`]. Device time then lags the host's clock by the skipped time.
 //!
 //! QEMU 7.2's `lm3s6965evb` SysTick never counts on the core clock ("Timer with period zero");
 //! on its external reference it counts 12.5 per µs (measured against the host clock,
@@ -79,10 +78,8 @@ pub fn on_timer0a() {
 pub struct Clock {
     high: u64,
     last_wraps: u32,
-    /// The previous reading of the emulated clock. Unit: \[µs\].
-    last_raw_us: u64,
-    /// Emulated time skipped so far (stalls beyond [`MAX_GAP_US`]). Unit: \[µs\].
-    skipped_us: u64,
+    /// Emulated time to device time, stalls beyond [`MAX_GAP_US`] skipped.
+    skip: linarm_fw::StallSkip,
 }
 
 impl Clock {
@@ -106,8 +103,7 @@ impl Clock {
         Self {
             high: 0,
             last_wraps: 0,
-            last_raw_us: 0,
-            skipped_us: 0,
+            skip: linarm_fw::StallSkip::new(MAX_GAP_US),
         }
     }
 
@@ -132,18 +128,13 @@ impl Clock {
         self.last_wraps = w;
         let counts = (self.high + u64::from(w)) * u64::from(SYST_SPAN) + u64::from(into);
         let raw = counts * COUNTS_PER_US_DEN / COUNTS_PER_US_NUM;
-        let gap = raw.saturating_sub(self.last_raw_us);
-        if gap > MAX_GAP_US {
-            self.skipped_us += gap - MAX_GAP_US;
-        }
-        self.last_raw_us = raw.max(self.last_raw_us);
-        self.last_raw_us - self.skipped_us
+        self.skip.device_us(raw)
     }
 
     /// Emulated time skipped so far because the emulator stalled. Unit: \[µs\].
     #[cfg_attr(not(feature = "measure"), allow(dead_code))]
     pub fn skipped_us(&self) -> u64 {
-        self.skipped_us
+        self.skip.skipped_us()
     }
 }
 
