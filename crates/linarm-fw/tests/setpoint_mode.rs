@@ -480,11 +480,11 @@ fn poll_uart_takes_only_what_fits_and_a_board_holding_several_frames_loses_none(
 }
 
 #[test]
-fn device_stalls_as_an_emulator_under_load_has_them_latch_no_fault() {
-    // QEMU on a loaded host runs the emulated MCU in bursts: the board's clock jumps by up to the
-    // 50 ms a QEMU board lets pass between two readings (firmware/qemu/src/clock.rs), the plant
-    // moving on the old drive meanwhile. One 10 ms set-point period in 20 holds such a gap (xorshift
-    // seeded: the same gaps every run), while the set-point sweeps ±50 mm at 2 rad/s.
+fn ticks_held_back_up_to_49_ms_latch_no_fault_in_setpoint_mode() {
+    // Ticks held back by up to 49 ms, between ticks only (the plant moving on the old drive
+    // meanwhile): one 10 ms set-point period in 20 holds such a gap (xorshift seeded: the same gaps
+    // every run) while the set-point sweeps ±50 mm at 2 rad/s. Set-point mode rides them out.
+    // (Stalls inside a tick and at any clock reading, as an emulator has them: emulator_stalls.rs.)
     let mut s: u64 = 0x9E37_79B9_7F4A_7C15;
     let mut rnd = move || {
         s ^= s << 13;
