@@ -9,9 +9,17 @@
 //!
 //! A point the robot cannot reach, or where no ψ of the grid is clear of the arm with a certified
 //! solve, is reported in [`AtlasPoint::status`], never as a silent NaN.
+//!
+//! **Tangents and modes** ([`atlas_modes`]): κ does not depend on the path tangent τ, but the
+//! rehabilitation modes of §5 do (`shaping::modes`: the ratio of tangent to normal compliance with
+//! τ kept a principal axis). For each point × tangent the ψ of the same grid with the best certified
+//! mode ratio (ratio_star: the lowest for assistive/resistive, the highest for corrective and
+//! passive) among those clear of the arm, with its practical c, clearance, cond(J). τ and −τ are
+//! the same path direction: every tangent is put in a canonical sign first (its largest-magnitude
+//! component positive), so the result is invariant to τ → −τ exactly.
 
 use crate::jacobian::{condition_number, Space};
-use crate::shaping::{self, Bounds, ShapingError};
+use crate::shaping::{self, Bounds, Mode, ShapingError, Status};
 use crate::{IkBranch, Robot};
 use nalgebra::{Vector3, Vector4};
 use rayon::prelude::*;
@@ -237,7 +245,225 @@ pub fn atlas(
             .map(|p| atlas_point(robot, p, opts))
             .collect()
     };
-    match opts.threads {
+    in_pool(opts.threads, run)
+}
+
+/// Largest number of tangents per call of [`atlas_modes`].
+pub const MAX_TANGENTS: usize = 10_000;
+
+/// The mode atlas at one point and one tangent ([`atlas_modes`]). Unless `status` is
+/// [`AtlasStatus::Ok`] the numbers are NaN (and `c` NaN) and `admissible` counts the ψ that passed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeAtlasPoint {
+    /// The outcome.
+    pub status: AtlasStatus,
+    /// The chosen ψ \[rad\].
+    pub psi: f64,
+    /// Certified optimal mode ratio at ψ (the best over the admissible grid; tangent to normal
+    /// compliance, dimensionless: λ_τ/λmin(N) for assistive/resistive, λ_τ/λmax(N) otherwise).
+    pub ratio_star: f64,
+    /// The ratio of the practical c at ψ (within (1 + ε) of `ratio_star`).
+    pub ratio: f64,
+    /// Angle between τ and C_g τ at the practical c \[rad\] (0: τ a principal axis).
+    pub deflection: f64,
+    /// The practical compliances at ψ \[rad/(N·m)\].
+    pub c: Vector4<f64>,
+    /// Robot–arm clearance at ψ \[m\] (+∞ without an arm).
+    pub clearance: f64,
+    /// cond(J) = σmax/σmin of the input-space Jacobian (eq 19) at ψ.
+    pub cond_j: f64,
+    /// The mode solve's status at ψ: [`Status::Relaxed`] when τ could not be kept a principal
+    /// axis within the box (the ratio is then that of the relaxed problem).
+    pub solve: Status,
+    /// How many ψ of the grid were admissible (clear of the arm, certified).
+    pub admissible: usize,
+}
+
+impl ModeAtlasPoint {
+    fn empty(status: AtlasStatus, admissible: usize) -> Self {
+        Self {
+            status,
+            psi: f64::NAN,
+            ratio_star: f64::NAN,
+            ratio: f64::NAN,
+            deflection: f64::NAN,
+            c: Vector4::repeat(f64::NAN),
+            clearance: f64::NAN,
+            cond_j: f64::NAN,
+            solve: Status::NotConverged,
+            admissible,
+        }
+    }
+}
+
+/// τ as a unit vector with its largest-magnitude component positive (the first of equal
+/// magnitudes): τ and −τ map to the same bits. `None` for a zero or non-finite τ.
+pub fn canonical_tangent(t: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let n = t.norm();
+    if !(t.iter().all(|v| v.is_finite()) && n.is_finite() && n > f64::MIN_POSITIVE * 1e6) {
+        return None;
+    }
+    let mut k = 0;
+    for i in 1..3 {
+        if t[i].abs() > t[k].abs() {
+            k = i;
+        }
+    }
+    let u = t / n;
+    Some(if u[k] < 0.0 { -u } else { u })
+}
+
+/// True when `a` is a better mode ratio than `b` for `mode` (lower for assistive/resistive,
+/// higher for corrective and passive: the direction [`shaping::shape_mode`] optimises).
+fn better(mode: Mode, a: f64, b: f64) -> bool {
+    match mode {
+        Mode::Assistive | Mode::Resistive => a < b,
+        Mode::Corrective | Mode::Passive => a > b,
+    }
+}
+
+fn check_tangents(tangents: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>>, ShapingError> {
+    if tangents.is_empty() || tangents.len() > MAX_TANGENTS {
+        return Err(ShapingError::InvalidOption {
+            name: "tangents",
+            value: tangents.len() as f64,
+            reason: "the number of tangents must be in 1..=10000",
+        });
+    }
+    tangents
+        .iter()
+        .map(|t| {
+            canonical_tangent(t).ok_or(ShapingError::InvalidTangent {
+                tangent: [t.x, t.y, t.z],
+            })
+        })
+        .collect()
+}
+
+/// The mode atlas at one point for every tangent, in the order of `tangents` (see the module
+/// docs). The IK, clearance and Jacobian of each ψ are shared by all tangents.
+///
+/// # Errors
+/// [`ShapingError::InvalidOption`] for no or too many tangents, [`ShapingError::InvalidTangent`]
+/// for a zero or non-finite one; a solver error other than a rank-deficient Jacobian (which only
+/// excludes that ψ).
+pub fn atlas_point_modes(
+    robot: &Robot,
+    p: &Vector3<f64>,
+    tangents: &[Vector3<f64>],
+    mode: Mode,
+    opts: &AtlasOptions,
+) -> Result<Vec<ModeAtlasPoint>, ShapingError> {
+    let ts = check_tangents(tangents)?;
+    point_modes(robot, p, &ts, mode, opts)
+}
+
+/// (ratio*, ψ, J, clearance) of the best admissible ψ so far.
+type Best = (f64, f64, nalgebra::Matrix3x4<f64>, f64);
+
+// `ts` canonical already.
+fn point_modes(
+    robot: &Robot,
+    p: &Vector3<f64>,
+    ts: &[Vector3<f64>],
+    mode: Mode,
+    opts: &AtlasOptions,
+) -> Result<Vec<ModeAtlasPoint>, ShapingError> {
+    let Ok(circle) = robot.elbow_circle(p) else {
+        return Ok(vec![
+            ModeAtlasPoint::empty(AtlasStatus::Unreachable, 0);
+            ts.len()
+        ]);
+    };
+    let n = opts.psi_count;
+    // Per tangent: (ratio*, ψ, J, clearance) of the best admissible ψ so far, and the count.
+    let mut best: Vec<Option<Best>> = vec![None; ts.len()];
+    let mut admissible = vec![0usize; ts.len()];
+    for k in 0..n {
+        let psi = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64) / (n as f64);
+        let theta = robot.ik_unchecked(p, &circle.point(psi), opts.branch);
+        let clear = match &opts.arm {
+            None => f64::INFINITY,
+            Some(arm) => match robot.clearance(&theta, arm) {
+                Ok(c) => c.distance,
+                Err(_) => continue,
+            },
+        };
+        if clear < opts.clearance {
+            continue;
+        }
+        let Ok(j) = robot.jacobian(&theta, Space::Input) else {
+            continue;
+        };
+        for (i, t) in ts.iter().enumerate() {
+            // The first stage alone: the certified optimal ratio (§5); the practical c once, below.
+            let r = match shaping::shape_mode(&j, t, mode, &opts.bounds) {
+                Ok(r) => r,
+                Err(ShapingError::RankDeficient { .. }) => continue,
+                Err(e) => return Err(e),
+            };
+            if !(r.certificate.certified && r.status.has_solution() && r.ratio_star.is_finite()) {
+                continue;
+            }
+            admissible[i] += 1;
+            if best[i].is_none_or(|b| better(mode, r.ratio_star, b.0)) {
+                best[i] = Some((r.ratio_star, psi, j, clear));
+            }
+        }
+    }
+    ts.iter()
+        .zip(best)
+        .zip(admissible)
+        .map(|((t, b), adm)| {
+            let Some((ratio_star, psi, j, clearance)) = b else {
+                return Ok(ModeAtlasPoint::empty(AtlasStatus::NoAdmissiblePsi, adm));
+            };
+            let r = shaping::shape_mode_practical(&j, t, mode, &opts.bounds, opts.epsilon, None)?;
+            Ok(ModeAtlasPoint {
+                status: AtlasStatus::Ok,
+                psi,
+                ratio_star,
+                ratio: r.ratio,
+                deflection: r.deflection,
+                c: r.c,
+                clearance,
+                cond_j: condition_number(&j),
+                solve: r.status,
+                admissible: adm,
+            })
+        })
+        .collect()
+}
+
+/// The mode atlas of every point × tangent over a rayon pool, point-major (entry `i·T + k` is
+/// point i, tangent k; see the module docs). The per-point isotropy atlas is [`atlas`].
+///
+/// # Errors
+/// As [`atlas`] and [`atlas_point_modes`], all checked before any work.
+pub fn atlas_modes(
+    robot: &Robot,
+    points: &[Vector3<f64>],
+    tangents: &[Vector3<f64>],
+    mode: Mode,
+    opts: &AtlasOptions,
+) -> Result<Vec<ModeAtlasPoint>, ShapingError> {
+    check(opts, points)?;
+    let ts = check_tangents(tangents)?;
+    let run = || -> Result<Vec<ModeAtlasPoint>, ShapingError> {
+        let per: Vec<Vec<ModeAtlasPoint>> = points
+            .par_iter()
+            .map(|p| point_modes(robot, p, &ts, mode, opts))
+            .collect::<Result<_, _>>()?;
+        Ok(per.into_iter().flatten().collect())
+    };
+    in_pool(opts.threads, run)
+}
+
+fn in_pool<T: Send>(
+    threads: Option<usize>,
+    run: impl FnOnce() -> Result<T, ShapingError> + Send,
+) -> Result<T, ShapingError> {
+    match threads {
         None => run(),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -346,5 +572,140 @@ mod tests {
         let a = atlas_point(&robot, &p, &opts).unwrap();
         assert_eq!(a.status, AtlasStatus::NoAdmissiblePsi);
         assert!(a.kappa_star.is_nan());
+    }
+
+    fn tangents() -> Vec<Vector3<f64>> {
+        vec![
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.3, -0.5, 0.8),
+            Vector3::new(0.0, 0.0, -2.0),
+        ]
+    }
+
+    #[test]
+    fn mode_atlas_equals_the_direct_per_point_call_and_the_grid_optimum() {
+        let robot = Robot::paper();
+        let opts = AtlasOptions {
+            psi_count: 8,
+            ..AtlasOptions::default()
+        };
+        let same = |x: &[ModeAtlasPoint], y: &[ModeAtlasPoint]| {
+            assert_eq!(format!("{x:?}"), format!("{y:?}"))
+        };
+        for mode in [Mode::Assistive, Mode::Corrective] {
+            let a = atlas_modes(&robot, &pts(), &tangents(), mode, &opts).unwrap();
+            assert_eq!(a.len(), pts().len() * tangents().len());
+            let direct: Vec<_> = pts()
+                .iter()
+                .flat_map(|p| atlas_point_modes(&robot, p, &tangents(), mode, &opts).unwrap())
+                .collect();
+            same(&a, &direct);
+            let one = atlas_modes(
+                &robot,
+                &pts(),
+                &tangents(),
+                mode,
+                &AtlasOptions {
+                    threads: Some(1),
+                    ..opts.clone()
+                },
+            )
+            .unwrap();
+            same(&a, &one);
+            assert!(a[6..].iter().all(|q| q.status == AtlasStatus::Unreachable));
+            // Independently: every grid ψ's certified ratio at point 0, tangent 1, by shape_mode on
+            // the raw (non-canonical) tangent.
+            let p = pts()[0];
+            let t = tangents()[1];
+            let got = a[1];
+            assert_eq!(got.status, AtlasStatus::Ok);
+            let mut best: Option<(f64, f64)> = None;
+            for k in 0..8 {
+                let psi = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64) / 8.0;
+                let th = robot.ik(&p, psi, IkBranch::PRIMARY).unwrap();
+                let j = robot.jacobian(&th, Space::Input).unwrap();
+                let r = shaping::shape_mode(&j, &t, mode, &opts.bounds).unwrap();
+                if r.certificate.certified
+                    && r.status.has_solution()
+                    && best.is_none_or(|b| better(mode, r.ratio_star, b.0))
+                {
+                    best = Some((r.ratio_star, psi));
+                }
+            }
+            let (r_best, psi_best) = best.unwrap();
+            assert!((got.ratio_star - r_best).abs() <= 1e-6 * r_best.abs());
+            assert!((got.psi - psi_best).abs() < 1e-12);
+            // The practical c keeps its promise, and cond(J) is that of the chosen ψ.
+            match mode {
+                Mode::Corrective => {
+                    assert!(got.ratio >= got.ratio_star / (1.0 + opts.epsilon) * (1.0 - 1e-6))
+                }
+                _ => assert!(got.ratio <= got.ratio_star * (1.0 + opts.epsilon) * (1.0 + 1e-6)),
+            }
+            let th = robot.ik(&p, got.psi, IkBranch::PRIMARY).unwrap();
+            let j = robot.jacobian(&th, Space::Input).unwrap();
+            assert!((got.cond_j - condition_number(&j)).abs() < 1e-9 * got.cond_j);
+        }
+    }
+
+    #[test]
+    fn mode_atlas_is_invariant_to_the_sign_and_scale_of_the_tangent() {
+        let robot = Robot::paper();
+        let opts = AtlasOptions {
+            psi_count: 6,
+            ..AtlasOptions::default()
+        };
+        let t = tangents();
+        let flipped: Vec<_> = t.iter().map(|v| -v).collect();
+        let a = atlas_modes(&robot, &pts()[..2], &t, Mode::Resistive, &opts).unwrap();
+        let b = atlas_modes(&robot, &pts()[..2], &flipped, Mode::Resistive, &opts).unwrap();
+        // τ → −τ: the same bits.
+        assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        assert!(a.iter().all(|q| q.status == AtlasStatus::Ok));
+        // A scaled tangent normalises to within an ulp: the same ψ, the ratio to solver tolerance.
+        let scaled: Vec<_> = t.iter().map(|v| -v * 3.0).collect();
+        let s = atlas_modes(&robot, &pts()[..2], &scaled, Mode::Resistive, &opts).unwrap();
+        for (x, y) in a.iter().zip(&s) {
+            assert_eq!(x.psi, y.psi);
+            assert!((x.ratio_star - y.ratio_star).abs() <= 1e-6 * x.ratio_star);
+        }
+        // Independently of the canonical sign: the shaping itself sees ±τ alike (to solver tolerance).
+        let th = robot.ik(&pts()[0], a[1].psi, IkBranch::PRIMARY).unwrap();
+        let j = robot.jacobian(&th, Space::Input).unwrap();
+        let rp = shaping::shape_mode(&j, &t[1], Mode::Resistive, &opts.bounds).unwrap();
+        let rm = shaping::shape_mode(&j, &(-t[1]), Mode::Resistive, &opts.bounds).unwrap();
+        assert!((rp.ratio_star - rm.ratio_star).abs() <= 1e-6 * rp.ratio_star);
+        assert!((rp.ratio_star - a[1].ratio_star).abs() <= 1e-6 * rp.ratio_star);
+        assert_eq!(
+            canonical_tangent(&Vector3::new(0.0, -2.0, 1.0)),
+            Some(Vector3::new(0.0, 2.0, -1.0) / 5f64.sqrt())
+        );
+    }
+
+    #[test]
+    fn mode_atlas_refuses_bad_tangents_before_work() {
+        let robot = Robot::paper();
+        let opts = AtlasOptions::default();
+        let m = Mode::Assistive;
+        assert!(matches!(
+            atlas_modes(&robot, &pts(), &[], m, &opts),
+            Err(ShapingError::InvalidOption { .. })
+        ));
+        for bad in [Vector3::zeros(), Vector3::new(f64::NAN, 1.0, 0.0)] {
+            assert!(matches!(
+                atlas_modes(&robot, &pts(), &[bad], m, &opts),
+                Err(ShapingError::InvalidTangent { .. })
+            ));
+        }
+        let arm = AtlasOptions {
+            psi_count: 8,
+            arm: Some(vec![Vector3::new(0.0, 0.0, 0.0), pts()[0]]),
+            clearance: 10.0,
+            ..AtlasOptions::default()
+        };
+        let q = atlas_point_modes(&robot, &pts()[0], &tangents(), m, &arm).unwrap();
+        assert!(q
+            .iter()
+            .all(|x| x.status == AtlasStatus::NoAdmissiblePsi && x.ratio.is_nan()));
     }
 }
