@@ -108,7 +108,7 @@ pub use belt_idler::{
 #[cfg(feature = "std")]
 pub use calibration::{calibrate, Calibration, CalibrationSample, Estimate};
 #[cfg(feature = "std")]
-pub use design::{DesignPoint, DesignSweep};
+pub use design::{Design, DesignEval, DesignPoint, DesignSpace, DesignSweep, MAX_DL_SAMPLES};
 #[cfg(feature = "std")]
 pub use elastica::{
     elastica_shooting, elastica_tip_for_angle, elastica_tip_for_load, ElasticaSolution, ElasticaTip,
