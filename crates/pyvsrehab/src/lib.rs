@@ -50,5 +50,7 @@ fn _pyvsrehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vsm::PyExactState>()?;
     m.add_class::<vsm::PyQuadSpring>()?;
     linarm::register(m)?;
+    m.add_function(wrap_pyfunction!(atlas::workspace_atlas_modes, m)?)?;
+    m.add_function(wrap_pyfunction!(atlas::vsm_design_sweep, m)?)?;
     Ok(())
 }

@@ -225,15 +225,24 @@ impl DesignSpace {
         Ok(())
     }
 
+    /// The checks of [`Self::evaluate`] alone, without any equilibrium solve (cheap: a batch can
+    /// check every design before starting any work).
+    ///
+    /// # Errors
+    /// As [`Self::evaluate`].
+    pub fn check_design(&self, d: &Design) -> Result<BeltIdlerVsm, VsmError> {
+        self.check()?;
+        dl_interval(d.dl_min, d.dl_max)?;
+        BeltIdlerVsm::new(self.c, d.l_b, d.phi, d.ei, d.pulley_radius)
+    }
+
     /// Evaluates one design (see [`DesignEval`]).
     ///
     /// # Errors
     /// Non-positive or non-finite c; `dl_samples` outside 2..=[`MAX_DL_SAMPLES`]; a non-finite or empty
     /// carriage window; a design [`BeltIdlerVsm::new`] refuses (L_b, φ, EI, r).
     pub fn evaluate(&self, d: &Design) -> Result<DesignEval, VsmError> {
-        self.check()?;
-        dl_interval(d.dl_min, d.dl_max)?;
-        let vsm = BeltIdlerVsm::new(self.c, d.l_b, d.phi, d.ei, d.pulley_radius)?;
+        let vsm = self.check_design(d)?;
         let mut e = DesignEval {
             design: *d,
             valid_samples: 0,
