@@ -77,6 +77,7 @@ from ._pyvsrehab import (
     shape_mode,
     shape_path,
 )
+from .atlas import design_sweep  # noqa: E402  (Python over the Rust design sweep)
 
 __all__ = [
     "MAX_ELEMENTS",
@@ -113,4 +114,5 @@ __all__ = [
     "shape_isotropy_batch",
     "shape_mode",
     "shape_path",
+    "design_sweep",
 ]

@@ -714,3 +714,82 @@ def run_exercise(
     corridor: _Real = 0.02,
     state_watchdog: Optional[_Real] = None,
 ) -> Session: ...
+
+def workspace_atlas_modes(
+    robot: Robot,
+    points: _ArrayLike,
+    tangents: _ArrayLike,
+    mode: str = "assistive",
+    psi_count: int = 72,
+    c_min: _Real = 0.01,
+    c_max: _Real = 10.0,
+    epsilon: _Real = 0.01,
+    branch: int = 0,
+    arm: Optional[_ArrayLike] = None,
+    clearance: _Real = 0.05,
+    threads: Optional[int] = None,
+) -> Dict[str, Any]:
+    """The mode atlas of `points` × `tangents` (see `pyvsrehab.atlas`): per point and tangent τ the ψ
+    of a uniform grid of `psi_count` with the best certified mode ratio (Nelson §5; the lowest for
+    "assistive"/"resistive", the highest for "corrective"/"passive") among those clear of `arm`, and
+    its practical c, clearance, cond(J) (GIL released; `threads` rayon workers, None = all cores).
+    τ and −τ give the same result (each tangent is reported in a canonical sign).
+
+    Args:
+        robot: the Robot.
+        points: task points, shape (N, 3) [m]; N·T ≤ MAX_ROWS.
+        tangents: path directions, shape (T, 3), non-zero (any length); T ≤ 10000.
+        mode: "assistive", "resistive", "corrective" or "passive".
+        psi_count: ψ grid size over [−π, π), 1..=100000.
+        c_min: lower compliance bound [rad/(N·m)].
+        c_max: upper compliance bound [rad/(N·m)].
+        epsilon: ε of the practical c at the chosen ψ.
+        branch: IK branch 0–3.
+        arm: None or the patient's arm, a polyline (M, 3) [m], M ≥ 2.
+        clearance: smallest admissible robot–arm clearance [m].
+        threads: None or ≥ 1.
+
+    Returns:
+        dict: "status" (N lists of T str: "ok", "unreachable", "no-admissible-psi"), "solve" (N
+        lists of T str: the mode solve's status at ψ, "relaxed" when τ could not be kept a
+        principal axis), "psi", "ratio_star", "ratio", "deflection", "clearance", "cond_j" (N, T),
+        "c" (N, T, 4), "admissible" (N, T) int, "tangents" (T, 3) the unit tangents in their
+        canonical sign — NaN where the status is not "ok".
+
+    Raises:
+        InputError: wrong shape or type, N·T too large, branch not 0–3.
+        ShapingError: unknown mode, bad options (psi_count, clearance, threads, bounds, tangents),
+            a non-finite point, a zero or non-finite tangent."""
+
+def vsm_design_sweep(
+    designs: _ArrayLike,
+    c: _Real = 10.0,
+    dl_samples: int = 13,
+    prbm_error: bool = True,
+    threads: Optional[int] = None,
+) -> Dict[str, Any]:
+    """The VSM design sweep (see `pyvsrehab.design_sweep`): per design row (L_b, φ, EI, r, dl_min,
+    dl_max) of Nelson's belt–idler–beam VSM (§6–7) with pulley half spacing `c`, over
+    `dl_samples` carriage positions of its window: the joint stiffness range dτ/dΔ, K_app (eq 39),
+    the worst lead-screw load, and the PRBM's error against the exact elastica (GIL released;
+    `threads` rayon workers, None = all cores).
+
+    Args:
+        designs: shape (N, 6), rows (l_b [m], phi [rad], ei [N·m²], pulley_radius [m], dl_min [m],
+            dl_max [m]); N ≤ MAX_ROWS.
+        c: pulley half spacing [m].
+        dl_samples: carriage positions per design, 2..=100000.
+        prbm_error: also solve the exact elastica (the two error columns; else NaN).
+        threads: None or ≥ 1.
+
+    Returns:
+        dict of (N,) arrays: "l_b", "phi", "ei", "pulley_radius", "dl_min", "dl_max" (the designs),
+        "valid_samples", "exact_samples" (int), "joint_k_min", "joint_k_max" [N·m/rad],
+        "k_app_min", "k_app_max" [N·m], "max_screw_load" [N], "max_screw_load_ratio",
+        "max_beam_angle_ratio", "prbm_stiffness_error", "prbm_force_error" (max relative errors of
+        dτ/dΔ and of the tip force against the exact elastica over the valid positions) — NaN where
+        a design has no valid position.
+
+    Raises:
+        InputError: wrong shape or type, N too large, threads 0.
+        VsmError: a design or option the model refuses (the message names the row), before any work."""
