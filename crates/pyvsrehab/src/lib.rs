@@ -2,7 +2,7 @@
 //!
 //! Thin wrappers only: each class holds its core value (`PyRobot { inner:
 //! robot_kin::Robot }`), conversions live in [`conv`], the exception tree in [`errors`], result
-//! objects in [`record`]. Long calls (batches, solves, sweeps, control runs) release the GIL.
+//! objects in [`result`]. Long calls (batches, solves, sweeps, control runs) release the GIL.
 //! The public Python names are listed in `crates/pyvsrehab/README.md`.
 
 mod atlas;
@@ -12,7 +12,7 @@ mod blas;
 mod conv;
 mod errors;
 mod linarm;
-mod record;
+mod result;
 mod robot;
 mod shaping;
 mod vsm;

@@ -4,8 +4,7 @@
 
 use crate::conv::{Count, Flag, Name, Real};
 use crate::errors::{detached, input, ToPyErr};
-use crate::record::{Record, Val};
-use crate::record_class;
+use crate::result_class;
 use linarm_ctl::sim::RealtimeSim;
 use linarm_ctl::{
     ExerciseKind, ExerciseSpec, LinarmError, Link, LinkConfig, MonotonicClock, PatientSpec,
@@ -18,42 +17,126 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
-record_class!(
+result_class!(
     PySession,
     "Session",
+    SessionRecord,
     "The record of one exercise session: per-tick arrays and the summary.",
-    [
-        t => "Session time of each tick, shape (N,) [s].",
-        x1 => "Motor carriage 1 (vertex V1) position at each tick, shape (N,) [m]; NaN on ticks without a state.",
-        x2 => "Motor carriage 2 (vertex V2) position at each tick, shape (N,) [m]; NaN on ticks without a state.",
-        x_m => "Handle position x_m at each tick, shape (N,) [m]; NaN on ticks without a state.",
-        position => "The handle position: the same values as `x_m`, shape (N,) [m].",
-        x_ref => "The exercise's reference position at each tick, shape (N,) [m].",
-        force => "Estimated external force on the handle f_m at each tick, shape (N,) [N].",
-        stiffness => "Stiffness rendered (after clamping), k_d of eq 7, at each tick, shape (N,) [N/m].",
-        k_requested => "Stiffness requested by the exercise at each tick, shape (N,) [N/m].",
-        k_q => "Mechanical stiffness targeted through the pretension, k_q, at each tick, shape (N,) [N/m].",
-        k_c => "Virtual series stiffness k_c (eq 7; 0 = pure damper) at each tick, shape (N,) [N/m].",
-        rep => "Current repetition at each tick, 1-based (0 before the start), as float64, shape (N,).",
-        end => "How the session ended: \"Completed\", \"TimeLimit\", \"Stopped\" or \"Faulted\".",
-        fault => "The fault that ended the session, as text; \"\" unless `end` is \"Faulted\".",
-        reps => "Repetitions reached.",
-        duration => "Session time at the end [s].",
-        ticks => "Control-loop ticks run.",
-        states => "Device states received.",
-        ticks_without_state => "Ticks without a new device state.",
-        nacks => "NACKs (refusals) received from the device, all reasons together.",
-        seq_gaps => "Sequence gaps seen in the device's frames (each one or more frames lost).",
-        frames_lost => "Device frames lost in all sequence gaps.",
-        late_states => "States that arrived more than 1.5 state periods after the previous one.",
-        worst_state_age => "Longest time the host went without a new state [s].",
-        link_error => "The link error behind a link fault, as the OS or the link said it; \"\" otherwise.",
-        max_force => "Largest |estimated force| on the handle [N].",
-        log_path => "Path of the session log file; \"\" without `log`.",
-        kind => "The exercise: \"reaching\" or \"hand_to_mouth\".",
-        mode => "The mode: \"passive\", \"assistive\", \"resistive\" or \"corrective\".",
+    |s| [
+        t = s.columns.t.as_slice()
+            => "Session time of each tick, shape (N,) [s].",
+        x1 = s.columns.x1.as_slice()
+            => "Motor carriage 1 (vertex V1) position at each tick, shape (N,) [m]; NaN on ticks without a state.",
+        x2 = s.columns.x2.as_slice()
+            => "Motor carriage 2 (vertex V2) position at each tick, shape (N,) [m]; NaN on ticks without a state.",
+        x_m = s.columns.x_m.as_slice()
+            => "Handle position x_m at each tick, shape (N,) [m]; NaN on ticks without a state.",
+        position = s.columns.x_m.as_slice()
+            => "The handle position: the same values as `x_m`, shape (N,) [m].",
+        x_ref = s.columns.x_ref.as_slice()
+            => "The exercise's reference position at each tick, shape (N,) [m].",
+        force = s.columns.force.as_slice()
+            => "Estimated external force on the handle f_m at each tick, shape (N,) [N].",
+        stiffness = s.columns.k_d.as_slice()
+            => "Stiffness rendered (after clamping), k_d of eq 7, at each tick, shape (N,) [N/m].",
+        k_requested = s.columns.k_req.as_slice()
+            => "Stiffness requested by the exercise at each tick, shape (N,) [N/m].",
+        k_q = s.columns.k_q.as_slice()
+            => "Mechanical stiffness targeted through the pretension, k_q, at each tick, shape (N,) [N/m].",
+        k_c = s.columns.k_c.as_slice()
+            => "Virtual series stiffness k_c (eq 7; 0 = pure damper) at each tick, shape (N,) [N/m].",
+        rep = s.columns.rep.as_slice()
+            => "Current repetition at each tick, 1-based (0 before the start), as float64, shape (N,).",
+        end = s.end.name()
+            => "How the session ended: \"Completed\", \"TimeLimit\", \"Stopped\" or \"Faulted\".",
+        fault = s.fault.as_str()
+            => "The fault that ended the session, as text; \"\" unless `end` is \"Faulted\".",
+        reps = s.reps
+            => "Repetitions reached.",
+        duration = s.duration
+            => "Session time at the end [s].",
+        ticks = s.ticks
+            => "Control-loop ticks run.",
+        states = s.states
+            => "Device states received.",
+        ticks_without_state = s.ticks_without_state
+            => "Ticks without a new device state.",
+        nacks = s.nacks
+            => "NACKs (refusals) received from the device, all reasons together.",
+        seq_gaps = s.seq_gaps
+            => "Sequence gaps seen in the device's frames (each one or more frames lost).",
+        frames_lost = s.frames_lost
+            => "Device frames lost in all sequence gaps.",
+        late_states = s.late_states
+            => "States that arrived more than 1.5 state periods after the previous one.",
+        worst_state_age = s.worst_state_age
+            => "Longest time the host went without a new state [s].",
+        link_error = s.link_error.as_str()
+            => "The link error behind a link fault, as the OS or the link said it; \"\" otherwise.",
+        max_force = s.max_force
+            => "Largest |estimated force| on the handle [N].",
+        log_path = s.log_path.as_str()
+            => "Path of the session log file; \"\" without `log`.",
+        kind = s.kind.as_str()
+            => "The exercise: \"reaching\" or \"hand_to_mouth\".",
+        mode = s.mode.as_str()
+            => "The mode: \"passive\", \"assistive\", \"resistive\" or \"corrective\".",
     ]
 );
+
+/// How a session ended, as Python sees it (stable names).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+enum End {
+    Completed,
+    TimeLimit,
+    Stopped,
+    Faulted,
+}
+
+impl End {
+    fn of(end: &linarm_ctl::SessionEnd) -> Self {
+        match end {
+            linarm_ctl::SessionEnd::Completed => End::Completed,
+            linarm_ctl::SessionEnd::TimeLimit => End::TimeLimit,
+            linarm_ctl::SessionEnd::Stopped => End::Stopped,
+            linarm_ctl::SessionEnd::Faulted(_) => End::Faulted,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            End::Completed => "Completed",
+            End::TimeLimit => "TimeLimit",
+            End::Stopped => "Stopped",
+            End::Faulted => "Faulted",
+        }
+    }
+}
+
+/// The record of one session: the per-tick columns the binding's observer collected and the parts
+/// of `linarm_ctl::SessionSummary` the `Session` class reports (faults and paths as their text,
+/// so the record pickles without the controller's types).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct SessionRecord {
+    columns: Columns,
+    end: End,
+    fault: String,
+    reps: u32,
+    duration: f64,
+    ticks: u64,
+    states: u64,
+    ticks_without_state: u64,
+    nacks: u64,
+    seq_gaps: u64,
+    frames_lost: u64,
+    late_states: u64,
+    worst_state_age: f64,
+    link_error: String,
+    max_force: f64,
+    log_path: String,
+    kind: String,
+    mode: String,
+}
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -325,7 +408,7 @@ impl PyLinarm {
 }
 
 /// The per-tick columns an observer collects.
-#[derive(Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 struct Columns {
     t: Vec<f64>,
     x1: Vec<f64>,
@@ -601,60 +684,32 @@ pub fn run_exercise(
     };
     let summary = outcome.summary;
     let fault = summary.fault().map(|f| f.to_string()).unwrap_or_default();
-    let count = |n: u64| Val::I(i64::try_from(n).unwrap_or(i64::MAX));
     let a = summary.answers;
-    let rec = Record::default()
-        .with("t", Val::a1(cols.t))
-        .with("x1", Val::a1(cols.x1))
-        .with("x2", Val::a1(cols.x2))
-        .with("x_m", Val::a1(cols.x_m.clone()))
-        .with("position", Val::a1(cols.x_m))
-        .with("x_ref", Val::a1(cols.x_ref))
-        .with("force", Val::a1(cols.force))
-        .with("stiffness", Val::a1(cols.k_d))
-        .with("k_requested", Val::a1(cols.k_req))
-        .with("k_q", Val::a1(cols.k_q))
-        .with("k_c", Val::a1(cols.k_c))
-        .with("rep", Val::a1(cols.rep))
-        .with("end", Val::S(end_name(&summary.end).to_owned()))
-        .with("fault", Val::S(fault))
-        .with("reps", Val::I(i64::from(summary.reps)))
-        .with("duration", Val::F(summary.duration))
-        .with("ticks", count(summary.ticks))
-        .with("states", count(summary.states))
-        .with("ticks_without_state", count(summary.ticks_without_state))
-        .with("nacks", count(a.nacks()))
-        .with("seq_gaps", count(a.seq_gaps))
-        .with("frames_lost", count(a.frames_lost))
-        .with("late_states", count(a.late_states))
-        .with("worst_state_age", Val::F(a.worst_state_age))
-        .with(
-            "link_error",
-            Val::S(summary.link_error.clone().unwrap_or_default()),
-        )
-        .with("max_force", Val::F(summary.max_force))
-        .with(
-            "log_path",
-            Val::S(
-                summary
-                    .log_path
-                    .map(|p| p.display().to_string())
-                    .unwrap_or_default(),
-            ),
-        )
-        .with("kind", Val::S(kind.name().to_owned()))
-        .with("mode", Val::S(m.name().to_owned()));
-    Ok(PySession { rec })
-}
-
-/// The session end as Python sees it (stable names).
-fn end_name(end: &linarm_ctl::SessionEnd) -> &'static str {
-    match end {
-        linarm_ctl::SessionEnd::Completed => "Completed",
-        linarm_ctl::SessionEnd::TimeLimit => "TimeLimit",
-        linarm_ctl::SessionEnd::Stopped => "Stopped",
-        linarm_ctl::SessionEnd::Faulted(_) => "Faulted",
-    }
+    Ok(PySession {
+        inner: SessionRecord {
+            columns: cols,
+            end: End::of(&summary.end),
+            fault,
+            reps: summary.reps,
+            duration: summary.duration,
+            ticks: summary.ticks,
+            states: summary.states,
+            ticks_without_state: summary.ticks_without_state,
+            nacks: a.nacks(),
+            seq_gaps: a.seq_gaps,
+            frames_lost: a.frames_lost,
+            late_states: a.late_states,
+            worst_state_age: a.worst_state_age,
+            link_error: summary.link_error.clone().unwrap_or_default(),
+            max_force: summary.max_force,
+            log_path: summary
+                .log_path
+                .map(|p| p.display().to_string())
+                .unwrap_or_default(),
+            kind: kind.name().to_owned(),
+            mode: m.name().to_owned(),
+        },
+    })
 }
 
 /// Registers the LINarm classes.

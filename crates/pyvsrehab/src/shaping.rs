@@ -2,122 +2,189 @@
 
 use crate::conv::{self, Name, Real, M34, N3, V3};
 use crate::errors::{detached, ToPyErr};
-use crate::record::{Record, Val};
-use crate::record_class;
+use crate::result_class;
 use crate::robot::{tangents, PyRobot};
 use pyo3::prelude::*;
-use robot_kin::shaping::{self as sh, Bounds, EigenStructure, ShapingError};
+use robot_kin::shaping::{self as sh, Bounds, ShapingError};
 
-record_class!(
+result_class!(
     PyIsotropyResult,
     "IsotropyResult",
+    sh::IsotropyResult,
     "Result of `shape_isotropy`: compliances maximising λmin/λmax of C_g (Nelson Figs 15, 18).",
-    [
-        c => "Actuator compliances c, shape (4,), each in [c_min, c_max] [rad/(N·m)].",
-        kappa => "Aspect ratio κ = λmax/λmin of C_g at `c` (1 is a sphere); dimensionless.",
-        certified => "True when the first stage is certified (convex solve, relative duality gap ≤ 1e-7) and, with ε > 0, κ(c) ≤ (1 + ε)·`bound`.",
-        gap => "Relative duality gap |`κ*` − bound| / max(|bound|, 1e-12) of the first stage; NaN without a certificate.",
-        status => "Solver status: \"optimal\", \"reduced-accuracy\", \"infeasible\", \"unbounded\", \"not-converged\", \"numerical-error\" or \"relaxed\" (\"reduced-accuracy\" also when the second stage did not converge).",
-        bound => "Proven lower bound β on the optimal κ (from a dual feasible point); NaN without a certificate.",
-        method => "Solver of the first stage: \"fast-barrier\", \"clarabel\", or \"closed-form\" (c_min = c_max, c fixed).",
-        iterations => "Iterations taken: Newton or interior-point steps of the first stage plus the second stage's Newton steps.",
-        eigenvalues => "Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N].",
-        axes => "Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant).",
-        c_g => "Cartesian compliance matrix C_g = J diag(c) Jᵀ at `c` (its symmetric part), shape (3, 3) [m/N].",
-        kappa_star => "`κ*`, the first stage's certified optimal aspect ratio; dimensionless.",
-        epsilon => "Tolerance ε of the second stage (`c` has κ(c) ≤ (1 + ε)·`bound`); 0 when `c` is the first stage's own optimum.",
-        selection => "How `c` was chosen: \"any-optimal\" (the first stage's own c, ε = 0), \"nearest-previous\" (nearest `previous` in log c), \"most-central\" or \"fell-back\" (second stage could not run).",
+    |s| [
+        c = s.c
+            => "Actuator compliances c, shape (4,), each in [c_min, c_max] [rad/(N·m)].",
+        kappa = s.kappa
+            => "Aspect ratio κ = λmax/λmin of C_g at `c` (1 is a sphere); dimensionless.",
+        certified = s.certified()
+            => "True when the first stage is certified (convex solve, relative duality gap ≤ 1e-7) and, with ε > 0, κ(c) ≤ (1 + ε)·`bound`.",
+        gap = s.gap()
+            => "Relative duality gap |`κ*` − bound| / max(|bound|, 1e-12) of the first stage; NaN without a certificate.",
+        status = s.status.to_string()
+            => "Solver status: \"optimal\", \"reduced-accuracy\", \"infeasible\", \"unbounded\", \"not-converged\", \"numerical-error\" or \"relaxed\" (\"reduced-accuracy\" also when the second stage did not converge).",
+        bound = s.certificate.bound
+            => "Proven lower bound β on the optimal κ (from a dual feasible point); NaN without a certificate.",
+        method = s.method.to_string()
+            => "Solver of the first stage: \"fast-barrier\", \"clarabel\", or \"closed-form\" (c_min = c_max, c fixed).",
+        iterations = s.iterations
+            => "Iterations taken: Newton or interior-point steps of the first stage plus the second stage's Newton steps.",
+        c_g = s.eigen.c_g
+            => "Cartesian compliance matrix C_g = J diag(c) Jᵀ at `c` (its symmetric part), shape (3, 3) [m/N].",
+        kappa_star = s.kappa_star
+            => "`κ*`, the first stage's certified optimal aspect ratio; dimensionless.",
+        epsilon = s.epsilon
+            => "Tolerance ε of the second stage (`c` has κ(c) ≤ (1 + ε)·`bound`); 0 when `c` is the first stage's own optimum.",
+        selection = s.selection.to_string()
+            => "How `c` was chosen: \"any-optimal\" (the first stage's own c, ε = 0), \"nearest-previous\" (nearest `previous` in log c), \"most-central\" or \"fell-back\" (second stage could not run).",
+        eigenvalues = s.eigen.eigenvalues
+            => "Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N].",
+        axes = s.eigen.axes
+            => "Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant).",
     ]
 );
-record_class!(
+
+result_class!(
     PyAlignmentResult,
     "AlignmentResult",
+    sh::AlignmentResult,
     "Result of `shape_alignment`: compliances aligning the two most compliant axes with the path tangent (Nelson Fig 14).",
-    [
-        c => "Actuator compliances c, shape (4,) [rad/(N·m)]: the answer (local or principal-axis) with the smaller misalignment, or the practical choice.",
-        misalignment => "Alignment objective at `c` (Nelson Fig 14): angle between the tangent and the nearer of the two most compliant axes of C_g, in [0, π/2] [rad].",
-        certified => "True when `misalignment` is proven globally optimal (`c` is the convex principal-axis answer, certified at 0).",
-        status => "Status of the answer `c` came from: \"optimal\", \"reduced-accuracy\", \"infeasible\", \"unbounded\", \"not-converged\", \"numerical-error\" or \"relaxed\".",
-        lower_bound => "Proven lower bound on the alignment objective over the box [rad] (0 when certified; raised to `bracket_lower` when a bracket was computed).",
-        method => "Which answer `c` came from: \"clarabel\" (convex principal-axis problem) or \"local-multistart\" (local Nelder–Mead).",
-        eigenvalues => "Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N].",
-        axes => "Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant).",
-        local_c => "Compliances of the local multistart answer, shape (4,) [rad/(N·m)].",
-        local_misalignment => "Alignment objective at `local_c` [rad].",
-        principal_axis_c => "Compliances of the convex answer (tangent made the most compliant principal axis), shape (4,) [rad/(N·m)]; NaN when infeasible.",
-        principal_axis_misalignment => "Alignment objective at `principal_axis_c` [rad]; NaN when infeasible.",
-        principal_axis_ratio => "Optimal λ_τ/λmax(N) of the convex answer (0 when the tangent cannot be made an eigenvector in the box); dimensionless.",
-        selection => "How `c` was chosen: \"any-optimal\" (the solver's own point), \"nearest-previous\", \"most-central\" (among the exactly aligned c) or \"fell-back\".",
-        bracket_lower => "Proven lower end of the certified bracket on the optimal misalignment [rad]; NaN without `bracket_tolerance` or when certified 0.",
-        bracket_upper => "Upper end of the bracket: the best misalignment the bracket search reached [rad]; NaN when there is no bracket.",
-        bracket_complete => "True when the bracket search reached its tolerance; False when it stopped at its solve budget, or without a bracket.",
+    |s| [
+        c = s.c
+            => "Actuator compliances c, shape (4,) [rad/(N·m)]: the answer (local or principal-axis) with the smaller misalignment, or the practical choice.",
+        misalignment = s.misalignment
+            => "Alignment objective at `c` (Nelson Fig 14): angle between the tangent and the nearer of the two most compliant axes of C_g, in [0, π/2] [rad].",
+        certified = s.certified
+            => "True when `misalignment` is proven globally optimal (`c` is the convex principal-axis answer, certified at 0).",
+        status = s.status.to_string()
+            => "Status of the answer `c` came from: \"optimal\", \"reduced-accuracy\", \"infeasible\", \"unbounded\", \"not-converged\", \"numerical-error\" or \"relaxed\".",
+        lower_bound = s.lower_bound
+            => "Proven lower bound on the alignment objective over the box [rad] (0 when certified; raised to `bracket_lower` when a bracket was computed).",
+        method = s.method.to_string()
+            => "Which answer `c` came from: \"clarabel\" (convex principal-axis problem) or \"local-multistart\" (local Nelder–Mead).",
+        local_c = s.local.c
+            => "Compliances of the local multistart answer, shape (4,) [rad/(N·m)].",
+        local_misalignment = s.local.misalignment
+            => "Alignment objective at `local_c` [rad].",
+        principal_axis_c = s.principal_axis.c
+            => "Compliances of the convex answer (tangent made the most compliant principal axis), shape (4,) [rad/(N·m)]; NaN when infeasible.",
+        principal_axis_misalignment = s.principal_axis.misalignment
+            => "Alignment objective at `principal_axis_c` [rad]; NaN when infeasible.",
+        principal_axis_ratio = s.principal_axis.ratio
+            => "Optimal λ_τ/λmax(N) of the convex answer (0 when the tangent cannot be made an eigenvector in the box); dimensionless.",
+        selection = s.selection.to_string()
+            => "How `c` was chosen: \"any-optimal\" (the solver's own point), \"nearest-previous\", \"most-central\" (among the exactly aligned c) or \"fell-back\".",
+        bracket_lower = s.bracket.map_or(f64::NAN, |b| b.lower)
+            => "Proven lower end of the certified bracket on the optimal misalignment [rad]; NaN without `bracket_tolerance` or when certified 0.",
+        bracket_upper = s.bracket.map_or(f64::NAN, |b| b.upper)
+            => "Upper end of the bracket: the best misalignment the bracket search reached [rad]; NaN when there is no bracket.",
+        bracket_complete = s.bracket.is_some_and(|b| b.complete)
+            => "True when the bracket search reached its tolerance; False when it stopped at its solve budget, or without a bracket.",
+        eigenvalues = s.eigen.eigenvalues
+            => "Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N].",
+        axes = s.eigen.axes
+            => "Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant).",
     ]
 );
-record_class!(
+
+result_class!(
     PyModeResult,
     "ModeResult",
+    sh::ModeResult,
     "Result of `shape_mode`: compliances for a rehabilitation mode (Nelson §5).",
-    [
-        mode => "The mode solved: \"assistive\", \"resistive\", \"corrective\" or \"passive\".",
-        c => "Actuator compliances c, shape (4,), each in [c_min, c_max] [rad/(N·m)].",
-        ratio => "Tangent to normal compliance at `c`: λ_τ/λmin(N) for assistive/resistive, λ_τ/λmax(N) for corrective/passive (λ_τ = τᵀC_gτ, N: C_g across τ); dimensionless.",
-        certified => "True when the first stage's convex solve is certified (relative duality gap ≤ 1e-7; exact for passive).",
-        gap => "Relative duality gap of the first stage's certificate; NaN when it found no solution.",
-        status => "Solver status: \"optimal\", \"reduced-accuracy\", \"infeasible\", \"unbounded\", \"not-converged\", \"numerical-error\" or \"relaxed\" (\"relaxed\": the tangent could not be kept a principal axis).",
-        deflection => "Angle between the tangent τ and C_g τ at `c` (0 when τ is a principal axis) [rad].",
-        method => "Solver: \"clarabel\", or \"closed-form\" (passive: every compliance at c_max).",
-        eigenvalues => "Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N].",
-        axes => "Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant).",
-        ratio_star => "The first stage's certified optimal ratio (equal to `ratio` when `c` is its own point); dimensionless.",
-        epsilon => "Tolerance ε of the second stage: `ratio` ≤ (1 + ε)·bound (assistive, resistive) or ≥ bound/(1 + ε) (corrective); 0 when `c` is the first stage's own point.",
-        selection => "How `c` was chosen: \"any-optimal\" (the first stage's own c), \"nearest-previous\", \"most-central\" or \"fell-back\" (second stage could not run).",
+    |s| [
+        mode = s.mode.name()
+            => "The mode solved: \"assistive\", \"resistive\", \"corrective\" or \"passive\".",
+        c = s.c
+            => "Actuator compliances c, shape (4,), each in [c_min, c_max] [rad/(N·m)].",
+        ratio = s.ratio
+            => "Tangent to normal compliance at `c`: λ_τ/λmin(N) for assistive/resistive, λ_τ/λmax(N) for corrective/passive (λ_τ = τᵀC_gτ, N: C_g across τ); dimensionless.",
+        certified = s.certificate.certified
+            => "True when the first stage's convex solve is certified (relative duality gap ≤ 1e-7; exact for passive).",
+        gap = s.certificate.gap
+            => "Relative duality gap of the first stage's certificate; NaN when it found no solution.",
+        status = s.status.to_string()
+            => "Solver status: \"optimal\", \"reduced-accuracy\", \"infeasible\", \"unbounded\", \"not-converged\", \"numerical-error\" or \"relaxed\" (\"relaxed\": the tangent could not be kept a principal axis).",
+        deflection = s.deflection
+            => "Angle between the tangent τ and C_g τ at `c` (0 when τ is a principal axis) [rad].",
+        method = s.method.to_string()
+            => "Solver: \"clarabel\", or \"closed-form\" (passive: every compliance at c_max).",
+        ratio_star = s.ratio_star
+            => "The first stage's certified optimal ratio (equal to `ratio` when `c` is its own point); dimensionless.",
+        epsilon = s.epsilon
+            => "Tolerance ε of the second stage: `ratio` ≤ (1 + ε)·bound (assistive, resistive) or ≥ bound/(1 + ε) (corrective); 0 when `c` is the first stage's own point.",
+        selection = s.selection.to_string()
+            => "How `c` was chosen: \"any-optimal\" (the first stage's own c), \"nearest-previous\", \"most-central\" or \"fell-back\" (second stage could not run).",
+        eigenvalues = s.eigen.eigenvalues
+            => "Eigenvalues λ1 ≤ λ2 ≤ λ3 of C_g = J diag(c) Jᵀ at `c`, ascending, shape (3,) [m/N].",
+        axes = s.eigen.axes
+            => "Unit principal axes of C_g at `c`, shape (3, 3): column k belongs to eigenvalue k (0 = stiffest, 2 = most compliant).",
     ]
 );
-record_class!(
+
+result_class!(
     PyPathShape,
     "PathShape",
+    PathResult,
     "Result of `shape_path`: one shaping per waypoint, plus the fixed-elbow (z = 0) reference.",
-    [
-        theta => "Joint angles θ at each waypoint, shape (N, 4) [rad].",
-        psi => "Elbow angle ψ on the elbow circle at each waypoint, shape (N,) [rad].",
-        c => "Actuator compliances at each waypoint, shape (N, 4) [rad/(N·m)].",
-        kappa => "Aspect ratio κ = λmax/λmin of C_g(c) at each waypoint, shape (N,); dimensionless.",
-        misalignment => "Alignment objective (Nelson Fig 14) at each waypoint's c, shape (N,) [rad].",
-        cond_j => "Condition number of the actuator-input Jacobian J at each waypoint, shape (N,).",
-        ratio => "Mode ratio (tangent to normal compliance) at each waypoint, shape (N,); NaN unless the objective is a mode.",
-        cost => "Node cost f(ψ) at each waypoint, shape (N,): ln `κ*` (isotropy), the misalignment in rad (alignment), ±ln of the optimal ratio (modes), −ln λmin (passive).",
-        certified => "True when every waypoint's shaping is certified.",
-        status => "The first waypoint status other than \"optimal\", else \"optimal\" (the values of `IsotropyResult.status`).",
-        total_cost => "Total cost of the path: the node costs `cost` plus the smoothness terms in ψ and ln c.",
-        reference_theta => "Joint angles θ of the fixed z = 0 elbow reference, shape (N, 4) [rad].",
-        reference_psi => "Elbow angle ψ of the reference at each waypoint, shape (N,) [rad].",
-        reference_c => "Actuator compliances of the reference, shape (N, 4) [rad/(N·m)].",
-        reference_kappa => "Aspect ratio κ of the reference at each waypoint, shape (N,).",
-        reference_misalignment => "Alignment objective of the reference at each waypoint, shape (N,) [rad].",
-        reference_cond_j => "Condition number of J for the reference at each waypoint, shape (N,).",
-        reference_cost => "Total cost of the reference path (as `total_cost`).",
-        kappa_star => "Certified optimal `κ*` at each waypoint's θ, shape (N,); NaN unless the objective is isotropy.",
-        clearance => "Robot–arm clearance beyond the contact ball at each waypoint, shape (N,) [m]; NaN without an arm, +inf when nothing is left to compare.",
-        reference_kappa_star => "`κ*` of the reference at each waypoint, shape (N,); NaN unless isotropy.",
-        reference_clearance => "Robot–arm clearance of the reference at each waypoint, shape (N,) [m]; NaN without an arm.",
-        constraints_met => "True when the path meets the ψ-rate, joint-rate and clearance constraints; False when none did and the fixed-elbow path was kept, or it breaks them.",
-        max_psi_step => "Largest |wrap(ψ_k − ψ_(k−1))| between neighbouring waypoints [rad].",
-        dl => "Carriage position of each joint's antagonistic VSM pair at each waypoint (both carriages of joint i at dl_i), shape (N, 4) [m]; NaN without `vsm`.",
-        carriage_travel => "Largest |dl_i,k − dl_i,(k−1)| over the four joints from the previous waypoint, shape (N,) (0 at the first) [m]; NaN without `vsm`.",
+    |s| [
+        theta = rows(&s.shape.waypoints, |w| w.theta)
+            => "Joint angles θ at each waypoint, shape (N, 4) [rad].",
+        psi = col(&s.shape.waypoints, |w| w.psi)
+            => "Elbow angle ψ on the elbow circle at each waypoint, shape (N,) [rad].",
+        c = rows(&s.shape.waypoints, |w| w.c)
+            => "Actuator compliances at each waypoint, shape (N, 4) [rad/(N·m)].",
+        kappa = col(&s.shape.waypoints, |w| w.kappa)
+            => "Aspect ratio κ = λmax/λmin of C_g(c) at each waypoint, shape (N,); dimensionless.",
+        misalignment = col(&s.shape.waypoints, |w| w.misalignment)
+            => "Alignment objective (Nelson Fig 14) at each waypoint's c, shape (N,) [rad].",
+        cond_j = col(&s.shape.waypoints, |w| w.cond_j)
+            => "Condition number of the actuator-input Jacobian J at each waypoint, shape (N,).",
+        kappa_star = col(&s.shape.waypoints, |w| w.kappa_star)
+            => "Certified optimal `κ*` at each waypoint's θ, shape (N,); NaN unless the objective is isotropy.",
+        clearance = col(&s.shape.waypoints, |w| w.clearance)
+            => "Robot–arm clearance beyond the contact ball at each waypoint, shape (N,) [m]; NaN without an arm, +inf when nothing is left to compare.",
+        ratio = col(&s.shape.waypoints, |w| w.ratio)
+            => "Mode ratio (tangent to normal compliance) at each waypoint, shape (N,); NaN unless the objective is a mode.",
+        cost = col(&s.shape.waypoints, |w| w.cost)
+            => "Node cost f(ψ) at each waypoint, shape (N,): ln `κ*` (isotropy), the misalignment in rad (alignment), ±ln of the optimal ratio (modes), −ln λmin (passive).",
+        certified = s.shape.waypoints.iter().all(|w| w.certified)
+            => "True when every waypoint's shaping is certified.",
+        status = path_status(&s.shape.waypoints)
+            => "The first waypoint status other than \"optimal\", else \"optimal\" (the values of `IsotropyResult.status`).",
+        total_cost = s.shape.total_cost
+            => "Total cost of the path: the node costs `cost` plus the smoothness terms in ψ and ln c.",
+        reference_theta = rows(&s.shape.reference, |w| w.theta)
+            => "Joint angles θ of the fixed z = 0 elbow reference, shape (N, 4) [rad].",
+        reference_psi = col(&s.shape.reference, |w| w.psi)
+            => "Elbow angle ψ of the reference at each waypoint, shape (N,) [rad].",
+        reference_c = rows(&s.shape.reference, |w| w.c)
+            => "Actuator compliances of the reference, shape (N, 4) [rad/(N·m)].",
+        reference_kappa = col(&s.shape.reference, |w| w.kappa)
+            => "Aspect ratio κ of the reference at each waypoint, shape (N,).",
+        reference_misalignment = col(&s.shape.reference, |w| w.misalignment)
+            => "Alignment objective of the reference at each waypoint, shape (N,) [rad].",
+        reference_cond_j = col(&s.shape.reference, |w| w.cond_j)
+            => "Condition number of J for the reference at each waypoint, shape (N,).",
+        reference_kappa_star = col(&s.shape.reference, |w| w.kappa_star)
+            => "`κ*` of the reference at each waypoint, shape (N,); NaN unless isotropy.",
+        reference_clearance = col(&s.shape.reference, |w| w.clearance)
+            => "Robot–arm clearance of the reference at each waypoint, shape (N,) [m]; NaN without an arm.",
+        reference_cost = s.shape.reference_cost
+            => "Total cost of the reference path (as `total_cost`).",
+        constraints_met = s.shape.constraints_met
+            => "True when the path meets the ψ-rate, joint-rate and clearance constraints; False when none did and the fixed-elbow path was kept, or it breaks them.",
+        max_psi_step = s.shape.max_psi_step()
+            => "Largest |wrap(ψ_k − ψ_(k−1))| between neighbouring waypoints [rad].",
+        dl = s.dl.as_slice()
+            => "Carriage position of each joint's antagonistic VSM pair at each waypoint (both carriages of joint i at dl_i), shape (N, 4) [m]; NaN without `vsm`.",
+        carriage_travel = s.carriage_travel.as_slice()
+            => "Largest |dl_i,k − dl_i,(k−1)| over the four joints from the previous waypoint, shape (N,) (0 at the first) [m]; NaN without `vsm`.",
     ]
 );
 
 fn bounds(c_min: Real, c_max: Real) -> Result<Bounds, ShapingError> {
     Bounds::new(c_min.0, c_max.0)
-}
-
-fn eigen(r: Record, e: &EigenStructure) -> Record {
-    r.with("eigenvalues", Val::a1(e.eigenvalues.as_slice().to_vec()))
-        .with("axes", Val::mat(&e.axes))
-}
-
-fn c4(c: &nalgebra::Vector4<f64>) -> Val {
-    Val::a1(c.as_slice().to_vec())
 }
 
 /// Compliances c ∈ [c_min, c_max]⁴ that make C_g = J diag(c) Jᵀ as isotropic as possible
@@ -162,22 +229,7 @@ pub fn shape_isotropy(
         "shape_isotropy",
         &[r.c[0], r.c[1], r.c[2], r.c[3], r.kappa, r.kappa_star],
     )?;
-    let rec = Record::default()
-        .with("c", c4(&r.c))
-        .with("kappa", Val::F(r.kappa))
-        .with("certified", Val::B(r.certified()))
-        .with("gap", Val::F(r.gap()))
-        .with("status", Val::S(r.status.to_string()))
-        .with("bound", Val::F(r.certificate.bound))
-        .with("method", Val::S(r.method.to_string()))
-        .with("iterations", Val::I(i64::from(r.iterations)))
-        .with("c_g", Val::mat(&r.eigen.c_g))
-        .with("kappa_star", Val::F(r.kappa_star))
-        .with("epsilon", Val::F(r.epsilon))
-        .with("selection", Val::S(r.selection.to_string()));
-    Ok(PyIsotropyResult {
-        rec: eigen(rec, &r.eigen),
-    })
+    Ok(PyIsotropyResult { inner: r })
 }
 
 /// Compliances minimising the paper's alignment objective: the angle between the path tangent and
@@ -229,32 +281,7 @@ pub fn shape_alignment(
         "shape_alignment",
         &[r.c[0], r.c[1], r.c[2], r.c[3], r.misalignment],
     )?;
-    let nan = f64::NAN;
-    let rec = Record::default()
-        .with("c", c4(&r.c))
-        .with("misalignment", Val::F(r.misalignment))
-        .with("certified", Val::B(r.certified))
-        .with("status", Val::S(r.status.to_string()))
-        .with("lower_bound", Val::F(r.lower_bound))
-        .with("method", Val::S(r.method.to_string()))
-        .with("local_c", c4(&r.local.c))
-        .with("local_misalignment", Val::F(r.local.misalignment))
-        .with("principal_axis_c", c4(&r.principal_axis.c))
-        .with(
-            "principal_axis_misalignment",
-            Val::F(r.principal_axis.misalignment),
-        )
-        .with("principal_axis_ratio", Val::F(r.principal_axis.ratio))
-        .with("selection", Val::S(r.selection.to_string()))
-        .with("bracket_lower", Val::F(r.bracket.map_or(nan, |b| b.lower)))
-        .with("bracket_upper", Val::F(r.bracket.map_or(nan, |b| b.upper)))
-        .with(
-            "bracket_complete",
-            Val::B(r.bracket.is_some_and(|b| b.complete)),
-        );
-    Ok(PyAlignmentResult {
-        rec: eigen(rec, &r.eigen),
-    })
+    Ok(PyAlignmentResult { inner: r })
 }
 
 /// Compliances for a rehabilitation mode along a tangent (Nelson §5): "assistive" and
@@ -312,63 +339,41 @@ pub fn shape_mode(
         )
     })?;
     conv::finite_out("shape_mode", &[r.c[0], r.c[1], r.c[2], r.c[3], r.ratio])?;
-    let rec = Record::default()
-        .with("mode", Val::S(mode.0.clone()))
-        .with("c", c4(&r.c))
-        .with("ratio", Val::F(r.ratio))
-        .with("certified", Val::B(r.certificate.certified))
-        .with("gap", Val::F(r.certificate.gap))
-        .with("status", Val::S(r.status.to_string()))
-        .with("deflection", Val::F(r.deflection))
-        .with("method", Val::S(r.method.to_string()))
-        .with("ratio_star", Val::F(r.ratio_star))
-        .with("epsilon", Val::F(r.epsilon))
-        .with("selection", Val::S(r.selection.to_string()));
-    Ok(PyModeResult {
-        rec: eigen(rec, &r.eigen),
-    })
+    Ok(PyModeResult { inner: r })
 }
 
-fn path_rec(rec: Record, prefix: bool, w: &[sh::WaypointShape]) -> Record {
-    let col = |f: fn(&sh::WaypointShape) -> f64| Val::a1(w.iter().map(f).collect());
-    let theta: Vec<_> = w.iter().map(|s| s.theta).collect();
-    let c: Vec<_> = w.iter().map(|s| s.c).collect();
-    let name = |plain: &'static str, pre: &'static str| if prefix { pre } else { plain };
-    let mut rec = rec
-        .with(name("theta", "reference_theta"), Val::a2(&theta))
-        .with(name("psi", "reference_psi"), col(|s| s.psi))
-        .with(name("c", "reference_c"), Val::a2(&c))
-        .with(name("kappa", "reference_kappa"), col(|s| s.kappa))
-        .with(
-            name("misalignment", "reference_misalignment"),
-            col(|s| s.misalignment),
-        )
-        .with(name("cond_j", "reference_cond_j"), col(|s| s.cond_j))
-        .with(
-            name("kappa_star", "reference_kappa_star"),
-            col(|s| s.kappa_star),
-        )
-        .with(
-            name("clearance", "reference_clearance"),
-            col(|s| s.clearance),
-        );
-    if !prefix {
-        rec = rec
-            .with("ratio", col(|s| s.ratio))
-            .with("cost", col(|s| s.cost))
-            .with("certified", Val::B(w.iter().all(|s| s.certified)))
-            .with(
-                "status",
-                Val::S(
-                    w.iter()
-                        .map(|s| s.status)
-                        .find(|s| *s != sh::Status::Optimal)
-                        .unwrap_or(sh::Status::Optimal)
-                        .to_string(),
-                ),
-            );
-    }
-    rec
+/// The `shape_path` result: robot_kin's path shaping plus what the binding adds, the carriage
+/// positions of the VSM pair and their travel (NaN without `vsm`).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct PathResult {
+    /// The path shaping.
+    shape: sh::PathShape,
+    /// Carriage position of each joint's pair at each waypoint [m].
+    dl: Vec<nalgebra::Vector4<f64>>,
+    /// Largest carriage step over the four joints from the previous waypoint [m].
+    carriage_travel: Vec<f64>,
+}
+
+/// One value of each waypoint.
+fn col(w: &[sh::WaypointShape], f: impl Fn(&sh::WaypointShape) -> f64) -> Vec<f64> {
+    w.iter().map(f).collect()
+}
+
+/// One 4-vector of each waypoint, as the rows of an (N, 4) array.
+fn rows(
+    w: &[sh::WaypointShape],
+    f: impl Fn(&sh::WaypointShape) -> nalgebra::Vector4<f64>,
+) -> Vec<nalgebra::Vector4<f64>> {
+    w.iter().map(f).collect()
+}
+
+/// The first waypoint status other than optimal, else optimal.
+fn path_status(w: &[sh::WaypointShape]) -> String {
+    w.iter()
+        .map(|s| s.status)
+        .find(|s| *s != sh::Status::Optimal)
+        .unwrap_or(sh::Status::Optimal)
+        .to_string()
 }
 
 /// Shapes the compliances along a path, with the elbow placed by `elbow`: "z0" (elbow in the plane
@@ -512,13 +517,7 @@ pub fn shape_path(
     let r = detached(py, move || {
         sh::shape_path_with(&robot, &path, obj, elb, &b, &opts, human.as_ref())
     })?;
-    let rec =
-        path_rec(Record::default(), false, &r.waypoints).with("total_cost", Val::F(r.total_cost));
-    let mut rec = path_rec(rec, true, &r.reference)
-        .with("reference_cost", Val::F(r.reference_cost))
-        .with("constraints_met", Val::B(r.constraints_met))
-        .with("max_psi_step", Val::F(r.max_psi_step()));
-    match &map {
+    let (dl, carriage_travel) = match &map {
         Some(m) => {
             // The carriage positions of the pair (both carriages of joint i at dl_i), from the map.
             let mut dl: Vec<nalgebra::Vector4<f64>> = Vec::with_capacity(r.waypoints.len());
@@ -534,18 +533,23 @@ pub fn shape_path(
                 }));
                 dl.push(d);
             }
-            rec = rec
-                .with("dl", Val::a2(&dl))
-                .with("carriage_travel", Val::a1(travel));
+            (dl, travel)
         }
         None => {
             let n = r.waypoints.len();
-            rec = rec
-                .with("dl", Val::a2(&vec![nalgebra::Vector4::repeat(f64::NAN); n]))
-                .with("carriage_travel", Val::a1(vec![f64::NAN; n]));
+            (
+                vec![nalgebra::Vector4::repeat(f64::NAN); n],
+                vec![f64::NAN; n],
+            )
         }
-    }
-    Ok(PyPathShape { rec })
+    };
+    Ok(PyPathShape {
+        inner: PathResult {
+            shape: r,
+            dl,
+            carriage_travel,
+        },
+    })
 }
 
 /// [`shape_isotropy`] for N Jacobians in one call (GIL released), each waypoint independent

@@ -2,59 +2,95 @@
 
 use crate::conv::{self, Floats, Name, Real};
 use crate::errors::{detached, guarded, input, ToPyErr};
-use crate::record::{Record, Val};
-use crate::record_class;
+use crate::result_class;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use vsm_core::{AntagonisticVsm, BeltIdlerVsm, EncoderResolution, QuadSpring, VsmError, VsmPreset};
 
-record_class!(
+result_class!(
     PyVsmState,
     "VsmState",
+    vsm_core::VsmState,
     "The PRBM equilibrium of the belt–idler–beam VSM at one carriage position (Nelson eqs 24–39).",
-    [
-        dl => "Carriage position dl [m].",
-        theta => "PRB angle Θ (eqs 30–31), negative when the beam is pushed down [rad].",
-        n => "Howell's load ratio n (n > 0: compression; eq 35); dimensionless.",
-        gamma => "Characteristic radius factor γ(n) at the fixed point; dimensionless.",
-        k_theta => "Stiffness coefficient K_Θ(n); dimensionless.",
-        k => "PRB torsion spring K = γ K_Θ EI / L_b (eq 36) [N·m/rad].",
-        moment => "Beam base moment M = K Θ (eq 37) [N·m].",
-        alpha => "Transmission ratio α = sin(φ_F − Θ − φ) (eq 38); dimensionless.",
-        k_app => "Apparent stiffness K_app = M/α (eq 39) [N·m].",
-        phi_f => "Direction φ_F of the belt force on the idler (eq 34) [rad].",
-        idler => "Idler centre P = (x, y) (eqs 28–31), shape (2,) [m].",
-        tip_force => "Magnitude of the belt force on the beam tip, |F| = M/(γ L_b α) [N].",
-        belt_tension => "Belt tension T = |F| / (2 cos(half the angle between the belt segments)) [N].",
-        beam_angle_ratio => "Beam angle ratio |Θ|/Θmax(n) (Nelson Figs 8–9; ≤ 1 inside the PRBM's validity); dimensionless.",
-        screw_load_ratio => "Lead-screw load ratio |F_x|/|F| (Nelson Figs 8–9); dimensionless.",
-        prbm_valid => "True when n is inside the PRBM fits' range (−5, 10] and |Θ| ≤ Θmax(n).",
-        iterations => "Fixed-point iterations of γ ↔ n.",
-        status => "How the γ ↔ n fixed point ended (tolerance |Δγ| < 1e-12): \"converged\", \"max-iterations\" or \"numerical-failure\".",
+    |s| [
+        dl = s.dl
+            => "Carriage position dl [m].",
+        theta = s.theta
+            => "PRB angle Θ (eqs 30–31), negative when the beam is pushed down [rad].",
+        n = s.n
+            => "Howell's load ratio n (n > 0: compression; eq 35); dimensionless.",
+        gamma = s.gamma
+            => "Characteristic radius factor γ(n) at the fixed point; dimensionless.",
+        k_theta = s.k_theta
+            => "Stiffness coefficient K_Θ(n); dimensionless.",
+        k = s.k
+            => "PRB torsion spring K = γ K_Θ EI / L_b (eq 36) [N·m/rad].",
+        moment = s.moment
+            => "Beam base moment M = K Θ (eq 37) [N·m].",
+        alpha = s.alpha
+            => "Transmission ratio α = sin(φ_F − Θ − φ) (eq 38); dimensionless.",
+        k_app = s.k_app
+            => "Apparent stiffness K_app = M/α (eq 39) [N·m].",
+        phi_f = s.phi_f
+            => "Direction φ_F of the belt force on the idler (eq 34) [rad].",
+        idler = s.idler
+            => "Idler centre P = (x, y) (eqs 28–31), shape (2,) [m].",
+        tip_force = s.tip_force
+            => "Magnitude of the belt force on the beam tip, |F| = M/(γ L_b α) [N].",
+        belt_tension = s.belt_tension
+            => "Belt tension T = |F| / (2 cos(half the angle between the belt segments)) [N].",
+        beam_angle_ratio = s.beam_angle_ratio
+            => "Beam angle ratio |Θ|/Θmax(n) (Nelson Figs 8–9; ≤ 1 inside the PRBM's validity); dimensionless.",
+        screw_load_ratio = s.screw_load_ratio
+            => "Lead-screw load ratio |F_x|/|F| (Nelson Figs 8–9); dimensionless.",
+        prbm_valid = s.prbm_valid
+            => "True when n is inside the PRBM fits' range (−5, 10] and |Θ| ≤ Θmax(n).",
+        iterations = s.iterations
+            => "Fixed-point iterations of γ ↔ n.",
+        status = s.status.to_string()
+            => "How the γ ↔ n fixed point ended (tolerance |Δγ| < 1e-12): \"converged\", \"max-iterations\" or \"numerical-failure\".",
     ]
 );
-record_class!(
+result_class!(
     PyExactState,
     "ExactState",
+    vsm_core::ExactState,
     "The equilibrium with the exact elastica instead of the PRBM, and the PRBM's error against it.",
-    [
-        dl => "Carriage position dl [m].",
-        theta0 => "Tip slope change θ₀ of the elastica, counter-clockwise positive [rad].",
-        n => "Howell's load ratio n of the belt force; dimensionless.",
-        phi_f => "Direction φ_F of the belt force [rad].",
-        idler => "Idler centre P = (x, y) on the belt ellipse, shape (2,) [m].",
-        tip_force => "Magnitude of the belt force on the beam tip [N].",
-        moment => "Clamp moment of the beam, counter-clockwise positive [N·m].",
-        belt_tension => "Belt tension [N].",
-        screw_load_ratio => "Lead-screw load ratio |F_x|/|F|; dimensionless.",
-        prbm_error => "Relative tip-force error of the PRBM, |F_PRBM − F_exact| / F_exact (0 where both vanish).",
-        prbm_idler_error => "Relative idler error of the PRBM, |P_PRBM − P_exact| / |P_exact − undeflected tip| (0 where both vanish).",
-        prbm_tip_force => "The PRBM's tip force at the same dl (`prbm.tip_force`) [N].",
-        prbm_idler => "The PRBM's idler centre at the same dl (`prbm.idler`), shape (2,) [m].",
-        prbm_moment => "The PRBM's beam base moment at the same dl (`prbm.moment`) [N·m].",
-        prbm => "The whole PRBM `VsmState` at the same dl (the exact solve's starting point).",
-        iterations => "Fixed-point iterations on the force direction φ_F.",
-        status => "How the φ_F fixed point ended (tolerance |Δφ_F| < 1e-12): \"converged\", \"max-iterations\" or \"numerical-failure\".",
+    |s| [
+        dl = s.dl
+            => "Carriage position dl [m].",
+        theta0 = s.theta0
+            => "Tip slope change θ₀ of the elastica, counter-clockwise positive [rad].",
+        n = s.n
+            => "Howell's load ratio n of the belt force; dimensionless.",
+        phi_f = s.phi_f
+            => "Direction φ_F of the belt force [rad].",
+        idler = s.idler
+            => "Idler centre P = (x, y) on the belt ellipse, shape (2,) [m].",
+        tip_force = s.tip_force
+            => "Magnitude of the belt force on the beam tip [N].",
+        moment = s.moment
+            => "Clamp moment of the beam, counter-clockwise positive [N·m].",
+        belt_tension = s.belt_tension
+            => "Belt tension [N].",
+        screw_load_ratio = s.screw_load_ratio
+            => "Lead-screw load ratio |F_x|/|F|; dimensionless.",
+        prbm_error = s.prbm_error.tip_force
+            => "Relative tip-force error of the PRBM, |F_PRBM − F_exact| / F_exact (0 where both vanish).",
+        prbm_idler_error = s.prbm_error.idler
+            => "Relative idler error of the PRBM, |P_PRBM − P_exact| / |P_exact − undeflected tip| (0 where both vanish).",
+        prbm_tip_force = s.prbm.tip_force
+            => "The PRBM's tip force at the same dl (`prbm.tip_force`) [N].",
+        prbm_idler = s.prbm.idler
+            => "The PRBM's idler centre at the same dl (`prbm.idler`), shape (2,) [m].",
+        prbm_moment = s.prbm.moment
+            => "The PRBM's beam base moment at the same dl (`prbm.moment`) [N·m].",
+        prbm = s.prbm
+            => "The whole PRBM `VsmState` at the same dl (the exact solve's starting point).",
+        iterations = s.iterations
+            => "Fixed-point iterations on the force direction φ_F.",
+        status = s.status.to_string()
+            => "How the φ_F fixed point ended (tolerance |Δφ_F| < 1e-12): \"converged\", \"max-iterations\" or \"numerical-failure\".",
     ]
 );
 
@@ -107,26 +143,36 @@ where
     conv::shaped(py, &shape, out)
 }
 
-fn state_rec(s: &vsm_core::VsmState) -> Record {
-    Record::default()
-        .with("dl", Val::F(s.dl))
-        .with("theta", Val::F(s.theta))
-        .with("n", Val::F(s.n))
-        .with("gamma", Val::F(s.gamma))
-        .with("k_theta", Val::F(s.k_theta))
-        .with("k", Val::F(s.k))
-        .with("moment", Val::F(s.moment))
-        .with("alpha", Val::F(s.alpha))
-        .with("k_app", Val::F(s.k_app))
-        .with("phi_f", Val::F(s.phi_f))
-        .with("idler", Val::a1(s.idler.to_vec()))
-        .with("tip_force", Val::F(s.tip_force))
-        .with("belt_tension", Val::F(s.belt_tension))
-        .with("beam_angle_ratio", Val::F(s.beam_angle_ratio))
-        .with("screw_load_ratio", Val::F(s.screw_load_ratio))
-        .with("prbm_valid", Val::B(s.prbm_valid))
-        .with("iterations", Val::I(i64::from(s.iterations)))
-        .with("status", Val::S(s.status.to_string()))
+/// The float (or iteration count) of `state` that `sweep` reports under `key`; NaN for any other.
+fn state_number(s: &vsm_core::VsmState, key: &str) -> f64 {
+    match key {
+        "dl" => s.dl,
+        "theta" => s.theta,
+        "n" => s.n,
+        "gamma" => s.gamma,
+        "k_theta" => s.k_theta,
+        "k" => s.k,
+        "moment" => s.moment,
+        "alpha" => s.alpha,
+        "k_app" => s.k_app,
+        "phi_f" => s.phi_f,
+        "tip_force" => s.tip_force,
+        "belt_tension" => s.belt_tension,
+        "beam_angle_ratio" => s.beam_angle_ratio,
+        "screw_load_ratio" => s.screw_load_ratio,
+        "iterations" => f64::from(s.iterations),
+        _ => f64::NAN,
+    }
+}
+
+/// A nested PRBM state (`ExactState.prbm`) is a `VsmState` object.
+impl crate::result::Field for vsm_core::VsmState {
+    fn to_py(self, py: Python<'_>) -> PyResult<Py<PyAny>> {
+        Ok(Py::new(py, PyVsmState { inner: self })?.into_any())
+    }
+    fn short(self) -> String {
+        "VsmState(…)".into()
+    }
 }
 
 /// The belt–idler–beam variable-stiffness mechanism of Nelson et al. (2020), §6: a beam on a
@@ -269,7 +315,7 @@ impl PyBeltIdlerVsm {
                 s.tip_force,
             ],
         )?;
-        Ok(PyVsmState { rec: state_rec(&s) })
+        Ok(PyVsmState { inner: s })
     }
 
     /// `state` at every carriage position (GIL released); positions without an equilibrium give NaN
@@ -327,16 +373,7 @@ impl PyBeltIdlerVsm {
                     let d: Vec<f64> = rows
                         .iter()
                         .map(|(r, dl)| match r {
-                            Ok(s) => match state_rec(s)
-                                .items
-                                .iter()
-                                .find(|(k, _)| *k == key)
-                                .map(|(_, v)| v.clone())
-                            {
-                                Some(Val::F(x)) => x,
-                                Some(Val::I(x)) => x as f64,
-                                _ => f64::NAN,
-                            },
+                            Ok(s) => state_number(s, key),
                             Err(_) if key == "dl" => *dl,
                             Err(_) => f64::NAN,
                         })
@@ -367,25 +404,7 @@ impl PyBeltIdlerVsm {
     fn state_exact(&self, py: Python<'_>, dl: Real) -> PyResult<PyExactState> {
         let v = self.inner;
         let s = detached(py, move || v.state_exact(dl.0))?;
-        let rec = Record::default()
-            .with("dl", Val::F(s.dl))
-            .with("theta0", Val::F(s.theta0))
-            .with("n", Val::F(s.n))
-            .with("phi_f", Val::F(s.phi_f))
-            .with("idler", Val::a1(s.idler.to_vec()))
-            .with("tip_force", Val::F(s.tip_force))
-            .with("moment", Val::F(s.moment))
-            .with("belt_tension", Val::F(s.belt_tension))
-            .with("screw_load_ratio", Val::F(s.screw_load_ratio))
-            .with("prbm_error", Val::F(s.prbm_error.tip_force))
-            .with("prbm_idler_error", Val::F(s.prbm_error.idler))
-            .with("prbm_tip_force", Val::F(s.prbm.tip_force))
-            .with("prbm_idler", Val::a1(s.prbm.idler.to_vec()))
-            .with("prbm_moment", Val::F(s.prbm.moment))
-            .with("prbm", Val::State(Box::new(state_rec(&s.prbm))))
-            .with("iterations", Val::I(i64::from(s.iterations)))
-            .with("status", Val::S(s.status.to_string()));
-        Ok(PyExactState { rec })
+        Ok(PyExactState { inner: s })
     }
 
     /// Joint torque τ(Δ) = T r for a relative rotation Δ of the output vs the input pulley.

@@ -135,6 +135,7 @@ pub enum VsmError {
 }
 
 /// How an iterative solve ended. Carried inside `Ok` results: check it before trusting the numbers.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum SolveStatus {

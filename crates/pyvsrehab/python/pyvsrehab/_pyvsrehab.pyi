@@ -20,6 +20,9 @@ _ShapingStatus = Literal[
 _SolveStatus = Literal["converged", "max-iterations", "numerical-failure"]
 _Method = Literal["fast-barrier", "clarabel", "local-multistart", "closed-form"]
 _Selection = Literal["any-optimal", "nearest-previous", "most-central", "smoothest", "fell-back"]
+_Mode = Literal["passive", "assistive", "resistive", "corrective"]
+_ExerciseKind = Literal["reaching", "hand_to_mouth"]
+_SessionEnd = Literal["Completed", "TimeLimit", "Stopped", "Faulted"]
 
 __version__: str
 MAX_ELEMENTS: int
@@ -118,9 +121,9 @@ class IsotropyResult:
     @property
     def selection(self) -> _Selection:
         """How `c` was chosen: "any-optimal" (the first stage's own c, ε = 0), "nearest-previous" (nearest `previous` in log c), "most-central" or "fell-back" (second stage could not run)."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 @final
@@ -176,15 +179,15 @@ class AlignmentResult:
     @property
     def bracket_complete(self) -> bool:
         """True when the bracket search reached its tolerance; False when it stopped at its solve budget, or without a bracket."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 @final
 class ModeResult:
     @property
-    def mode(self) -> str:
+    def mode(self) -> _Mode:
         """The mode solved: "assistive", "resistive", "corrective" or "passive"."""
     @property
     def c(self) -> _F:
@@ -222,9 +225,9 @@ class ModeResult:
     @property
     def selection(self) -> _Selection:
         """How `c` was chosen: "any-optimal" (the first stage's own c), "nearest-previous", "most-central" or "fell-back" (second stage could not run)."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 @final
@@ -257,7 +260,7 @@ class PathShape:
     def certified(self) -> bool:
         """True when every waypoint's shaping is certified."""
     @property
-    def status(self) -> str:
+    def status(self) -> _ShapingStatus:
         """The first waypoint status other than "optimal", else "optimal" (the values of `IsotropyResult.status`)."""
     @property
     def total_cost(self) -> float:
@@ -307,9 +310,9 @@ class PathShape:
     @property
     def carriage_travel(self) -> _F:
         """Largest |dl_i,k − dl_i,(k−1)| over the four joints from the previous waypoint, shape (N,) (0 at the first) [m]; NaN without `vsm`."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 def shape_isotropy(
@@ -425,9 +428,9 @@ class VsmState:
     @property
     def status(self) -> _SolveStatus:
         """How the γ ↔ n fixed point ended (tolerance |Δγ| < 1e-12): "converged", "max-iterations" or "numerical-failure"."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 @final
@@ -483,9 +486,9 @@ class ExactState:
     @property
     def status(self) -> _SolveStatus:
         """How the φ_F fixed point ended (tolerance |Δφ_F| < 1e-12): "converged", "max-iterations" or "numerical-failure"."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 @final
@@ -646,7 +649,7 @@ class Session:
     def rep(self) -> _F:
         """Current repetition at each tick, 1-based (0 before the start), as float64, shape (N,)."""
     @property
-    def end(self) -> str:
+    def end(self) -> _SessionEnd:
         """How the session ended: "Completed", "TimeLimit", "Stopped" or "Faulted"."""
     @property
     def fault(self) -> str:
@@ -691,14 +694,14 @@ class Session:
     def log_path(self) -> str:
         """Path of the session log file; "" without `log`."""
     @property
-    def kind(self) -> str:
+    def kind(self) -> _ExerciseKind:
         """The exercise: "reaching" or "hand_to_mouth"."""
     @property
-    def mode(self) -> str:
+    def mode(self) -> _Mode:
         """The mode: "passive", "assistive", "resistive" or "corrective"."""
-    def __reduce__(self) -> Tuple[Any, Tuple[List[Tuple[str, Any]]]]: ...
+    def __reduce__(self) -> Tuple[Any, Tuple[bytes]]: ...
     @classmethod
-    def _from_items(cls, items: List[Tuple[str, Any]]) -> Self: ...
+    def _from_bytes(cls, data: bytes) -> Self: ...
     def to_dict(self) -> Dict[str, Any]: ...
 
 def run_exercise(

@@ -40,6 +40,7 @@ use super::sdp::ConicProblem;
 use nalgebra::{Matrix3x4, Vector3, Vector4};
 
 /// The local (paper, fmincon-like) answer.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LocalAlignment {
     /// Compliances. Unit: \[rad/(N·m)\].
@@ -53,6 +54,7 @@ pub struct LocalAlignment {
 }
 
 /// The convex answer: the tangent made the most compliant principal axis.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PrincipalAxisAlignment {
     /// Compliances (NaN when infeasible). Unit: \[rad/(N·m)\].
@@ -68,6 +70,7 @@ pub struct PrincipalAxisAlignment {
 }
 
 /// Result of [`shape_alignment`].
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AlignmentResult {
     /// The best compliances found (the smaller misalignment of the two answers).

@@ -44,6 +44,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 /// What the branch and bound proved.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AlignmentBracket {
     /// Proven lower bound on the optimal misalignment over the box. Unit: \[rad\].

@@ -40,9 +40,11 @@ impl From<rehab_core::UnknownMode> for ShapingError {
 }
 
 /// Result of [`shape_mode`].
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModeResult {
     /// The mode solved.
+    #[cfg_attr(feature = "serde", serde(with = "mode_name"))]
     pub mode: Mode,
     /// Compliances. Unit: \[rad/(N·m)\].
     pub c: Vector4<f64>,
@@ -251,4 +253,19 @@ pub fn shape_mode_practical(
         epsilon,
         selection,
     })
+}
+
+/// `Mode` as its name ("assistive", …) for serde: rehab-core stays free of dependencies.
+#[cfg(feature = "serde")]
+mod mode_name {
+    use super::Mode;
+
+    pub(super) fn serialize<S: serde::Serializer>(m: &Mode, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(m)
+    }
+
+    pub(super) fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Mode, D::Error> {
+        let name = <std::borrow::Cow<'de, str> as serde::Deserialize>::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
 }

@@ -223,6 +223,7 @@ impl RedundancyOptions {
 }
 
 /// The shaping of one waypoint at one elbow placement.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WaypointShape {
     /// Joint angles θ. Unit: \[rad\].
@@ -256,6 +257,7 @@ pub struct WaypointShape {
 }
 
 /// Result of [`shape_path`].
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathShape {
     /// One shaping per waypoint.

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
 
 /// How a solve ended. "Did not converge" and "infeasible" are outcomes, not errors.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Status {
@@ -52,6 +53,7 @@ impl std::fmt::Display for Status {
 }
 
 /// Which algorithm produced a result.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Method {
@@ -77,6 +79,7 @@ impl std::fmt::Display for Method {
 }
 
 /// How the fast isotropy solver was started ([`shape_isotropy_from`](super::shape_isotropy_from)).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[non_exhaustive]
 pub enum Start {
@@ -91,6 +94,7 @@ pub enum Start {
 }
 
 /// The compliance ellipsoid of C_g = J diag(c) Jᵀ: eigenvalues ascending and their unit axes.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EigenStructure {
     /// C_g itself. Unit: \[m/N\] for c in [rad/(N·m)].
@@ -122,6 +126,7 @@ impl EigenStructure {
 }
 
 /// A certificate of global optimality: the objective of the returned c, a proven bound, the gap.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Certificate {
     /// True when the problem is convex, solved to a relative duality gap ≤ [`CERTIFIED_GAP`].
@@ -159,6 +164,7 @@ impl Certificate {
 pub const CERTIFIED_GAP: f64 = 1e-7;
 
 /// Result of [`shape_isotropy`](super::shape_isotropy): maximise λmin/λmax of C_g (Figs. 15, 18).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IsotropyResult {
     /// Actuator compliances, each in [c_min, c_max]. Unit: \[rad/(N·m)\].
@@ -187,6 +193,7 @@ pub struct IsotropyResult {
 }
 
 /// How an isotropy result's `c` was chosen ([`shape_isotropy_practical`](super::shape_isotropy_practical)).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[non_exhaustive]
 pub enum Selection {

@@ -10,6 +10,7 @@ use crate::prbm::howell_load_ratio;
 use crate::roots::brent;
 
 /// The same equilibrium with the exact elastica ([`BeltIdlerVsm::state_exact`]).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExactState {
     /// Carriage position dl. Unit: \[m\].
@@ -41,6 +42,7 @@ pub struct ExactState {
 }
 
 /// Error of the PRBM equilibrium against the exact one at the same dl.
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PrbmError {
     /// |F_PRBM − F_exact| / F_exact (0 where both vanish). Dimensionless.

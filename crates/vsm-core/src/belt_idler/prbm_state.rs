@@ -11,6 +11,7 @@ use core::f64::consts::PI;
 
 /// The PRBM equilibrium at one carriage position ([`BeltIdlerVsm::state`]). Field names are those of
 /// the Python `VsmState` (`crates/pyvsrehab/README.md`).
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VsmState {
     /// Carriage position dl. Unit: \[m\].
