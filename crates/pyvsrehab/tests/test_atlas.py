@@ -76,6 +76,21 @@ def test_atlas_on_a_two_worker_local_cluster():
     assert seen[-1] == (7, 7)
 
 
+def test_atlas_sized_from_its_timed_head_keeps_the_head_and_equals_the_serial_result():
+    pytest.importorskip("dask.distributed")
+    pts = atlas.grid(27)
+    # No `chunk`: the head is computed and timed here (kept, not recomputed), the rest on Dask.
+    size, head, n = atlas._timed_head(pts, vs.Robot(), {"psi_count": 6}, chunk_seconds=1e-6)
+    assert n == 1 and len(head) == 1 and size >= 1
+    seen = []
+    d = atlas.distributed(pts, n_workers=2, chunk_seconds=0.02, psi_count=6,
+                          progress=lambda k, n: seen.append((k, n)))
+    _equal(d, atlas.compute(pts, psi_count=6))
+    # All in the head (a tiny N): no cluster work at all, still the serial result.
+    _equal(atlas.distributed(pts[:3], n_workers=2, chunk_seconds=100.0, psi_count=6),
+           atlas.compute(pts[:3], psi_count=6))
+
+
 def test_atlas_as_xarray():
     pytest.importorskip("xarray")
     pytest.importorskip("dask.distributed")

@@ -188,11 +188,28 @@ def chunk_size(
     points: np.ndarray, robot: "vs.Robot", kw: Dict[str, Any], chunk_seconds: float, sample: int = 16
 ) -> int:
     """Points per chunk for about ``chunk_seconds`` of one thread's work, from a timed sample."""
-    s = points[: min(len(points), sample)]
-    t0 = time.perf_counter()
-    compute(s, robot=robot, threads=1, **kw)
-    per_point = max((time.perf_counter() - t0) / max(len(s), 1), 1e-7)
-    return max(1, int(chunk_seconds / per_point))
+    return _timed_head(points, robot, kw, chunk_seconds, sample)[0]
+
+
+def _timed_head(
+    points: np.ndarray, robot: "vs.Robot", kw: Dict[str, Any], chunk_seconds: float, sample: int = 16
+) -> Tuple[int, List[Dict[str, Any]], int]:
+    """(points per chunk, the head's results, the head's length): the atlas of a head of ``points``
+    computed here on one thread, growing from one point and doubling until it holds ``sample``
+    points or has taken a tenth of ``chunk_seconds``, timed. The head's results are kept (a point
+    costs the same wherever it runs), so a costly atlas (many tangents) is not computed twice."""
+    n, elapsed, step = 0, 0.0, 1
+    parts: List[Dict[str, Any]] = []
+    limit = min(len(points), sample)
+    while n < limit and elapsed < 0.1 * chunk_seconds:
+        head = points[n : min(n + step, limit)]
+        t0 = time.perf_counter()
+        parts.append(compute(head, robot=robot, threads=1, **kw))
+        elapsed += time.perf_counter() - t0
+        n += len(head)
+        step *= 2
+    per_point = max(elapsed / max(n, 1), 1e-7)
+    return max(1, int(chunk_seconds / per_point)), parts, n
 
 
 def _client(scheduler: Union[None, str, Any], n_workers: int) -> Tuple[Any, Any, Any]:
@@ -269,10 +286,15 @@ def distributed(
         raise vs.InputError(f"points: expected shape (N, 3), got shape {pts.shape}")
     if isinstance(kw.get("tangents"), (int, np.integer)):
         kw["tangents"] = hemisphere(int(kw["tangents"]))
-    size = int(chunk) if chunk else chunk_size(pts, robot, kw, chunk_seconds)
-    chunks = [pts[i : i + size] for i in range(0, len(pts), size)]
-    parts = _map_chunks(_chunk, [(robot, c, kw) for c in chunks], scheduler, n_workers, progress)
-    out = _concat(parts)
+    head: List[Dict[str, Any]] = []
+    if chunk:
+        size, n = int(chunk), 0
+    else:
+        size, head, n = _timed_head(pts, robot, kw, chunk_seconds)
+    rest = pts[n:]
+    chunks = [rest[i : i + size] for i in range(0, len(rest), size)]
+    parts = _map_chunks(_chunk, [(robot, c, kw) for c in chunks], scheduler, n_workers, progress) if chunks else []
+    out = _concat(head + parts)
     return to_xarray(out) if as_xarray else out
 
 
