@@ -62,6 +62,15 @@ pub fn fk_jacobian_into(
             thetas[4 * i + 2],
             thetas[4 * i + 3],
         );
+        if jac.is_none() {
+            // Positions only: the forward kinematics of eq 2 without the Jacobian.
+            if let Some(out) = pos.as_deref_mut() {
+                let p = robot.fk(&t).map_err(|e| RowError::Kin(i, e))?;
+                finite(i, p.as_slice())?;
+                out[3 * i..3 * i + 3].copy_from_slice(p.as_slice());
+            }
+            continue;
+        }
         let (p, j) = robot
             .fk_jacobian(&t, space)
             .map_err(|e| RowError::Kin(i, e))?;

@@ -108,7 +108,11 @@ pub fn float_array(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<(Vec<usize>, 
     let view = ro.as_array();
     let shape = view.shape().to_vec();
     check_size(what, &shape)?;
-    let data: Vec<f64> = view.iter().copied().collect();
+    // A C-contiguous array is one copy of its buffer; any other layout walks the view in order.
+    let data: Vec<f64> = match view.as_slice() {
+        Some(flat) => flat.to_vec(),
+        None => view.iter().copied().collect(),
+    };
     Ok((shape, data))
 }
 
