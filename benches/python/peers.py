@@ -14,6 +14,16 @@ objective (aspect ratio κ = λmax/λmin of C_g) at least as good; and the plain
 ≥ 500× cvxpy + Clarabel re-solving one parametrised problem.
 
 Results log (best of 5; 2-core shared VM, CPython 3.11.7, numpy 2.4, pin 3.x, scipy, cvxpy+Clarabel):
+* 2026-12-16 14:45–14:57 UTC, issue 12, after fk_batch became FK-only and contiguous inputs one
+  buffer copy; load average 2–3.5 (a fresh-clone build on the other core), so absolute figures are
+  ~4× a quiet machine's: **the Rust batch bench run in the same minutes** (`cargo bench --bench
+  kinematics -- batch`) gave 162 ns/config, the Python fk_jacobian_batch(out=) 150–160 ns/config at
+  N = 200 000 — the binding adds no measurable cost over the Rust kernel (quiet: 42 ns/config in Rust).
+  Ratios, which load scales for both sides alike: plain Pinocchio loop 20.5 µs → 128× at N = 20 000,
+  14.9 µs → 53× at 200 000 (≥ 20×: met); shape_isotropy_batch (epsilon = 0) 36.4 µs/waypoint vs
+  cvxpy + Clarabel 23.9 ms → 656× (≥ 500×: met in this run; 430× in a run at load 2); scipy 1361×.
+  Not shown: ≤ 50 ns and ≤ 9 µs absolute (they need a quiet machine); epsilon = 0.01 (the practical
+  second stage) costs 428 µs/waypoint here, ~12× the certified solve.
 * 2026-12-16, issue 12 (abi3 wheel, scipy-openblas32), **load average ~10 on the 2 cores** (four
   engineers' builds): the figures are upper bounds, not the machine's speed. N = 20 000:
   fk_jacobian_batch(out=) 397 ns/config (best of 10 in a quieter moment: 67 ns) vs the plain Pinocchio
