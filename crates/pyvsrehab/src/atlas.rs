@@ -12,7 +12,6 @@ use pyo3::types::PyDict;
 use rayon::prelude::*;
 use robot_kin::atlas::{self, AtlasOptions};
 use robot_kin::shaping::{Bounds, Mode, ShapingError};
-use robot_kin::IkBranch;
 use vsm_core::{Design, DesignEval, DesignSpace, VsmError};
 
 /// The workspace atlas of `points` (see `pyvsrehab.atlas`): per point the ψ of a uniform grid of
@@ -55,10 +54,7 @@ pub fn workspace_atlas<'py>(
     clearance: Real,
     threads: Option<Count>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let b = u32::try_from(branch.0)
-        .ok()
-        .and_then(|b| IkBranch::from_index(b).ok())
-        .ok_or_else(|| input(format!("branch must be 0, 1, 2 or 3, got {}", branch.0)))?;
+    let b = crate::robot::branch(branch.0)?;
     let opts = AtlasOptions {
         psi_count: psi_count.0,
         bounds: Bounds::new(c_min.0, c_max.0).map_err(|e| e.to_py())?,
@@ -143,10 +139,7 @@ pub fn workspace_atlas_modes<'py>(
     clearance: Real,
     threads: Option<Count>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let b = u32::try_from(branch.0)
-        .ok()
-        .and_then(|b| IkBranch::from_index(b).ok())
-        .ok_or_else(|| input(format!("branch must be 0, 1, 2 or 3, got {}", branch.0)))?;
+    let b = crate::robot::branch(branch.0)?;
     let m: Mode = mode.0.parse().map_err(|_| {
         ShapingError::UnknownName {
             what: "mode",

@@ -19,7 +19,8 @@ pub fn space(s: &str) -> PyResult<Space> {
     }
 }
 
-fn branch(b: usize) -> PyResult<IkBranch> {
+/// The IK branch of index `b` (0–3), or an `InputError` naming it.
+pub(crate) fn branch(b: usize) -> PyResult<IkBranch> {
     u32::try_from(b)
         .ok()
         .and_then(|b| IkBranch::from_index(b).ok())

@@ -20,8 +20,9 @@
 
 use crate::jacobian::{condition_number, Space};
 use crate::shaping::{self, Bounds, Mode, ShapingError, Status};
+use crate::ElbowCircle;
 use crate::{IkBranch, Robot};
-use nalgebra::{Vector3, Vector4};
+use nalgebra::{Matrix3x4, Vector3, Vector4};
 use rayon::prelude::*;
 
 /// What the atlas does at each point.
@@ -160,6 +161,30 @@ fn check(opts: &AtlasOptions, points: &[Vector3<f64>]) -> Result<(), ShapingErro
     Ok(())
 }
 
+/// The ψ of the atlas grid (`opts.psi_count` angles from −π) whose pose is clear of the arm by
+/// `opts.clearance` and has a Jacobian, in grid order: (ψ, θ, clearance, J in input space).
+fn clear_psi<'a>(
+    robot: &'a Robot,
+    p: &'a Vector3<f64>,
+    circle: &'a ElbowCircle,
+    opts: &'a AtlasOptions,
+) -> impl Iterator<Item = (f64, Vector4<f64>, f64, Matrix3x4<f64>)> + 'a {
+    let n = opts.psi_count;
+    (0..n).filter_map(move |k| {
+        let psi = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64) / (n as f64);
+        let theta = robot.ik_unchecked(p, &circle.point(psi), opts.branch);
+        let clear = match &opts.arm {
+            None => f64::INFINITY,
+            Some(arm) => robot.clearance(&theta, arm).ok()?.distance,
+        };
+        if clear < opts.clearance {
+            return None;
+        }
+        let j = robot.jacobian(&theta, Space::Input).ok()?;
+        Some((psi, theta, clear, j))
+    })
+}
+
 /// The atlas at one point (see the module docs).
 ///
 /// # Errors
@@ -172,25 +197,9 @@ pub fn atlas_point(
     let Ok(circle) = robot.elbow_circle(p) else {
         return Ok(AtlasPoint::empty(AtlasStatus::Unreachable, 0));
     };
-    let n = opts.psi_count;
     let mut best: Option<(f64, f64, Vector4<f64>, f64)> = None; // (κ*, ψ, θ, clearance)
     let mut admissible = 0;
-    for k in 0..n {
-        let psi = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64) / (n as f64);
-        let theta = robot.ik_unchecked(p, &circle.point(psi), opts.branch);
-        let clear = match &opts.arm {
-            None => f64::INFINITY,
-            Some(arm) => match robot.clearance(&theta, arm) {
-                Ok(c) => c.distance,
-                Err(_) => continue,
-            },
-        };
-        if clear < opts.clearance {
-            continue;
-        }
-        let Ok(j) = robot.jacobian(&theta, Space::Input) else {
-            continue;
-        };
+    for (psi, theta, clear, j) in clear_psi(robot, p, &circle, opts) {
         // ε = 0: the certified optimum κ* alone (the fast certified route of the practical entry,
         // ~10× cheaper than the generic SDP path); the practical c is computed once, below.
         let r = match shaping::shape_isotropy_practical(&j, &opts.bounds, 0.0, None) {
@@ -359,7 +368,7 @@ pub fn atlas_point_modes(
 }
 
 /// (ratio*, ψ, J, clearance) of the best admissible ψ so far.
-type Best = (f64, f64, nalgebra::Matrix3x4<f64>, f64);
+type Best = (f64, f64, Matrix3x4<f64>, f64);
 
 // `ts` canonical already.
 fn point_modes(
@@ -375,26 +384,10 @@ fn point_modes(
             ts.len()
         ]);
     };
-    let n = opts.psi_count;
     // Per tangent: (ratio*, ψ, J, clearance) of the best admissible ψ so far, and the count.
     let mut best: Vec<Option<Best>> = vec![None; ts.len()];
     let mut admissible = vec![0usize; ts.len()];
-    for k in 0..n {
-        let psi = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * (k as f64) / (n as f64);
-        let theta = robot.ik_unchecked(p, &circle.point(psi), opts.branch);
-        let clear = match &opts.arm {
-            None => f64::INFINITY,
-            Some(arm) => match robot.clearance(&theta, arm) {
-                Ok(c) => c.distance,
-                Err(_) => continue,
-            },
-        };
-        if clear < opts.clearance {
-            continue;
-        }
-        let Ok(j) = robot.jacobian(&theta, Space::Input) else {
-            continue;
-        };
+    for (psi, _, clear, j) in clear_psi(robot, p, &circle, opts) {
         for (i, t) in ts.iter().enumerate() {
             // The first stage alone: the certified optimal ratio (§5); the practical c once, below.
             let r = match shaping::shape_mode(&j, t, mode, &opts.bounds) {
