@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
 use robot_kin::atlas::{self, AtlasOptions};
-use robot_kin::shaping::{Bounds, Mode, ShapingError};
+use robot_kin::shaping::Bounds;
 use vsm_core::{Design, DesignEval, DesignSpace, VsmError};
 
 /// The workspace atlas of `points` (see `pyvsrehab.atlas`): per point the ψ of a uniform grid of
@@ -140,14 +140,7 @@ pub fn workspace_atlas_modes<'py>(
     threads: Option<Count>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let b = crate::robot::branch(branch.0)?;
-    let m: Mode = mode.0.parse().map_err(|_| {
-        ShapingError::UnknownName {
-            what: "mode",
-            name: mode.0.clone(),
-            expected: "assistive, resistive, corrective or passive",
-        }
-        .to_py()
-    })?;
+    let m = crate::shaping::parse_mode(&mode)?;
     let (n, t) = (points.0.len(), tangents.0.len());
     check_rows("points × tangents", n.saturating_mul(t))?;
     let opts = AtlasOptions {

@@ -183,6 +183,18 @@ result_class!(
     ]
 );
 
+/// The rehabilitation mode named `mode`, or a `ShapingError` listing the names.
+pub(crate) fn parse_mode(mode: &Name) -> PyResult<sh::Mode> {
+    mode.0.parse().map_err(|_| {
+        ShapingError::UnknownName {
+            what: "mode",
+            name: mode.0.clone(),
+            expected: "assistive, resistive, corrective or passive",
+        }
+        .to_py()
+    })
+}
+
 fn bounds(c_min: Real, c_max: Real) -> Result<Bounds, ShapingError> {
     Bounds::new(c_min.0, c_max.0)
 }
@@ -319,14 +331,7 @@ pub fn shape_mode(
     epsilon: Real,
     previous: Option<crate::conv::V4>,
 ) -> PyResult<PyModeResult> {
-    let m: sh::Mode = mode.0.parse().map_err(|_| {
-        ShapingError::UnknownName {
-            what: "mode",
-            name: mode.0.clone(),
-            expected: "assistive, resistive, corrective or passive",
-        }
-        .to_py()
-    })?;
+    let m = parse_mode(&mode)?;
     let prev = previous.map(|p| p.0);
     let r = detached(py, move || {
         sh::shape_mode_practical(
