@@ -10,6 +10,16 @@ import time
 from typing import Any, Dict, Optional, Sequence
 
 
+def _dask_options(p: argparse.ArgumentParser) -> None:
+    """The options every Dask-distributed subcommand takes."""
+    p.add_argument("--scheduler", default=None,
+                   help="Dask scheduler address (default: a LocalCluster of --workers workers); "
+                        "'local' runs in this process without Dask")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
+    p.add_argument("--chunk-seconds", type=float, default=1.0, help="work per Dask task (default 1 s)")
+    p.add_argument("--out", default=None, help="write the result to this .npz file")
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of ``python -m pyvsrehab``."""
     parser = argparse.ArgumentParser(prog="python -m pyvsrehab", description=__doc__)
@@ -21,12 +31,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     at = sub.add_parser("atlas", help="the workspace atlas (certified isotropy over psi) on Dask")
     at.add_argument("--points", type=int, required=True, help="number of task points (a cube grid)")
     at.add_argument("--psi", type=int, default=72, help="psi grid size (default 72)")
-    at.add_argument("--scheduler", default=None,
-                    help="Dask scheduler address (default: a LocalCluster of --workers workers); "
-                         "'local' runs in this process without Dask")
-    at.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
-    at.add_argument("--chunk-seconds", type=float, default=1.0, help="work per Dask task (default 1 s)")
-    at.add_argument("--out", default=None, help="write the result to this .npz file")
+    _dask_options(at)
     at.add_argument("--tangents", type=int, default=None,
                     help="T path tangents over the hemisphere: the mode atlas per point x tangent")
     at.add_argument("--mode", default="assistive",
@@ -41,12 +46,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ds.add_argument("--c", type=float, default=10.0, help="pulley half spacing c [m] (default 10)")
     ds.add_argument("--dl-samples", type=int, default=13, help="carriage positions per window (default 13)")
     ds.add_argument("--no-prbm-error", action="store_true", help="skip the exact elastica (no PRBM error)")
-    ds.add_argument("--scheduler", default=None,
-                    help="Dask scheduler address (default: a LocalCluster of --workers workers); "
-                         "'local' runs in this process without Dask")
-    ds.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
-    ds.add_argument("--chunk-seconds", type=float, default=1.0, help="work per Dask task (default 1 s)")
-    ds.add_argument("--out", default=None, help="write the result to this .npz file")
+    _dask_options(ds)
     args = parser.parse_args(argv)
     if args.command == "figures":
         from .figures import render_all

@@ -104,37 +104,17 @@ def compute(
     ``tangents``: None (the isotropy atlas), an array (T, 3) or a count (:func:`hemisphere`); then
     the mode atlas of ``mode`` per point × tangent.
     """
+    robot = robot if robot is not None else vs.Robot()
+    kw: Dict[str, Any] = dict(psi_count=psi_count, c_min=c_min, c_max=c_max, epsilon=epsilon, arm=arm,
+                              clearance=clearance, threads=threads)
     if tangents is not None:
         t = hemisphere(int(tangents)) if isinstance(tangents, (int, np.integer)) else tangents
-        r = vs.workspace_atlas_modes(
-            robot if robot is not None else vs.Robot(),
-            points,
-            t,
-            mode=mode,
-            psi_count=psi_count,
-            c_min=c_min,
-            c_max=c_max,
-            epsilon=epsilon,
-            arm=arm,
-            clearance=clearance,
-            threads=threads,
-        )
+        r = vs.workspace_atlas_modes(robot, points, t, mode=mode, **kw)
         n_t = r["tangents"].shape[0]
         for k in ("status", "solve"):
             r[k] = np.asarray(r[k], dtype=str).reshape(-1, n_t)
-        r["points"] = np.asarray(points, dtype=float).reshape(-1, 3)
-        return r
-    r = vs.workspace_atlas(
-        robot if robot is not None else vs.Robot(),
-        points,
-        psi_count=psi_count,
-        c_min=c_min,
-        c_max=c_max,
-        epsilon=epsilon,
-        arm=arm,
-        clearance=clearance,
-        threads=threads,
-    )
+    else:
+        r = vs.workspace_atlas(robot, points, **kw)
     r["points"] = np.asarray(points, dtype=float).reshape(-1, 3)
     return r
 
