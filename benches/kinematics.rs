@@ -21,7 +21,7 @@
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
 use robot_kin::nalgebra::{Vector3, Vector4};
-use robot_kin::{IkBranch, Robot, Space};
+use robot_kin::{batch, IkBranch, Robot, Space};
 use std::hint::black_box;
 
 /// Deterministic pseudo-random configurations (xorshift), no extra dependency.
@@ -74,6 +74,37 @@ fn bench(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+    g.finish();
+
+    // `robot_kin::batch::fk_jacobian` (what Python's fk_jacobian_batch runs): flat row-major
+    // buffers, every position and Jacobian entry written, on one thread and on all cores.
+    let mut g = c.benchmark_group("batch_fk_jacobian");
+    g.sample_size(20);
+    for n in [20_000usize, 200_000] {
+        let th: Vec<f64> = configurations(n)
+            .iter()
+            .flat_map(|t| t.iter().copied())
+            .collect();
+        let mut pos = vec![0.0; 3 * n];
+        let mut jac = vec![0.0; 12 * n];
+        g.throughput(Throughput::Elements(n as u64));
+        for (name, threads) in [("threads1", Some(1)), ("all_cores", None)] {
+            g.bench_function(format!("{n}/{name}"), |b| {
+                b.iter(|| {
+                    batch::fk_jacobian(
+                        &robot,
+                        black_box(&th),
+                        Space::Input,
+                        Some(&mut pos),
+                        Some(&mut jac),
+                        threads,
+                    )
+                    .unwrap();
+                    black_box((pos[3 * n - 1], jac[12 * n - 1]))
+                })
+            });
+        }
+    }
     g.finish();
 }
 

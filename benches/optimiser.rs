@@ -81,7 +81,7 @@ use robot_kin::shaping::{
     shape_path, shape_path_with, Bounds, Elbow, IsotropySolver, Objective, RedundancyOptions,
     Start, DEFAULT_EPSILON,
 };
-use robot_kin::{paper_helix, paper_line, HumanArm, PinvOptions, Robot, Space};
+use robot_kin::{batch, paper_helix, paper_line, HumanArm, PinvOptions, Robot, Space};
 use std::hint::black_box;
 
 fn jacobians_line(robot: &Robot) -> Vec<Matrix3x4<f64>> {
@@ -183,6 +183,16 @@ fn isotropy(c: &mut Criterion) {
     g.bench_function("helix100_along", |bch| {
         bch.iter(|| shape_isotropy_along(black_box(&helix), &b, DEFAULT_EPSILON).map(|r| r.len()))
     });
+    g.finish();
+
+    // `robot_kin::batch::shape_isotropy` (what Python's shape_isotropy_batch runs): every row
+    // cold and independent, on one thread and on all cores.
+    let mut g = c.benchmark_group("isotropy_batch");
+    for (name, threads) in [("threads1", Some(1)), ("all_cores", None)] {
+        g.bench_function(format!("helix100_{name}"), |bch| {
+            bch.iter(|| batch::shape_isotropy(black_box(&helix), &b, 0.0, threads).map(|r| r.len()))
+        });
+    }
     g.finish();
 }
 

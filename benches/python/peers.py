@@ -92,12 +92,14 @@ def bench_kinematics(n: int, repeat: int) -> Dict[str, float]:
         return robot.fk_jacobian_batch(thetas, space="joint", out=(P_out, J_out))
 
     t_ours = best_time(ours, repeat)
+    t_one = best_time(lambda: robot.fk_jacobian_batch(thetas, space="joint", out=(P_out, J_out), threads=1), repeat)
     t_alloc = best_time(lambda: robot.fk_jacobian_batch(thetas, space="joint"), repeat)
     t_two = best_time(lambda: (robot.fk_batch(thetas), robot.jacobian_batch(thetas, space="joint")), repeat)
     P, J = (a.copy() for a in ours())
     out = {
         "n": float(n),
         "ours_per_config_ns": t_ours / n * 1e9,
+        "ours_threads1_per_config_ns": t_one / n * 1e9,
         "ours_alloc_per_config_ns": t_alloc / n * 1e9,
         "ours_fk_plus_jac_batch_ns": t_two / n * 1e9,
     }
@@ -197,11 +199,13 @@ def bench_isotropy(repeat: int) -> Dict[str, float]:
     # epsilon=0: the certified optimum only (what the peers compute); the default epsilon adds the
     # practical second stage (the smoothest c within 1 % of kappa*), a barrier method.
     t_ours = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX, epsilon=0.0), repeat) / 200
+    t_ours1 = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX, epsilon=0.0, threads=1), repeat) / 200
     t_prac = best_time(lambda: vs.shape_isotropy_batch(big, C_MIN, C_MAX), max(1, repeat // 2)) / 200
     k_ours = list(vs.shape_isotropy_batch(Jstack, C_MIN, C_MAX, epsilon=0.0)["kappa"])
     out: Dict[str, float] = {
         "waypoints": n,
         "ours_batch_per_waypoint_us": t_ours / n * 1e6,
+        "ours_batch_threads1_per_waypoint_us": t_ours1 / n * 1e6,
         "ours_batch_practical_eps001_per_waypoint_us": t_prac / n * 1e6,
         "ours_single_call_per_waypoint_us": t_one / n * 1e6,
         "ours_mean_kappa": float(np.mean(k_ours)),

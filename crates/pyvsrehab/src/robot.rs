@@ -1,11 +1,11 @@
 //! `Robot`, the differential maps and the task paths (Nelson et al. 2020, §4–5).
 
-use crate::batch;
 use crate::conv::{self, Count, Name, Real, N3, V3, V4};
 use crate::errors::{detached, guarded, input};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
+use robot_kin::batch;
 use robot_kin::{IkBranch, KinError, PinvOptions, Space};
 
 /// Parses `space`.
@@ -105,22 +105,27 @@ impl PyRobot {
         guarded(|| self.inner.fk(&theta.0)).and_then(|p| conv::v3(py, &p))
     }
 
-    /// End-effector positions of N configurations (GIL released).
+    /// End-effector positions of N configurations (GIL released, rows split over `threads`).
     ///
     /// Args:
-    ///     thetas: joint angles, shape (N, 4) [rad].
+    ///     thetas: joint angles, shape (N, 4) [rad]; N ≤ MAX_ROWS.
+    ///     threads: worker threads for the rows: None = all cores (rayon's pool,
+    ///         RAYON_NUM_THREADS), 1 = the calling thread; the result is the same for any value.
     ///
     /// Returns:
     ///     numpy.ndarray: positions, shape (N, 3) [m].
     ///
     /// Raises:
-    ///     InputError: wrong shape or type.
-    ///     KinematicsError: a non-finite angle.
+    ///     InputError: wrong shape or type, N too large, threads 0.
+    ///     KinematicsError: a non-finite angle (the message names the row).
+    #[pyo3(signature = (thetas, threads = None), text_signature = "(self, thetas, threads=None)")]
     fn fk_batch<'py>(
         &self,
         py: Python<'py>,
         thetas: &Bound<'py, PyAny>,
+        threads: Option<Count>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let threads = threads.map(|t| t.0);
         let (n, th) = conv::flat_rows(thetas, 4, "thetas")?;
         let pa = PyArray2::<f64>::zeros(py, [n, 3], false);
         {
@@ -128,7 +133,7 @@ impl PyRobot {
             let ps = pw.as_slice_mut().map_err(|e| input(e.to_string()))?;
             let r = self.inner;
             detached(py, move || {
-                batch::fk_jacobian_into(&r, &th, Space::Input, Some(ps), None)
+                batch::fk_jacobian(&r, &th, Space::Input, Some(ps), None, threads)
             })?;
         }
         Ok(pa)
@@ -187,25 +192,29 @@ impl PyRobot {
         guarded(|| self.inner.jacobian(&theta.0, s)).and_then(|j| conv::mat(py, &j))
     }
 
-    /// Jacobians of N configurations (GIL released).
+    /// Jacobians of N configurations (GIL released, rows split over `threads`).
     ///
     /// Args:
-    ///     thetas: joint angles, shape (N, 4) [rad].
+    ///     thetas: joint angles, shape (N, 4) [rad]; N ≤ MAX_ROWS.
     ///     space: "input" (ϕ, eq 19) or "joint" (θ, eq 18).
+    ///     threads: worker threads for the rows: None = all cores (rayon's pool,
+    ///         RAYON_NUM_THREADS), 1 = the calling thread; the result is the same for any value.
     ///
     /// Returns:
     ///     numpy.ndarray: J, shape (N, 3, 4) [m/rad].
     ///
     /// Raises:
-    ///     InputError: wrong shape or type, unknown space.
-    ///     KinematicsError: a non-finite angle.
-    #[pyo3(signature = (thetas, space = Name("input".into())), text_signature = "(self, thetas, space='input')")]
+    ///     InputError: wrong shape or type, unknown space, N too large, threads 0.
+    ///     KinematicsError: a non-finite angle (the message names the row).
+    #[pyo3(signature = (thetas, space = Name("input".into()), threads = None), text_signature = "(self, thetas, space='input', threads=None)")]
     fn jacobian_batch<'py>(
         &self,
         py: Python<'py>,
         thetas: &Bound<'py, PyAny>,
         space: Name,
+        threads: Option<Count>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let threads = threads.map(|t| t.0);
         let s = self::space(&space.0)?;
         let (n, th) = conv::flat_rows(thetas, 4, "thetas")?;
         let ja = PyArray3::<f64>::zeros(py, [n, 3, 4], false);
@@ -214,7 +223,7 @@ impl PyRobot {
             let js = jw.as_slice_mut().map_err(|e| input(e.to_string()))?;
             let r = self.inner;
             detached(py, move || {
-                batch::fk_jacobian_into(&r, &th, s, None, Some(js))
+                batch::fk_jacobian(&r, &th, s, None, Some(js), threads)
             })?;
         }
         Ok(ja)
@@ -228,21 +237,25 @@ impl PyRobot {
     ///     space: "input" (ϕ, eq 19) or "joint" (θ, eq 18).
     ///     out: optional (positions, jacobians): float64 C-contiguous writable arrays of shapes
     ///         (N, 3) and (N, 3, 4), filled in place and returned (no allocation).
+    ///     threads: worker threads for the rows: None = all cores (rayon's pool,
+    ///         RAYON_NUM_THREADS), 1 = the calling thread; the result is the same for any value.
     ///
     /// Returns:
     ///     tuple[numpy.ndarray, numpy.ndarray]: positions (N, 3) [m], Jacobians (N, 3, 4) [m/rad].
     ///
     /// Raises:
-    ///     InputError: wrong shape or type, N too large, bad `out`, a non-finite result.
+    ///     InputError: wrong shape or type, N too large, bad `out`, a non-finite result, threads 0.
     ///     KinematicsError: a non-finite angle (the message names the row).
-    #[pyo3(signature = (thetas, space = Name("input".into()), out = None), text_signature = "(self, thetas, space='input', out=None)")]
+    #[pyo3(signature = (thetas, space = Name("input".into()), out = None, threads = None), text_signature = "(self, thetas, space='input', out=None, threads=None)")]
     fn fk_jacobian_batch<'py>(
         &self,
         py: Python<'py>,
         thetas: &Bound<'py, PyAny>,
         space: Name,
         out: Option<&Bound<'py, PyAny>>,
+        threads: Option<Count>,
     ) -> PyResult<Bound<'py, PyTuple>> {
+        let threads = threads.map(|t| t.0);
         let s = self::space(&space.0)?;
         let (n, th) = conv::flat_rows(thetas, 4, "thetas")?;
         let (pa, ja) = match out {
@@ -281,7 +294,7 @@ impl PyRobot {
             let js = jw.as_slice_mut().map_err(|e| input(e.to_string()))?;
             let r = self.inner;
             detached(py, move || {
-                batch::fk_jacobian_into(&r, &th, s, Some(ps), Some(js))
+                batch::fk_jacobian(&r, &th, s, Some(ps), Some(js), threads)
             })?;
         }
         PyTuple::new(py, [pa.into_any(), ja.into_any()])
@@ -293,22 +306,26 @@ impl PyRobot {
     ///     points: targets, shape (N, 3) [m]; N ≤ MAX_ROWS.
     ///     psi: elbow angle on the circle [rad], one float for all or shape (N,).
     ///     branch: 0, 1, 2 or 3.
+    ///     threads: worker threads for the rows: None = all cores (rayon's pool,
+    ///         RAYON_NUM_THREADS), 1 = the calling thread; the result is the same for any value.
     ///
     /// Returns:
     ///     numpy.ndarray: θ, shape (N, 4) [rad].
     ///
     /// Raises:
-    ///     InputError: wrong shape or type, N too large, bad branch.
+    ///     InputError: wrong shape or type, N too large, bad branch, threads 0.
     ///     KinematicsError: a point out of reach, at the origin, or non-finite (the message names
     ///         the row).
-    #[pyo3(signature = (points, psi = None, branch = Count(0)), text_signature = "(self, points, psi=0.0, branch=0)")]
+    #[pyo3(signature = (points, psi = None, branch = Count(0), threads = None), text_signature = "(self, points, psi=0.0, branch=0, threads=None)")]
     fn ik_batch<'py>(
         &self,
         py: Python<'py>,
         points: &Bound<'py, PyAny>,
         psi: Option<&Bound<'py, PyAny>>,
         branch: Count,
+        threads: Option<Count>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let threads = threads.map(|t| t.0);
         let b = self::branch(branch.0)?;
         let (n, pts) = conv::flat_rows(points, 3, "points")?;
         let psi = match psi {
@@ -320,7 +337,7 @@ impl PyRobot {
             let mut tw = ta.try_readwrite().map_err(|e| input(e.to_string()))?;
             let ts = tw.as_slice_mut().map_err(|e| input(e.to_string()))?;
             let r = self.inner;
-            detached(py, move || batch::ik_into(&r, &pts, &psi, b, ts))?;
+            detached(py, move || batch::ik(&r, &pts, &psi, b, ts, threads))?;
         }
         Ok(ta)
     }

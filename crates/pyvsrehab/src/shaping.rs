@@ -557,62 +557,61 @@ pub fn shape_path(
     })
 }
 
-/// [`shape_isotropy`] for N Jacobians in one call (GIL released), each waypoint independent
-/// (no `previous`: the most central ε-optimal c of each).
+/// [`shape_isotropy`] for N Jacobians in one call (GIL released, rows split over `threads`),
+/// each waypoint independent (no `previous`: the most central ε-optimal c of each).
 ///
 /// Args:
 ///     jacobians: J, shape (N, 3, 4) [m/rad]; N ≤ MAX_ROWS.
 ///     c_min: lower compliance bound [rad/(N·m)], > 0.
 ///     c_max: upper compliance bound [rad/(N·m)], ≥ c_min.
 ///     epsilon: ε ∈ [0, 10].
+///     threads: worker threads for the rows: None = all cores (rayon's pool, RAYON_NUM_THREADS),
+///         1 = the calling thread; the result is the same for any value.
 ///
 /// Returns:
 ///     dict: "c" (N, 4), "kappa" (N,), "kappa_star" (N,), "certified" (N,) bool, "gap" (N,),
 ///     "status" (list of N str, the values of `IsotropyResult.status`).
 ///
 /// Raises:
-///     InputError: wrong shape or type, N too large, a non-finite result (names the row).
+///     InputError: wrong shape or type, N too large, a non-finite result (names the row),
+///         threads 0.
 ///     ShapingError: non-finite or rank-deficient J, bad bounds, ε out of range (names the row).
 #[pyfunction]
-#[pyo3(signature = (jacobians, c_min = Real(0.01), c_max = Real(10.0), epsilon = Real(0.01)), text_signature = "(jacobians, c_min=0.01, c_max=10.0, epsilon=0.01)")]
+#[pyo3(signature = (jacobians, c_min = Real(0.01), c_max = Real(10.0), epsilon = Real(0.01), threads = None), text_signature = "(jacobians, c_min=0.01, c_max=10.0, epsilon=0.01, threads=None)")]
 pub fn shape_isotropy_batch<'py>(
     py: Python<'py>,
     jacobians: &Bound<'py, PyAny>,
     c_min: Real,
     c_max: Real,
     epsilon: Real,
+    threads: Option<conv::Count>,
 ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
     use numpy::PyArray1;
     let (n, js) = conv::flat_stack(jacobians, 3, 4, "jacobians")?;
     let b = bounds(c_min, c_max).map_err(|e| e.to_py())?;
     let eps = epsilon.0;
+    let threads = threads.map(|t| t.0);
+    let results = detached(py, move || {
+        let js: Vec<nalgebra::Matrix3x4<f64>> = js
+            .chunks_exact(12)
+            .map(nalgebra::Matrix3x4::from_row_slice)
+            .collect();
+        robot_kin::batch::shape_isotropy(&js, &b, eps, threads)
+    })?;
     type Row = (nalgebra::Vector4<f64>, f64, f64, bool, f64, String);
-    let rows: Vec<Row> = detached(py, move || -> Result<Vec<Row>, PyErr> {
-        let mut out = Vec::with_capacity(n);
-        for i in 0..n {
-            let j = nalgebra::Matrix3x4::from_row_slice(&js[12 * i..12 * i + 12]);
-            let r = sh::shape_isotropy_practical(&j, &b, eps, None).map_err(|e| {
-                crate::errors::err(crate::errors::Kind::Shaping, format!("row {i}: {e}"))
-            })?;
-            let v = [r.c[0], r.c[1], r.c[2], r.c[3], r.kappa, r.kappa_star];
-            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-                return Err(crate::errors::input(format!(
-                    "row {i}: the result is not finite ({} at index {k}): the inputs are outside \
-                     the range where the model can be evaluated in float64",
-                    v[k]
-                )));
-            }
-            out.push((
+    let rows: Vec<Row> = results
+        .iter()
+        .map(|r| {
+            (
                 r.c,
                 r.kappa,
                 r.kappa_star,
                 r.certified(),
                 r.gap(),
                 r.status.to_string(),
-            ));
-        }
-        Ok(out)
-    })?;
+            )
+        })
+        .collect();
     let d = pyo3::types::PyDict::new(py);
     let c = numpy::ndarray::Array2::from_shape_fn((n, 4), |(i, k)| rows[i].0[k]);
     d.set_item("c", numpy::IntoPyArray::into_pyarray(c, py))?;

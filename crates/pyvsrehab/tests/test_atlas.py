@@ -243,7 +243,34 @@ def test_design_sweep_on_a_two_worker_local_cluster():
     assert seen[-1] == (3, 3)
     if _has_xarray():
         ds = atlas.design_to_xarray(d)
-        assert ds.sizes["design"] == 12 and "prbm_stiffness_error" in ds
+        assert dict(ds.sizes) == {"l_b": 3, "phi": 2, "ei": 1, "pulley_radius": 2, "window": 1}
+        assert "prbm_stiffness_error" in ds
+
+
+def test_design_dataset_is_5d_for_a_grid_and_flat_otherwise():
+    xr = pytest.importorskip("xarray")
+    kw = dict(l_b=[1.5, 2.0, 3.0], phi=[0.5, 0.9], ei=[3.0, 4.0], pulley_radius=[1.0],
+              dl_range=[[-1.0, 5.0], [0.0, 3.0]])
+    d = vs.design_sweep(**kw, dl_samples=4, prbm_error=False)
+    ds = atlas.design_to_xarray(d)
+    assert isinstance(ds, xr.Dataset)
+    assert dict(ds.sizes) == {"l_b": 3, "phi": 2, "ei": 2, "pulley_radius": 1, "window": 2}
+    np.testing.assert_array_equal(ds.dl_min, [-1.0, 0.0])  # the windows in the grid's order
+    # Every row lands at its own parameters' cell.
+    for i in range(len(d["l_b"])):
+        cell = ds.sel(l_b=d["l_b"][i], phi=d["phi"][i], ei=d["ei"][i], pulley_radius=d["pulley_radius"][i])
+        w = int(np.flatnonzero((ds.dl_min.values == d["dl_min"][i]) & (ds.dl_max.values == d["dl_max"][i]))[0])
+        assert float(cell.joint_k_max[w]) == d["joint_k_max"][i]
+        assert int(cell.valid_samples[w]) == d["valid_samples"][i]
+    # Shuffled rows of the same grid give the same cube.
+    perm = np.random.default_rng(3).permutation(len(d["l_b"]))
+    shuffled = {k: np.asarray(v)[perm] for k, v in d.items()}
+    xr.testing.assert_identical(atlas.design_to_xarray(shuffled).sortby("dl_min"), ds.sortby("dl_min"))
+    # Rows that are not a full grid stay one-dimensional.
+    part = {k: np.asarray(v)[:5] for k, v in d.items()}
+    flat = atlas.design_to_xarray(part)
+    assert dict(flat.sizes) == {"design": 5}
+    np.testing.assert_array_equal(flat.l_b, d["l_b"][:5])
 
 
 def test_design_sweep_cli_local(tmp_path):

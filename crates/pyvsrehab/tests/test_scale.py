@@ -180,6 +180,40 @@ def test_fk_jacobian_batch_names_the_bad_row():
         ROBOT.fk_jacobian_batch(th)
 
 
+def test_batch_results_do_not_depend_on_the_thread_count(rng):
+    # Large enough to be split into chunks on every worker count (rows are split from 1024 up).
+    th = rng.uniform(-3, 3, size=(9000, 4))
+    p1, J1 = ROBOT.fk_jacobian_batch(th, threads=1)
+    for threads in (2, 3, None):
+        p, J = ROBOT.fk_jacobian_batch(th, threads=threads)
+        np.testing.assert_array_equal(p, p1)
+        np.testing.assert_array_equal(J, J1)
+        np.testing.assert_array_equal(ROBOT.fk_batch(th, threads=threads), p1)
+        np.testing.assert_array_equal(ROBOT.jacobian_batch(th, threads=threads), J1)
+    pts = p1[:4000]
+    np.testing.assert_array_equal(ROBOT.ik_batch(pts, 0.2, 1, threads=1), ROBOT.ik_batch(pts, 0.2, 1, threads=2))
+    b1 = vs.shape_isotropy_batch(J1[:40], threads=1)
+    b2 = vs.shape_isotropy_batch(J1[:40], threads=2)
+    np.testing.assert_array_equal(b1["c"], b2["c"])
+    np.testing.assert_array_equal(b1["kappa"], b2["kappa"])
+    bad = th.copy()
+    bad[[8500, 6100]] = np.nan
+    for threads in (1, 2):
+        with pytest.raises(vs.KinematicsError, match="row 6100"):
+            ROBOT.fk_jacobian_batch(bad, threads=threads)
+    for call in (
+        lambda: ROBOT.fk_batch(th, threads=0),
+        lambda: ROBOT.jacobian_batch(th, threads=0),
+        lambda: ROBOT.fk_jacobian_batch(th, threads=0),
+        lambda: ROBOT.ik_batch(pts, threads=0),
+        lambda: vs.shape_isotropy_batch(J1[:3], threads=0),
+    ):
+        with pytest.raises(vs.InputError, match="threads"):
+            call()
+    with pytest.raises(vs.InputError):
+        ROBOT.fk_batch(th, threads=-1)
+
+
 def test_ik_batch_matches_ik_and_round_trips(rng):
     pts = vs.helix([0.4, 0.4, 0.3], 0.2, 0.3, 1.0, 40)
     psi = rng.uniform(-1, 1, size=40)

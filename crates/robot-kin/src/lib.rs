@@ -39,6 +39,7 @@ pub use nalgebra;
 extern crate openblas_src;
 
 pub mod atlas;
+pub mod batch;
 pub mod shaping;
 
 mod compliance;

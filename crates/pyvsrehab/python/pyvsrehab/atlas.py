@@ -350,19 +350,68 @@ def _design_chunk(args: Tuple[Any, ...]) -> Dict[str, Any]:
     return design_sweep(designs=rows, threads=1, **kw)
 
 
+def _grid_axes(result: Dict[str, Any]) -> Optional[Tuple[List[np.ndarray], np.ndarray, List[np.ndarray]]]:
+    """When the designs are a full grid L_b × φ × EI × r × windows, each combination once (what
+    :func:`design_grid` makes, in any row order): (the four axes' sorted values, the windows
+    (K, 2) in first-seen order, each row's index on the five axes); otherwise None."""
+    cols = [np.asarray(result[k], dtype=float) for k in DESIGN_KEYS[:4]]
+    win = np.stack([np.asarray(result["dl_min"], dtype=float), np.asarray(result["dl_max"], dtype=float)], axis=1)
+    n = len(cols[0])
+    if n == 0:
+        return None
+    axes, index = [], []
+    for c in cols:
+        values, inv = np.unique(c, return_inverse=True)
+        axes.append(values)
+        index.append(inv.reshape(-1))
+    _, first, winv = np.unique(win, axis=0, return_index=True, return_inverse=True)
+    # Windows in the order they first appear (a grid's order), not sorted.
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    index.append(rank[winv.reshape(-1)])
+    windows = win[np.sort(first)]
+    sizes = [len(a) for a in axes] + [len(windows)]
+    if int(np.prod(sizes)) != n:
+        return None
+    flat = np.ravel_multi_index(tuple(index), sizes)
+    if len(np.unique(flat)) != n:
+        return None
+    return axes, windows, index
+
+
 def design_to_xarray(result: Dict[str, Any]) -> Any:
-    """The design sweep as an ``xarray.Dataset`` (dimension ``design``; the six design parameters
-    are coordinates)."""
+    """The design sweep as an ``xarray.Dataset``. A full grid (what :func:`design_sweep` makes
+    from its axes) is 5-D: dimensions ``l_b``, ``phi``, ``ei``, ``pulley_radius`` (their values as
+    coordinates) and ``window`` (coordinates ``dl_min``, ``dl_max``), so ``ds.sel(l_b=2.0)`` and
+    ``ds.joint_k_max.max("phi")`` work. Explicit rows that are not a full grid keep one dimension
+    ``design`` with the six parameters as coordinates."""
     try:
         import xarray as xr
     except ImportError as e:
         raise MissingDependencyError("as_xarray=True needs xarray: pip install xarray") from e
-    params = DESIGN_KEYS[:6]
-    return xr.Dataset(
-        {k: (("design",), np.asarray(result[k])) for k in DESIGN_KEYS[6:]},
-        coords={k: (("design",), np.asarray(result[k])) for k in params},
-        attrs={"what": "pyvsrehab VSM design sweep (PRBM vs exact elastica)"},
-    )
+    attrs = {"what": "pyvsrehab VSM design sweep (PRBM vs exact elastica)"}
+    grid = _grid_axes(result)
+    if grid is None:
+        params = DESIGN_KEYS[:6]
+        return xr.Dataset(
+            {k: (("design",), np.asarray(result[k])) for k in DESIGN_KEYS[6:]},
+            coords={k: (("design",), np.asarray(result[k])) for k in params},
+            attrs=attrs,
+        )
+    axes, windows, index = grid
+    dims = ("l_b", "phi", "ei", "pulley_radius", "window")
+    shape = tuple(len(a) for a in axes) + (len(windows),)
+    data = {}
+    for k in DESIGN_KEYS[6:]:
+        v = np.asarray(result[k])
+        cube = np.empty(shape, dtype=v.dtype)
+        cube[tuple(index)] = v
+        data[k] = (dims, cube)
+    coords: Dict[str, Any] = {k: ((k,), a) for k, a in zip(dims[:4], axes)}
+    coords["dl_min"] = (("window",), windows[:, 0])
+    coords["dl_max"] = (("window",), windows[:, 1])
+    return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
 def design_sweep_distributed(
