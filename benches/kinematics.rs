@@ -3,6 +3,14 @@
 //! Target: ≤ 60 ns per FK + ϕ-Jacobian call on the 2-core project machine.
 //!
 //! Results log (newest first; `cargo bench --bench kinematics -- --warm-up-time 1 --measurement-time 3`):
+//! * 2026-12-16 17:15 UTC, issue 12, machine idle (load ≈ 1 from this bench alone) but the host's CPU
+//!   about 3× slower than on 12-12 (the same `fk_jacobian_input/call` code: 121 ns against 35.4 ns;
+//!   no counters in this VM to say why): `batch_fk_jacobian` — `robot_kin::batch::fk_jacobian`, every
+//!   position and Jacobian entry written to flat buffers, what Python's `fk_jacobian_batch` runs —
+//!   N = 20 000: 149 ns/config on one thread, **70.6 ns on both cores**; N = 200 000: 114 ns and
+//!   **72.8 ns**. The old `batch_100k/sum` (sums two entries, so the optimiser may drop the rest) 99 ns.
+//!   The ≤ 50 ns/config target of issue 12 is met on both cores only on a host of 12-12's speed
+//!   (× 1/3.4 → ≈ 21 ns); not shown today.
 //! * 2026-12-12 12:42 UTC, v0.1.0, same machine quiet (load 0.6–1.0): `fk_jacobian_input/call`
 //!   **35.4 ns** (target ≤ 60 ns: met), `fk/call` 27.9 ns, `ik_closed_form/call` 197 ns,
 //!   batch of 100 000 in 4.19 ms = 41.9 ns per configuration.

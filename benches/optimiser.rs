@@ -17,6 +17,18 @@
 //!   the chosen path. `free_psi/helix100_grid72_arm` — the same beside the synthetic arm (clearance
 //!   ≥ 0.05 excluded from the DP). Target ≤ 0.5 s.
 //!
+//! * `isotropy_batch/helix100_{threads1,all_cores}` — `robot_kin::batch::shape_isotropy` (what
+//!   Python's `shape_isotropy_batch` runs), ε = 0, every row cold and independent.
+//!
+//! Issue 12, 2026-12-16 17:14 UTC, machine otherwise idle but its CPU ≈ 3× slower than on 12-12
+//! (`benches/kinematics.rs`, same day), `OPENBLAS_NUM_THREADS=1 cargo bench --bench optimiser --
+//! --warm-up-time 1 --measurement-time 3 isotropy`: line11_warm 248 µs, helix100_warm 2.06 ms,
+//! line11_fast 313 µs = 28.5 µs/waypoint, helix100_fast 2.45 ms, line11_clarabel 6.87 ms;
+//! isotropy_batch/helix100_threads1 2.97 ms = 29.7 µs/waypoint, **all_cores 2.02 ms = 20.2 µs**;
+//! after the second stage's τ growth went from × 20 to × 100 (15–20 % fewer Newton steps,
+//! `practical.rs`): line11_practical 1.28 ms (2.04 ms with × 20 at 16:40, same machine),
+//! helix100_practical 11.2 ms, helix100_along 27.7 ms.
+//!
 //! Issue 11 (practical compliances, rate limits, arm), 2026-12-16 06:12 UTC, load ≈ 4.3 (another
 //! engineer's build running; figures inflated), `OPENBLAS_NUM_THREADS=1 cargo bench --bench
 //! optimiser -- --warm-up-time 1 --measurement-time 3`, criterion medians:

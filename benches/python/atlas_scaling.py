@@ -4,7 +4,10 @@
     .venv/bin/python benches/python/atlas_scaling.py [--points 100000] [--psi 72]
 
 Results log (2-core shared VM, CPython 3.11.7; other builds running, so the figures are upper bounds):
-* see TESTING.md (benchmarks) for the recorded run.
+* 2026-12-16 17:22 UTC, 10⁵ points × 72 ψ, machine otherwise idle (its CPU ~3× slower than on 12-12 by
+  benches/kinematics.rs): serial 222.7 s (30.92 µs per point × ψ), LocalCluster 1 worker 242.6 s, 2 workers
+  153.1 s (1.58×: the client, the scheduler and two workers on two cores), both equal to the serial run.
+* 10⁴ points at load ~10 (four builds running): serial 37.9 s, 1 worker 53.5 s, 2 workers 27.3 s (1.96×).
 """
 
 from __future__ import annotations

@@ -75,6 +75,30 @@ result_class!(
             => "The link error behind a link fault, as the OS or the link said it; \"\" otherwise.",
         max_force = s.max_force
             => "Largest |estimated force| on the handle [N].",
+        missed_ticks = s.missed_ticks
+            => "Control-loop deadlines missed (ticks skipped after a stall).",
+        period_error_p99 = s.period_error_p99
+            => "99th percentile of the loop's period error [s].",
+        period_error_max = s.period_error_max
+            => "Largest period error of the loop [s].",
+        lateness_max = s.lateness_max
+            => "Largest wake-up lateness of the loop [s].",
+        safety_trips = s.safety_trips
+            => "Faults the host's safety supervisor tripped.",
+        position_clamps = s.position_clamps
+            => "Ticks whose motor targets the safety supervisor clamped to the travel limits.",
+        rate_limits = s.rate_limits
+            => "Ticks whose motor targets the safety supervisor rate limited.",
+        stiffness_clamped_ticks = s.stiffness_clamped_ticks
+            => "Ticks where the requested stiffness was clamped to what the mechanism can render.",
+        reach_clamped_ticks = s.reach_clamped_ticks
+            => "Ticks where the requested equilibrium was beyond the handle's reach.",
+        setpoints_sent = s.setpoints_sent
+            => "Set-point mode: set-points written to the device (0 in TARGETS mode).",
+        max_setpoint_gap = s.max_setpoint_gap
+            => "Set-point mode: longest interval between two set-point writes [s].",
+        fault_reports = s.fault_reports
+            => "FAULT frames received from the device.",
         log_path = s.log_path.as_str()
             => "Path of the session log file; \"\" without `log`.",
         kind = s.kind.as_str()
@@ -133,6 +157,18 @@ pub struct SessionRecord {
     worst_state_age: f64,
     link_error: String,
     max_force: f64,
+    missed_ticks: u64,
+    period_error_p99: f64,
+    period_error_max: f64,
+    lateness_max: f64,
+    safety_trips: u64,
+    position_clamps: u64,
+    rate_limits: u64,
+    stiffness_clamped_ticks: u64,
+    reach_clamped_ticks: u64,
+    setpoints_sent: u64,
+    max_setpoint_gap: f64,
+    fault_reports: u64,
     log_path: String,
     kind: String,
     mode: String,
@@ -702,6 +738,18 @@ pub fn run_exercise(
             worst_state_age: a.worst_state_age,
             link_error: summary.link_error.clone().unwrap_or_default(),
             max_force: summary.max_force,
+            missed_ticks: summary.jitter.missed,
+            period_error_p99: summary.jitter.period_error_p99,
+            period_error_max: summary.jitter.period_error_max,
+            lateness_max: summary.jitter.lateness_max,
+            safety_trips: summary.safety.trips,
+            position_clamps: summary.safety.position_clamps,
+            rate_limits: summary.safety.rate_limits,
+            stiffness_clamped_ticks: summary.stiffness_clamped_ticks,
+            reach_clamped_ticks: summary.reach_clamped_ticks,
+            setpoints_sent: summary.setpoints_sent,
+            max_setpoint_gap: summary.max_setpoint_gap,
+            fault_reports: a.fault_reports,
             log_path: summary
                 .log_path
                 .map(|p| p.display().to_string())

@@ -28,6 +28,14 @@ def test_lockstep_exercise_records_a_session(tmp_path):
     assert s.log_path == str(log) and log.stat().st_size > 0
     d = s.to_dict()
     assert d["end"] == "Completed" and d["t"].shape == (n,)
+    # The loop's timing, the safety counters and the set-point traffic of the summary.
+    assert s.safety_trips == 0 and s.fault_reports == 0
+    # run_exercise closes the loop on the host (TARGETS mode): no set-points.
+    assert s.setpoints_sent == 0 and s.max_setpoint_gap == 0.0
+    # Lockstep: the loop runs on the simulator's clock, so it is never late.
+    assert s.missed_ticks == 0 and s.period_error_p99 == s.period_error_max == s.lateness_max == 0.0
+    for k in ("missed_ticks", "position_clamps", "rate_limits", "stiffness_clamped_ticks", "reach_clamped_ticks"):
+        assert isinstance(d[k], int) and d[k] >= 0
 
 
 def test_lockstep_simulator_can_run_twice():

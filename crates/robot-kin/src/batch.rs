@@ -23,7 +23,7 @@
 //! let (p, j) = robot.fk_jacobian(&robot_kin::nalgebra::Vector4::new(-0.3, 0.5, 1.0, 0.2), Space::Input)?;
 //! assert_eq!(&pos[3..], p.as_slice());
 //! assert_eq!(jac[12 + 4], j[(1, 0)]); // row-major (3, 4) per configuration
-//! # Ok::<(), robot_kin::batch::BatchError>(())
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 use crate::shaping::{shape_isotropy_practical, Bounds, IsotropyResult, ShapingError};

@@ -707,6 +707,42 @@ class Session:
     def max_force(self) -> float:
         """Largest |estimated force| on the handle [N]."""
     @property
+    def missed_ticks(self) -> int:
+        """Control-loop deadlines missed (ticks skipped after a stall)."""
+    @property
+    def period_error_p99(self) -> float:
+        """99th percentile of the loop's period error [s]."""
+    @property
+    def period_error_max(self) -> float:
+        """Largest period error of the loop [s]."""
+    @property
+    def lateness_max(self) -> float:
+        """Largest wake-up lateness of the loop [s]."""
+    @property
+    def safety_trips(self) -> int:
+        """Faults the host's safety supervisor tripped."""
+    @property
+    def position_clamps(self) -> int:
+        """Ticks whose motor targets the safety supervisor clamped to the travel limits."""
+    @property
+    def rate_limits(self) -> int:
+        """Ticks whose motor targets the safety supervisor rate limited."""
+    @property
+    def stiffness_clamped_ticks(self) -> int:
+        """Ticks where the requested stiffness was clamped to what the mechanism can render."""
+    @property
+    def reach_clamped_ticks(self) -> int:
+        """Ticks where the requested equilibrium was beyond the handle's reach."""
+    @property
+    def setpoints_sent(self) -> int:
+        """Set-point mode: set-points written to the device (0 in TARGETS mode)."""
+    @property
+    def max_setpoint_gap(self) -> float:
+        """Set-point mode: longest interval between two set-point writes [s]."""
+    @property
+    def fault_reports(self) -> int:
+        """FAULT frames received from the device."""
+    @property
     def log_path(self) -> str:
         """Path of the session log file; "" without `log`."""
     @property

@@ -21,7 +21,7 @@
 //! certificate of the first stage covers the second.
 //!
 //! **Solver.** A primal barrier method on fixed-size types: Newton on τf + φ with φ the log-det and
-//! log barriers (ν = 14), τ × 20 per outer step until ν/τ ≤ 1e-6·f, a backtracking line search
+//! log barriers (ν = 14), τ × 100 per outer step until ν/τ ≤ 1e-6·f, a backtracking line search
 //! that keeps every iterate strictly feasible (its Cholesky factors are the check). Started from the
 //! first stage's c blended towards the box centre until κ < t, with s = √(λmin λmax / t) (strictly
 //! inside both LMIs exactly when κ < t).
@@ -31,8 +31,10 @@ use nalgebra::{Cholesky, Matrix3, Matrix3x4, Matrix5, Vector4, Vector5};
 
 /// Barrier parameter: two 3×3 LMIs and eight linear inequalities.
 const NU: f64 = 14.0;
-/// Growth of τ per outer step.
-const TAU_GROWTH: f64 = 20.0;
+/// Growth of τ per outer step. Newton steps over the paper's 100-waypoint helix (ε = 1 %): × 20
+/// 5 778 most-central / 5 004 nearest-previous, × 100 4 916 / 4 022 (the chosen c equal to 1e-6
+/// in Σ|ln c|), × 1000 fewer than × 20 but some solves end short of the tolerance.
+const TAU_GROWTH: f64 = 100.0;
 /// Relative accuracy ν/τ ≤ `REL_TOL`·f of the second-stage objective: 1e-6 of f ≥ 8 puts c within
 /// ≈ 1e-3 in ln c of the nearest ε-optimal point, far below any meaning of "nearest" here (the
 /// ε-promise itself holds at every iterate).
