@@ -94,6 +94,13 @@ fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), Batc
     }
 }
 
+/// The rows of a row-major buffer of `width` values per row.
+fn rows(what: &'static str, buf: &[f64], width: usize) -> Result<usize, BatchError> {
+    let n = buf.len() / width;
+    check_len(what, buf.len(), n * width)?;
+    Ok(n)
+}
+
 fn finite(row: usize, v: &[f64]) -> Result<(), BatchError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
@@ -183,14 +190,7 @@ pub fn fk_jacobian(
     jac: Option<&mut [f64]>,
     threads: Option<usize>,
 ) -> Result<(), BatchError> {
-    if thetas.len() % 4 != 0 {
-        return Err(BatchError::Length {
-            what: "thetas",
-            expected: thetas.len() / 4 * 4,
-            got: thetas.len(),
-        });
-    }
-    let n = thetas.len() / 4;
+    let n = rows("thetas", thetas, 4)?;
     if let Some(p) = pos.as_deref() {
         check_len("positions", p.len(), 3 * n)?;
     }
@@ -270,14 +270,7 @@ pub fn ik(
     out: &mut [f64],
     threads: Option<usize>,
 ) -> Result<(), BatchError> {
-    if points.len() % 3 != 0 {
-        return Err(BatchError::Length {
-            what: "points",
-            expected: points.len() / 3 * 3,
-            got: points.len(),
-        });
-    }
-    let n = points.len() / 3;
+    let n = rows("points", points, 3)?;
     if psi.len() != 1 {
         check_len("psi", psi.len(), n)?;
     }
