@@ -14,6 +14,17 @@ objective (aspect ratio κ = λmax/λmin of C_g) at least as good; and the plain
 ≥ 500× cvxpy + Clarabel re-solving one parametrised problem.
 
 Results log (best of 5; 2-core shared VM, CPython 3.11.7, numpy 2.4, pin 3.x, scipy, cvxpy+Clarabel):
+* 2026-12-16 17:44 UTC, issue 12, machine otherwise idle (load ≈ 1) but its CPU ≈ 3.4× slower than
+  on 12-12 (`fk_jacobian_input/call` 115–121 ns against 35.4 ns then, same code; 485 instructions per
+  call by callgrind, so the instruction count did not change the way the time did). Batch calls now split
+  their rows over both cores (`robot_kin::batch`, `threads=None`); best of 7:
+  N = 20 000: fk_jacobian_batch(out=) **70.8 ns/config** (133.6 on one thread) vs the plain Pinocchio
+  loop 10.1 µs → **142×**; N = 200 000: 83.0 ns (134.7) vs 9.57 µs → **115×** (≥ 20×: met).
+  Line isotropy: shape_isotropy_batch (ε = 0) **17.0 µs/waypoint** (25.0 on one thread) vs cvxpy +
+  Clarabel 9.24 ms → **544×** (≥ 500×: met), scipy 1323×; at the default ε = 0.01 87.0 µs/waypoint
+  (148.6 an hour before, when the second stage grew τ × 20 per outer step instead of × 100).
+  Not shown: ≤ 50 ns/config and ≤ 9 µs/waypoint in wall time — on this host today the Rust kernel itself
+  runs at 64–73 ns/config on both cores (`cargo bench --bench kinematics -- batch_fk`).
 * 2026-12-16 14:45–14:57 UTC, issue 12, after fk_batch became FK-only and contiguous inputs one
   buffer copy; load average 2–3.5 (a fresh-clone build on the other core), so absolute figures are
   ~4× a quiet machine's: **the Rust batch bench run in the same minutes** (`cargo bench --bench
