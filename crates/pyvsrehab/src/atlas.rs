@@ -3,7 +3,7 @@
 //! local and the Dask-distributed calls on them.
 
 use crate::conv::{check_rows, flat_rows, Count, Name, Real, N3};
-use crate::errors::{detached, err, input, Kind, ToPyErr};
+use crate::errors::{detached, err, Kind, ToPyErr};
 use crate::robot::PyRobot;
 use numpy::ndarray::{Array2, Array3};
 use numpy::{IntoPyArray, PyArray1};
@@ -247,25 +247,13 @@ pub fn vsm_design_sweep<'py>(
             .check_design(d)
             .map_err(|e| err(Kind::Vsm, format!("designs row {i}: {e}")))?;
     }
-    let pool = match threads {
-        None => None,
-        Some(Count(0)) => return Err(input("threads must be >= 1, got 0")),
-        Some(Count(k)) => Some(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .map_err(|_| input(format!("could not start a pool of {k} threads")))?,
-        ),
-    };
+    let threads = threads.map(|t| t.0);
     let out = detached(py, move || {
-        let run = || -> Result<Vec<DesignEval>, VsmError> {
+        robot_kin::batch::in_pool(threads, || -> Result<Vec<DesignEval>, VsmError> {
             rows.par_iter().map(|d| space.evaluate(d)).collect()
-        };
-        match pool {
-            None => run(),
-            Some(p) => p.install(run),
-        }
-    })?;
+        })
+    })?
+    .map_err(ToPyErr::to_py)?;
     debug_assert_eq!(out.len(), n);
     let d = PyDict::new(py);
     let col = |f: fn(&DesignEval) -> f64| PyArray1::from_iter(py, out.iter().map(f));

@@ -1,9 +1,10 @@
 //! How `robot_kin::batch`'s errors reach Python: the batch kernels themselves (rows split over
-//! a rayon pool, GIL released by the callers) are `robot_kin`'s; a batch error names its row.
+//! a rayon pool, GIL released by the callers) are `robot_kin`'s; a batch error names its row, a
+//! refused thread count is an `InputError`.
 
 use crate::errors::{err, Kind, ToPyErr};
 use pyo3::PyErr;
-use robot_kin::batch::BatchError;
+use robot_kin::batch::{BatchError, PoolError};
 use robot_kin::KinError;
 
 impl ToPyErr for BatchError {
@@ -18,5 +19,11 @@ impl ToPyErr for BatchError {
             _ => Kind::Input,
         };
         err(kind, self.to_string())
+    }
+}
+
+impl ToPyErr for PoolError {
+    fn to_py(self) -> PyErr {
+        err(Kind::Input, self.to_string())
     }
 }

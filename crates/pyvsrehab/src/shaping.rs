@@ -598,36 +598,24 @@ pub fn shape_isotropy_batch<'py>(
             .collect();
         robot_kin::batch::shape_isotropy(&js, &b, eps, threads)
     })?;
-    type Row = (nalgebra::Vector4<f64>, f64, f64, bool, f64, String);
-    let rows: Vec<Row> = results
-        .iter()
-        .map(|r| {
-            (
-                r.c,
-                r.kappa,
-                r.kappa_star,
-                r.certified(),
-                r.gap(),
-                r.status.to_string(),
-            )
-        })
-        .collect();
+    // Straight from the results, a column at a time.
+    let col = |f: fn(&sh::IsotropyResult) -> f64| PyArray1::from_iter(py, results.iter().map(f));
     let d = pyo3::types::PyDict::new(py);
-    let c = numpy::ndarray::Array2::from_shape_fn((n, 4), |(i, k)| rows[i].0[k]);
+    let c = numpy::ndarray::Array2::from_shape_fn((n, 4), |(i, k)| results[i].c[k]);
     d.set_item("c", numpy::IntoPyArray::into_pyarray(c, py))?;
-    d.set_item("kappa", PyArray1::from_iter(py, rows.iter().map(|r| r.1)))?;
-    d.set_item(
-        "kappa_star",
-        PyArray1::from_iter(py, rows.iter().map(|r| r.2)),
-    )?;
+    d.set_item("kappa", col(|r| r.kappa))?;
+    d.set_item("kappa_star", col(|r| r.kappa_star))?;
     d.set_item(
         "certified",
-        PyArray1::from_iter(py, rows.iter().map(|r| r.3)),
+        PyArray1::from_iter(py, results.iter().map(|r| r.certified())),
     )?;
-    d.set_item("gap", PyArray1::from_iter(py, rows.iter().map(|r| r.4)))?;
+    d.set_item("gap", col(|r| r.gap()))?;
     d.set_item(
         "status",
-        rows.iter().map(|r| r.5.clone()).collect::<Vec<_>>(),
+        results
+            .iter()
+            .map(|r| r.status.to_string())
+            .collect::<Vec<_>>(),
     )?;
     Ok(d)
 }

@@ -456,18 +456,11 @@ fn in_pool<T: Send>(
     threads: Option<usize>,
     run: impl FnOnce() -> Result<T, ShapingError> + Send,
 ) -> Result<T, ShapingError> {
-    match threads {
-        None => run(),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|_| ShapingError::InvalidOption {
-                name: "threads",
-                value: n as f64,
-                reason: "could not start a thread pool of that size",
-            })?
-            .install(run),
-    }
+    crate::batch::in_pool(threads, run).map_err(|e| ShapingError::InvalidOption {
+        name: "threads",
+        value: e.requested as f64,
+        reason: e.reason,
+    })?
 }
 
 #[cfg(test)]

@@ -127,31 +127,65 @@ fn chunk_rows(n: usize, w: usize, min_rows: usize) -> usize {
     n.div_ceil(4 * w.max(1)).max(min_rows).max(1)
 }
 
+/// A thread count that was refused: 0, or a pool of that size that could not be started.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[error("threads: {reason}, got {requested}")]
+pub struct PoolError {
+    /// The requested thread count.
+    pub requested: usize,
+    /// Why it was refused.
+    pub reason: &'static str,
+}
+
+impl From<PoolError> for BatchError {
+    fn from(e: PoolError) -> Self {
+        BatchError::Threads {
+            requested: e.requested,
+            reason: e.reason,
+        }
+    }
+}
+
+/// Runs `run` so that its rayon work uses `threads` workers: `None` (or the current pool's size)
+/// in the current pool, `Some(k)` in a pool of k threads built for the call. The one place the
+/// crate's thread policy lives (the batch kernels, the atlas) and what bindings use for theirs.
+///
+/// # Errors
+/// [`PoolError`] for `Some(0)` or a pool that could not be started.
+pub fn in_pool<T: Send>(
+    threads: Option<usize>,
+    run: impl FnOnce() -> T + Send,
+) -> Result<T, PoolError> {
+    match threads {
+        Some(0) => Err(PoolError {
+            requested: 0,
+            reason: "must be >= 1",
+        }),
+        Some(k) if k != rayon::current_num_threads() => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(k)
+            .build()
+            .map_err(|_| PoolError {
+                requested: k,
+                reason: "could not start a thread pool of that size",
+            })?
+            .install(run)),
+        _ => Ok(run()),
+    }
+}
+
 /// Runs `f` on every task, on `threads` workers; the first (lowest) task's error wins.
 fn run_tasks<T: Send>(
     tasks: Vec<T>,
     threads: Option<usize>,
     f: impl Fn(T) -> Result<(), BatchError> + Sync + Send,
 ) -> Result<(), BatchError> {
-    let w = workers(threads)?;
-    if w == 1 || tasks.len() <= 1 {
+    if workers(threads)? == 1 || tasks.len() <= 1 {
         return tasks.into_iter().try_for_each(f);
     }
-    let run = || -> Result<(), BatchError> {
+    in_pool(threads, || {
         let results: Vec<Result<(), BatchError>> = tasks.into_par_iter().map(&f).collect();
         results.into_iter().collect()
-    };
-    match threads {
-        Some(k) if k != rayon::current_num_threads() => rayon::ThreadPoolBuilder::new()
-            .num_threads(k)
-            .build()
-            .map_err(|_| BatchError::Threads {
-                requested: k,
-                reason: "could not start a thread pool of that size",
-            })?
-            .install(run),
-        _ => run(),
-    }
+    })?
 }
 
 /// Splits an optional output buffer into `chunks` pieces of `rows × stride` values (the last one
